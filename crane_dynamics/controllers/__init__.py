@@ -1,0 +1,6 @@
+"""Joint-level controllers: PD and the paper's human-simulated fuzzy (HF) controller."""
+
+from crane_dynamics.controllers.base import JointController
+from crane_dynamics.controllers.pd import PDController
+
+__all__ = ["JointController", "PDController"]

@@ -1,0 +1,53 @@
+"""The ``crane`` command line.
+
+Each sub-command lives in its own module under :mod:`crane_rl.commands` and exposes
+``add_parser(subparsers)`` (registering its arguments and ``set_defaults(run=...)``). User mistakes
+(bad arguments, unknown terrain, unreadable files) print one line on stderr and exit with code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from crane_dynamics.exceptions import CraneError
+
+#: Sub-command modules, in the order ``crane --help`` lists them.
+COMMAND_MODULES = ("walk", "ik_bench", "train", "reproduce")
+
+
+class UsageError(CraneError):
+    """A command-line argument is invalid (exit code 2)."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="crane", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(f"crane_rl.commands.{name}")
+        except ModuleNotFoundError as err:
+            if err.name == f"crane_rl.commands.{name}":
+                continue  # command not built yet
+            raise
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except (CraneError, ValueError, FileNotFoundError, NotADirectoryError, PermissionError) as err:
+        print(f"crane {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"crane {args.command}: interrupted; finished results are kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
