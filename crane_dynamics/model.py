@@ -60,6 +60,17 @@ def _check_urdf_file(path: Path) -> None:
         raise ModelError(f"URDF {path} is not valid XML: {err}") from err
     if root.tag != "robot":
         raise ModelError(f"URDF {path} has root element <{root.tag}>, expected <robot>")
+    joints = {j.get("name"): j for j in root.findall("joint")}
+    missing = [n for n in JOINT_NAMES if n not in joints]
+    if missing:
+        raise ModelError(
+            f"URDF {path} lacks {', '.join(missing)}; a CRANE model needs joints {', '.join(JOINT_NAMES)}"
+        )
+    links = {link.get("name") for link in root.findall("link")}
+    children = {j.find("child").get("link") for j in joints.values() if j.find("child") is not None}
+    roots = sorted(links - children)
+    if len(roots) != 1:
+        raise ModelError(f"URDF {path} must have exactly one root link, found {roots or 'none'}")
 
 
 def load_floating_model(urdf_path: str | Path | None = None) -> pin.Model:

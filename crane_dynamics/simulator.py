@@ -1,0 +1,481 @@
+"""Hybrid simulator of CRANE: single support on the pinned chain, located touchdown, rigid impact, relabel.
+
+Single support is the exact ODE ``M(qp) a + h(qp, vp) = tau_p`` of the stance-rooted chain, integrated by
+``pin.aba`` with fixed-step RK4 (or semi-implicit Euler) and zero-order-hold torques at the control
+rate. Touchdown is located by bisection on the step length to ~1e-15 s, not taken as the first sample
+past it. At touchdown the floating model takes the rigid impact (:mod:`crane_dynamics.impact`), the legs
+swap roles, and integration continues on the pinned chain rooted at the new stance foot.
+
+Failures (falls, missed stones, toe scuffs, stair-riser or stone-edge hits, invalid impacts) end the
+rollout and are reported in :class:`SimResult`; they are never raised.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import pinocchio as pin
+
+from crane_dynamics.coordinates import (
+    JOINT_FROM_PINNED_TORQUE,
+    RELABEL,
+    RELABEL_INV,
+    TORQUE_MAP,
+    floating_from_pinned,
+    hip_from_pinned,
+    pinned_from_floating,
+    swing_foot_from_pinned,
+)
+from crane_dynamics.exceptions import StateError
+from crane_dynamics.impact import ImpactResult, rigid_impact
+from crane_dynamics.model import CraneModel
+from crane_dynamics.terrain import Terrain
+
+INTEGRATORS = ("rk4", "semi-implicit-euler")
+
+
+@dataclass
+class SimConfig:
+    """Simulator settings.
+
+    Attributes:
+        control_dt_s: control period [s]; torques are held constant over it (1 kHz default).
+        substeps: integration steps per control period.
+        integrator: ``"rk4"`` or ``"semi-implicit-euler"``.
+        friction_mu: Coulomb friction coefficient for the impact slip check.
+        max_time_s: simulated time limit [s].
+        arm_height_m: the swing foot must rise this far above the terrain before a touchdown counts.
+        min_hip_height_m: hip height above the stance foot below which the robot has fallen [m].
+        max_pitch_rad: torso pitch magnitude beyond which the robot has fallen [rad].
+        miss_depth_m: a swing foot this far below the lowest support, over a gap, has missed [m].
+        scuff_depth_m: penetration of a not-yet-lifted swing foot that counts as a toe scuff [m].
+        stop_on_invalid_impact: end the rollout on slip / pulling impulse / no lift-off.
+        enforce_torque_limits: clip commanded torques to the URDF effort limits.
+    """
+
+    control_dt_s: float = 1e-3
+    substeps: int = 1
+    integrator: str = "rk4"
+    friction_mu: float = 0.8
+    max_time_s: float = 60.0
+    arm_height_m: float = 0.005
+    min_hip_height_m: float = 0.35
+    max_pitch_rad: float = 1.2
+    miss_depth_m: float = 0.05
+    scuff_depth_m: float = 1e-4
+    stop_on_invalid_impact: bool = True
+    enforce_torque_limits: bool = True
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.control_dt_s) and self.control_dt_s > 0):
+            raise ValueError(f"control_dt_s must be > 0, got {self.control_dt_s}")
+        if self.substeps < 1:
+            raise ValueError(f"substeps must be >= 1, got {self.substeps}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"unknown integrator {self.integrator!r}; valid: {', '.join(INTEGRATORS)}")
+
+
+@dataclass
+class HybridState:
+    """State of the hybrid system.
+
+    Attributes:
+        qp, vp: pinned coordinates and velocities (5,).
+        stance: 0 left, 1 right.
+        stance_foot_xz: stance foot position [m].
+        t_s: time [s].
+        step_start_s: time of the last touchdown (or the start) [s].
+        step_index: number of touchdowns so far.
+    """
+
+    qp: np.ndarray
+    vp: np.ndarray
+    stance: int
+    stance_foot_xz: np.ndarray
+    t_s: float = 0.0
+    step_start_s: float = 0.0
+    step_index: int = 0
+
+    @property
+    def time_in_step_s(self) -> float:
+        return self.t_s - self.step_start_s
+
+    def joint_positions(self) -> np.ndarray:
+        """``(pitch, q1, q2, q3, q4)`` [rad]."""
+        return RELABEL_INV[self.stance] @ self.qp
+
+    def joint_velocities(self) -> np.ndarray:
+        """``(pitch rate, dq1..dq4)`` [rad/s]."""
+        return RELABEL_INV[self.stance] @ self.vp
+
+    def copy(self) -> HybridState:
+        return HybridState(
+            self.qp.copy(), self.vp.copy(), self.stance, self.stance_foot_xz.copy(),
+            self.t_s, self.step_start_s, self.step_index,
+        )
+
+
+class GaitController(Protocol):
+    """What the simulator asks of a walking controller."""
+
+    def reset(self, state: HybridState, sim: HybridSimulator) -> None:
+        """Called once before the rollout."""
+
+    def on_touchdown(self, state: HybridState, sim: HybridSimulator) -> None:
+        """Called after each impact, with the post-impact state (legs already swapped)."""
+
+    def torque(self, state: HybridState, sim: HybridSimulator) -> np.ndarray:
+        """Joint torques (4,) [N m] for q1..q4, held over the next control period."""
+
+
+@dataclass
+class Event:
+    """Something that happened: ``touchdown``, ``fall``, ``missed_stone``, ``toe_scuff``,
+    ``riser_hit``, ``invalid_impact``, ``non_finite``, ``time_limit``."""
+
+    kind: str
+    t_s: float
+    x_m: float
+    detail: str = ""
+
+
+@dataclass
+class ImpactRecord:
+    """One touchdown: where and how it happened."""
+
+    t_s: float
+    sample_index: int  # index of the first post-impact sample
+    foot_xz: np.ndarray
+    terrain_height_m: float
+    new_stance: int
+    result: ImpactResult
+
+
+@dataclass
+class SimResult:
+    """A rollout: the sampled trajectory, impacts and events.
+
+    Samples are taken after every control period; at an impact two samples share the same time, the
+    pre-impact one and the post-impact one (``ImpactRecord.sample_index``).
+    """
+
+    t: np.ndarray
+    qp: np.ndarray
+    vp: np.ndarray
+    stance: np.ndarray
+    stance_foot_xz: np.ndarray
+    tau: np.ndarray
+    impacts: list[ImpactRecord]
+    events: list[Event]
+    termination: str
+    wall_time_s: float
+    crane: CraneModel = field(repr=False)
+
+    @property
+    def fell(self) -> bool:
+        return self.termination not in ("steps_done", "time_limit")
+
+    @property
+    def steps(self) -> int:
+        return len(self.impacts)
+
+    def floating(self) -> tuple[np.ndarray, np.ndarray]:
+        """Floating-base ``q``, ``v`` of every sample, shape (N, 7) each."""
+        return floating_from_pinned(self.qp, self.vp, self.stance, self.stance_foot_xz, self.crane.params)
+
+    @property
+    def impact_index(self) -> np.ndarray:
+        return np.array([imp.sample_index for imp in self.impacts], dtype=int)
+
+
+class HybridSimulator:
+    """Integrates single support, locates touchdowns, applies impacts and relabels the legs.
+
+    Args:
+        crane: loaded model (floating + pinned + parameters).
+        terrain: the ground.
+        config: simulator settings.
+    """
+
+    def __init__(self, crane: CraneModel, terrain: Terrain, config: SimConfig | None = None):
+        self.crane = crane
+        self.terrain = terrain
+        self.config = config or SimConfig()
+        self.params = crane.params
+        self.pinned = crane.pinned
+        self.pinned_data = crane.pinned.createData()
+        self.floating_data = crane.floating.createData()
+        self.impact_data = crane.floating.createData()
+        self.torque_limits_nm = np.asarray(self.params.effort_limits_nm, dtype=float)
+        self._h = self.config.control_dt_s / self.config.substeps
+        self._ls, self._lt = self.params.shank.length_m, self.params.thigh.length_m
+        self._tau_max = self.torque_limits_nm
+        self._tau_min = -self.torque_limits_nm
+
+    # -- continuous dynamics --------------------------------------------------------------------
+    def acceleration(self, qp: np.ndarray, vp: np.ndarray, tau_p: np.ndarray) -> np.ndarray:
+        """Pinned joint accelerations from ABA."""
+        return pin.aba(self.pinned, self.pinned_data, qp, vp, tau_p)
+
+    def integrate(
+        self, qp: np.ndarray, vp: np.ndarray, tau_p: np.ndarray, duration_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Integrate single support for ``duration_s`` with constant pinned torques ``tau_p``."""
+        n = max(1, int(math.ceil(duration_s / self._h - 1e-9)))
+        h = duration_s / n
+        step = self._rk4 if self.config.integrator == "rk4" else self._symplectic_euler
+        for _ in range(n):
+            qp, vp = step(qp, vp, tau_p, h)
+        return qp, vp
+
+    def _rk4(self, q, v, tau, h):
+        aba, model, data = pin.aba, self.pinned, self.pinned_data
+        a1 = aba(model, data, q, v, tau)
+        hh = 0.5 * h
+        v2 = v + hh * a1
+        a2 = aba(model, data, q + hh * v, v2, tau)
+        v3 = v + hh * a2
+        a3 = aba(model, data, q + hh * v2, v3, tau)
+        v4 = v + h * a3
+        a4 = aba(model, data, q + h * v3, v4, tau)
+        h6 = h / 6.0
+        return q + h6 * (v + 2.0 * (v2 + v3) + v4), v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+
+    def _symplectic_euler(self, q, v, tau, h):
+        v_next = v + h * pin.aba(self.pinned, self.pinned_data, q, v, tau)
+        return q + h * v_next, v_next
+
+    # -- geometry -----------------------------------------------------------------------------------
+    def swing_foot_xz(self, state: HybridState) -> np.ndarray:
+        return swing_foot_from_pinned(state.qp, state.stance_foot_xz, self.params)
+
+    def hip_xz(self, state: HybridState) -> tuple[np.ndarray, np.ndarray]:
+        """Hip position [m] and velocity [m/s]."""
+        return hip_from_pinned(state.qp, state.vp, state.stance_foot_xz, self.params)
+
+    def hip_velocity_x(self, state: HybridState) -> float:
+        """Forward hip velocity [m/s] (scalar fast path of :meth:`hip_xz`)."""
+        qp, vp = state.qp, state.vp
+        a, da = qp[0], vp[0]
+        return self._ls * math.cos(a) * da + self._lt * math.cos(a + qp[1]) * (da + vp[1])
+
+    def knee_positions(self, qp: np.ndarray, foot_xz: np.ndarray) -> tuple[tuple, tuple, tuple]:
+        """Stance knee, hip and swing knee positions ``(x, z)`` [m] (scalar fast path)."""
+        ls, lt = self._ls, self._lt
+        a, b = qp[0], qp[0] + qp[1]
+        phi = b + qp[2] + qp[3]
+        kx, kz = foot_xz[0] + ls * math.sin(a), foot_xz[1] + ls * math.cos(a)
+        hx, hz = kx + lt * math.sin(b), kz + lt * math.cos(b)
+        return (kx, kz), (hx, hz), (hx - lt * math.sin(phi), hz - lt * math.cos(phi))
+
+    def floating_state(self, state: HybridState) -> tuple[np.ndarray, np.ndarray]:
+        return floating_from_pinned(state.qp, state.vp, state.stance, state.stance_foot_xz, self.params)
+
+    def mechanical_energy(self, state: HybridState) -> float:
+        """Kinetic + potential energy [J] with z = 0 as the potential's zero."""
+        q, v = self.floating_state(state)
+        return float(pin.computeMechanicalEnergy(self.crane.floating, self.floating_data, q, v))
+
+    # -- state construction -----------------------------------------------------------------------
+    def state_from_floating(self, q: np.ndarray, v: np.ndarray, stance: int, t_s: float = 0.0) -> HybridState:
+        """Hybrid state from floating coordinates; the stance foot is taken where the model puts it.
+
+        ``v`` is projected so that the stance foot is at rest (its velocity rows are dropped).
+
+        Raises:
+            StateError: wrong shapes or non-finite values.
+        """
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if q.shape != (7,) or v.shape != (7,):
+            raise StateError(f"floating q and v must have shape (7,), got {q.shape} and {v.shape}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise StateError("floating state contains NaN or inf")
+        model, data = self.crane.floating, self.floating_data
+        pin.framesForwardKinematics(model, data, q)
+        foot = np.array(data.oMf[model.getFrameId(("left_foot", "right_foot")[stance])].translation[[0, 2]])
+        qp, vp = pinned_from_floating(q, v, stance)
+        return HybridState(qp, vp, stance, foot, t_s, t_s, 0)
+
+    # -- rollout ------------------------------------------------------------------------------------
+    def clearance(self, qp: np.ndarray, foot_xz: np.ndarray) -> tuple[float, np.ndarray]:
+        """Swing-foot height above the terrain under it [m] (+inf over a gap) and its position."""
+        swing = swing_foot_from_pinned(qp, foot_xz, self.params)
+        return float(swing[1]) - self.terrain.height(float(swing[0])), swing
+
+    def _locate_touchdown(self, state: HybridState, tau_p: np.ndarray, dt: float):
+        """Bisection on the step length: the smallest h in (0, dt] with clearance <= 0."""
+        lo, hi = 0.0, dt
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if mid <= lo or mid >= hi:
+                break
+            qp, vp = self.integrate(state.qp, state.vp, tau_p, mid)
+            if self.clearance(qp, state.stance_foot_xz)[0] > 0.0:
+                lo = mid
+            else:
+                hi = mid
+        qp, vp = self.integrate(state.qp, state.vp, tau_p, hi)
+        return hi, qp, vp
+
+    def run(
+        self,
+        controller: GaitController,
+        initial: HybridState,
+        n_steps: int | None = None,
+        progress: bool = False,
+    ) -> SimResult:
+        """Simulate until ``n_steps`` touchdowns, a failure, or ``config.max_time_s``.
+
+        Args:
+            controller: the walking controller.
+            initial: start state (not modified).
+            n_steps: touchdowns to simulate (None: until the time limit).
+            progress: show a tqdm bar over steps.
+        """
+        if not (np.all(np.isfinite(initial.qp)) and np.all(np.isfinite(initial.vp))):
+            raise StateError("initial state contains NaN or inf")
+        cfg = self.config
+        dt = cfg.control_dt_s
+        state = initial.copy()
+        controller.reset(state, self)
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=n_steps, desc="steps", unit="step", disable=None)
+        ts, qps, vps, stances, feet, taus = [], [], [], [], [], []
+        impacts: list[ImpactRecord] = []
+        events: list[Event] = []
+        tau_zero = np.zeros(4)
+
+        def record(st: HybridState, tau: np.ndarray) -> None:
+            ts.append(st.t_s)
+            qps.append(st.qp)
+            vps.append(st.vp)
+            stances.append(st.stance)
+            feet.append(st.stance_foot_xz)
+            taus.append(tau)
+
+        record(state, tau_zero)
+        armed = False
+        termination = "time_limit"
+        wall0 = time.perf_counter()
+        lowest = self.terrain.lowest_support_m
+        while state.t_s < cfg.max_time_s - 1e-12:
+            tau = np.asarray(controller.torque(state, self), dtype=float)
+            if cfg.enforce_torque_limits:
+                tau = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)
+            tau_p = TORQUE_MAP[state.stance] @ tau
+            qp, vp = self.integrate(state.qp, state.vp, tau_p, dt)
+            if not math.isfinite(vp.sum() + qp.sum()):
+                events.append(Event("non_finite", state.t_s, float("nan"), "state became NaN/inf"))
+                termination = "non_finite"
+                break
+            gap, swing = self.clearance(qp, state.stance_foot_xz)
+            if not armed:
+                if gap < -cfg.scuff_depth_m:
+                    events.append(Event("toe_scuff", state.t_s + dt, float(swing[0]),
+                                        f"swing foot {(-gap):.4f} m into the ground before lifting off"))
+                    termination = "toe_scuff"
+                    state = HybridState(qp, vp, state.stance, state.stance_foot_xz, state.t_s + dt,
+                                        state.step_start_s, state.step_index)
+                    record(state, tau)
+                    break
+                armed = gap > cfg.arm_height_m
+            if armed and gap <= 0.0:
+                h, qp, vp = self._locate_touchdown(state, tau_p, dt)
+                _, swing = self.clearance(qp, state.stance_foot_xz)
+                ground = self.terrain.height(swing[0])
+                state = HybridState(qp, vp, state.stance, state.stance_foot_xz, state.t_s + h,
+                                    state.step_start_s, state.step_index)
+                record(state, tau)
+                if abs(swing[1] - ground) > 1e-6:
+                    kind = "riser_hit" if self.terrain.name == "stairs" else "edge_hit"
+                    events.append(Event(kind, state.t_s, float(swing[0]),
+                                        f"swing foot hit a vertical face at z={swing[1]:.4f} m "
+                                        f"(surface at {ground:.4f} m)"))
+                    termination = kind
+                    break
+                if swing[0] < state.stance_foot_xz[0]:
+                    events.append(Event("toe_scuff", state.t_s, float(swing[0]),
+                                        "swing foot touched down behind the stance foot"))
+                    termination = "toe_scuff"
+                    break
+                q_f, v_f = self.floating_state(state)
+                new_stance = 1 - state.stance
+                imp = rigid_impact(self.crane.floating, self.impact_data, q_f, v_f, new_stance, cfg.friction_mu)
+                qp_new, vp_new = pinned_from_floating(q_f, imp.v_plus, new_stance)
+                state = HybridState(qp_new, vp_new, new_stance, swing.copy(), state.t_s, state.t_s,
+                                    state.step_index + 1)
+                record(state, tau_zero)
+                impacts.append(ImpactRecord(state.t_s, len(ts) - 1, swing.copy(), ground, new_stance, imp))
+                events.append(Event("touchdown", state.t_s, float(swing[0]),
+                                    "valid" if imp.valid else ",".join(imp.problems)))
+                if bar is not None:
+                    bar.update(1)
+                if not imp.valid and cfg.stop_on_invalid_impact:
+                    events.append(Event("invalid_impact", state.t_s, float(swing[0]), ",".join(imp.problems)))
+                    termination = "invalid_impact"
+                    break
+                controller.on_touchdown(state, self)
+                armed = False
+                if n_steps is not None and state.step_index >= n_steps:
+                    termination = "steps_done"
+                    break
+                continue
+            state = HybridState(qp, vp, state.stance, state.stance_foot_xz, state.t_s + dt,
+                                state.step_start_s, state.step_index)
+            record(state, tau)
+            failure = self._check_failure(state, swing, lowest)
+            if failure is not None:
+                events.append(failure)
+                termination = failure.kind
+                break
+        if bar is not None:
+            bar.close()
+        if termination == "time_limit":
+            events.append(Event("time_limit", state.t_s, float(self.hip_xz(state)[0][0]), ""))
+        return SimResult(
+            t=np.array(ts), qp=np.array(qps), vp=np.array(vps), stance=np.array(stances, dtype=np.int8),
+            stance_foot_xz=np.array(feet), tau=np.array(taus), impacts=impacts, events=events,
+            termination=termination, wall_time_s=time.perf_counter() - wall0, crane=self.crane,
+        )
+
+    def _check_failure(self, state: HybridState, swing: np.ndarray, lowest: float) -> Event | None:
+        cfg = self.config
+        qp, foot = state.qp, state.stance_foot_xz
+        pitch = qp[0] + qp[1] + qp[2]
+        stance_knee, hip, swing_knee = self.knee_positions(qp, foot)
+        if abs(pitch) > cfg.max_pitch_rad:
+            return Event("fall", state.t_s, float(swing[0]), f"torso pitch {pitch:.3f} rad")
+        if hip[1] - foot[1] < cfg.min_hip_height_m:
+            return Event("fall", state.t_s, float(swing[0]), f"hip {hip[1] - foot[1]:.3f} m above the stance foot")
+        height = self.terrain.height
+        for name, knee in (("stance", stance_knee), ("swing", swing_knee)):
+            if knee[1] < height(knee[0]):
+                return Event("fall", state.t_s, float(knee[0]), f"{name} knee on the ground")
+        if not self.terrain.is_support(swing[0]) and swing[1] < lowest - cfg.miss_depth_m:
+            return Event("missed_stone", state.t_s, float(swing[0]), "swing foot fell into a gap")
+        return None
+
+
+def joint_torques_from_pinned(tau_p: np.ndarray, stance: int) -> np.ndarray:
+    """Inverse of the torque relabelling (tau_p must have zero pivot torque)."""
+    return JOINT_FROM_PINNED_TORQUE[stance] @ tau_p
+
+
+__all__ = [
+    "Event",
+    "GaitController",
+    "HybridSimulator",
+    "HybridState",
+    "ImpactRecord",
+    "SimConfig",
+    "SimResult",
+    "RELABEL",
+]
