@@ -72,7 +72,11 @@ def hip_from_pinned(
 
 
 def floating_from_pinned(
-    qp: np.ndarray, vp: np.ndarray, stance: int | np.ndarray, stance_foot_xz: np.ndarray, params: CraneParameters
+    qp: np.ndarray,
+    vp: np.ndarray,
+    stance: int | np.ndarray,
+    stance_foot_xz: np.ndarray,
+    params: CraneParameters,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Floating ``(q, v)`` from the pinned state; vectorised over leading dimensions.
 

@@ -61,8 +61,15 @@ class GaitConfig:
     def __post_init__(self) -> None:
         if not (self.step_time_s > 0 and math.isfinite(self.step_time_s)):
             raise ValueError(f"step_time_s must be > 0, got {self.step_time_s}")
-        for name in ("torso_lean_rad", "stance_knee_rad", "step_angle_rad", "swing_knee_peak_rad",
-                     "swing_knee_end_rad", "target_speed_mps", "speed_gain_rad_per_mps"):
+        for name in (
+            "torso_lean_rad",
+            "stance_knee_rad",
+            "step_angle_rad",
+            "swing_knee_peak_rad",
+            "swing_knee_end_rad",
+            "target_speed_mps",
+            "speed_gain_rad_per_mps",
+        ):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"{name} must be finite")
 
@@ -131,7 +138,9 @@ class TimedGait:
         s = state.time_in_step_s / T
         blend, dblend = minimum_jerk(s)
         hip_velocity_x = sim.hip_velocity_x(state)
-        end_angle = -(cfg.step_angle_rad + cfg.speed_gain_rad_per_mps * (hip_velocity_x - cfg.target_speed_mps))
+        end_angle = -(
+            cfg.step_angle_rad + cfg.speed_gain_rad_per_mps * (hip_velocity_x - cfg.target_speed_mps)
+        )
         thigh_ref = self._swing_thigh_start + (end_angle - self._swing_thigh_start) * blend
         thigh_rate_ref = (end_angle - self._swing_thigh_start) * dblend / T
         if s < 1.0:
@@ -200,14 +209,14 @@ def standing_start(
     d = hip - rear
     dist = float(np.hypot(*d))
     if dist >= ls + lt or dist <= abs(lt - ls):
-        raise StateError(f"rear foot at {rear_foot_offset_m} m is out of reach (hip-foot distance {dist:.3f} m)")
+        raise StateError(
+            f"rear foot at {rear_foot_offset_m} m is out of reach (hip-foot distance {dist:.3f} m)"
+        )
     knee = math.pi - math.acos((lt * lt + ls * ls - dist * dist) / (2 * lt * ls))
     # Foot = hip + lt*(-sin phi, -cos phi) + ls*(-sin(phi+knee), -cos(phi+knee)); solve for phi.
-    phi = brentq(
-        lambda ph: hip[0] - lt * math.sin(ph) - ls * math.sin(ph + knee) - rear[0], -1.0, 1.5
-    )
+    phi = brentq(lambda ph: hip[0] - lt * math.sin(ph) - ls * math.sin(ph + knee) - rear[0], -1.0, 1.5)
     pitch = torso_lean_rad
-    # stance hip relative = thigh_abs - pitch, stance knee: thigh_abs = shank_abs - knee -> knee = a - thigh_abs
+    # Relative angles: hip = thigh_abs - pitch; knee = shank_abs - thigh_abs.
     joints = np.zeros(4)
     hs, ks = LEG_JOINTS[stance]
     hw, kw = LEG_JOINTS[1 - stance]

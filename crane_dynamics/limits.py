@@ -47,7 +47,9 @@ class JointLimits:
         lower = np.asarray(self.lower_rad, dtype=float)
         upper = np.asarray(self.upper_rad, dtype=float)
         if lower.shape != upper.shape or lower.ndim != 1:
-            raise ValueError(f"lower and upper limits must be 1-D of equal shape, got {lower.shape}, {upper.shape}")
+            raise ValueError(
+                f"lower and upper limits must be 1-D of equal shape, got {lower.shape}, {upper.shape}"
+            )
         if np.any(np.isnan(lower)) or np.any(np.isnan(upper)) or np.any(lower > upper):
             raise ValueError(f"limits must satisfy lower <= upper with no NaN, got {lower} and {upper}")
         object.__setattr__(self, "lower_rad", lower)
@@ -56,7 +58,9 @@ class JointLimits:
     def violation_rad(self, q_rad: np.ndarray) -> float:
         """Largest distance [rad] by which ``q`` lies outside the box (0 inside)."""
         q = np.asarray(q_rad, dtype=float)
-        return float(max(np.max(self.lower_rad - q, initial=0.0), np.max(q - self.upper_rad, initial=0.0), 0.0))
+        return float(
+            max(np.max(self.lower_rad - q, initial=0.0), np.max(q - self.upper_rad, initial=0.0), 0.0)
+        )
 
 
 #: The paper's §4.1 safety range for the swing leg (hip, knee) in code convention: the hip's

@@ -59,8 +59,11 @@ def walk_metrics(result: SimResult, requested_steps: int | None = None) -> dict:
         if arr.size == 0:
             return {"mean": None, "std": None, "last": None, "last10_mean": None, "last10_std": None}
         return {
-            "mean": float(arr.mean()), "std": float(arr.std()), "last": float(arr[-1]),
-            "last10_mean": float(arr[tail].mean()), "last10_std": float(arr[tail].std()),
+            "mean": float(arr.mean()),
+            "std": float(arr.std()),
+            "last": float(arr[-1]),
+            "last10_mean": float(arr[tail].mean()),
+            "last10_std": float(arr[tail].std()),
         }
 
     success = result.termination == "steps_done" and (

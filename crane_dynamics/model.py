@@ -99,7 +99,9 @@ def load_floating_model(urdf_path: str | Path | None = None) -> pin.Model:
             f"and foot frames {', '.join(FOOT_FRAMES)}"
         )
     if model.nq != 7 or model.nv != 7:
-        raise ModelError(f"URDF {path} gives nq={model.nq}, nv={model.nv}; expected a 4-joint planar biped (7)")
+        raise ModelError(
+            f"URDF {path} gives nq={model.nq}, nv={model.nv}; expected a 4-joint planar biped (7)"
+        )
     model.gravity.linear = np.array([0.0, 0.0, -GRAVITY_MPS2])
     return model
 

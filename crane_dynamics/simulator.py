@@ -114,8 +114,13 @@ class HybridState:
 
     def copy(self) -> HybridState:
         return HybridState(
-            self.qp.copy(), self.vp.copy(), self.stance, self.stance_foot_xz.copy(),
-            self.t_s, self.step_start_s, self.step_index,
+            self.qp.copy(),
+            self.vp.copy(),
+            self.stance,
+            self.stance_foot_xz.copy(),
+            self.t_s,
+            self.step_start_s,
+            self.step_index,
         )
 
 
@@ -379,11 +384,24 @@ class HybridSimulator:
             gap, swing = self.clearance(qp, state.stance_foot_xz)
             if not armed:
                 if gap < -cfg.scuff_depth_m:
-                    events.append(Event("toe_scuff", state.t_s + dt, float(swing[0]),
-                                        f"swing foot {(-gap):.4f} m into the ground before lifting off"))
+                    events.append(
+                        Event(
+                            "toe_scuff",
+                            state.t_s + dt,
+                            float(swing[0]),
+                            f"swing foot {(-gap):.4f} m into the ground before lifting off",
+                        )
+                    )
                     termination = "toe_scuff"
-                    state = HybridState(qp, vp, state.stance, state.stance_foot_xz, state.t_s + dt,
-                                        state.step_start_s, state.step_index)
+                    state = HybridState(
+                        qp,
+                        vp,
+                        state.stance,
+                        state.stance_foot_xz,
+                        state.t_s + dt,
+                        state.step_start_s,
+                        state.step_index,
+                    )
                     record(state, tau)
                     break
                 armed = gap > cfg.arm_height_m
@@ -391,31 +409,59 @@ class HybridSimulator:
                 h, qp, vp = self._locate_touchdown(state, tau_p, dt)
                 _, swing = self.clearance(qp, state.stance_foot_xz)
                 ground = self.terrain.height(swing[0])
-                state = HybridState(qp, vp, state.stance, state.stance_foot_xz, state.t_s + h,
-                                    state.step_start_s, state.step_index)
+                state = HybridState(
+                    qp,
+                    vp,
+                    state.stance,
+                    state.stance_foot_xz,
+                    state.t_s + h,
+                    state.step_start_s,
+                    state.step_index,
+                )
                 record(state, tau)
                 if abs(swing[1] - ground) > 1e-6:
                     kind = "riser_hit" if self.terrain.name == "stairs" else "edge_hit"
-                    events.append(Event(kind, state.t_s, float(swing[0]),
-                                        f"swing foot hit a vertical face at z={swing[1]:.4f} m "
-                                        f"(surface at {ground:.4f} m)"))
+                    events.append(
+                        Event(
+                            kind,
+                            state.t_s,
+                            float(swing[0]),
+                            f"swing foot hit a vertical face at z={swing[1]:.4f} m "
+                            f"(surface at {ground:.4f} m)",
+                        )
+                    )
                     termination = kind
                     break
                 if swing[0] < state.stance_foot_xz[0]:
-                    events.append(Event("toe_scuff", state.t_s, float(swing[0]),
-                                        "swing foot touched down behind the stance foot"))
+                    events.append(
+                        Event(
+                            "toe_scuff",
+                            state.t_s,
+                            float(swing[0]),
+                            "swing foot touched down behind the stance foot",
+                        )
+                    )
                     termination = "toe_scuff"
                     break
                 q_f, v_f = self.floating_state(state)
                 new_stance = 1 - state.stance
-                imp = rigid_impact(self.crane.floating, self.impact_data, q_f, v_f, new_stance, cfg.friction_mu)
+                imp = rigid_impact(
+                    self.crane.floating, self.impact_data, q_f, v_f, new_stance, cfg.friction_mu
+                )
                 qp_new, vp_new = pinned_from_floating(q_f, imp.v_plus, new_stance)
-                state = HybridState(qp_new, vp_new, new_stance, swing.copy(), state.t_s, state.t_s,
-                                    state.step_index + 1)
+                state = HybridState(
+                    qp_new, vp_new, new_stance, swing.copy(), state.t_s, state.t_s, state.step_index + 1
+                )
                 record(state, tau_zero)
                 impacts.append(ImpactRecord(state.t_s, len(ts) - 1, swing.copy(), ground, new_stance, imp))
-                events.append(Event("touchdown", state.t_s, float(swing[0]),
-                                    "valid" if imp.valid else ",".join(imp.problems)))
+                events.append(
+                    Event(
+                        "touchdown",
+                        state.t_s,
+                        float(swing[0]),
+                        "valid" if imp.valid else ",".join(imp.problems),
+                    )
+                )
                 if bar is not None:
                     bar.update(1)
                 if not imp.valid and cfg.stop_on_invalid_impact:
@@ -428,8 +474,15 @@ class HybridSimulator:
                     termination = "steps_done"
                     break
                 continue
-            state = HybridState(qp, vp, state.stance, state.stance_foot_xz, state.t_s + dt,
-                                state.step_start_s, state.step_index)
+            state = HybridState(
+                qp,
+                vp,
+                state.stance,
+                state.stance_foot_xz,
+                state.t_s + dt,
+                state.step_start_s,
+                state.step_index,
+            )
             record(state, tau)
             failure = self._check_failure(state, swing, lowest)
             if failure is not None:
@@ -441,9 +494,17 @@ class HybridSimulator:
         if termination == "time_limit":
             events.append(Event("time_limit", state.t_s, float(self.hip_xz(state)[0][0]), ""))
         return SimResult(
-            t=np.array(ts), qp=np.array(qps), vp=np.array(vps), stance=np.array(stances, dtype=np.int8),
-            stance_foot_xz=np.array(feet), tau=np.array(taus), impacts=impacts, events=events,
-            termination=termination, wall_time_s=time.perf_counter() - wall0, crane=self.crane,
+            t=np.array(ts),
+            qp=np.array(qps),
+            vp=np.array(vps),
+            stance=np.array(stances, dtype=np.int8),
+            stance_foot_xz=np.array(feet),
+            tau=np.array(taus),
+            impacts=impacts,
+            events=events,
+            termination=termination,
+            wall_time_s=time.perf_counter() - wall0,
+            crane=self.crane,
         )
 
     def _check_failure(self, state: HybridState, swing: np.ndarray, lowest: float) -> Event | None:
@@ -454,7 +515,9 @@ class HybridSimulator:
         if abs(pitch) > cfg.max_pitch_rad:
             return Event("fall", state.t_s, float(swing[0]), f"torso pitch {pitch:.3f} rad")
         if hip[1] - foot[1] < cfg.min_hip_height_m:
-            return Event("fall", state.t_s, float(swing[0]), f"hip {hip[1] - foot[1]:.3f} m above the stance foot")
+            return Event(
+                "fall", state.t_s, float(swing[0]), f"hip {hip[1] - foot[1]:.3f} m above the stance foot"
+            )
         height = self.terrain.height
         for name, knee in (("stance", stance_knee), ("swing", swing_knee)):
             if knee[1] < height(knee[0]):

@@ -149,8 +149,14 @@ def stairs(
     # Footholds mid-tread, starting with the first tread.
     n_treads = steps_up + landing_treads - 1 + steps_down
     holds = [start_x_m + (i + 0.5) * tread_m for i in range(n_treads + 1)]
-    params = dict(height_m=height_m, tread_m=tread_m, steps_up=steps_up, landing_treads=landing_treads,
-                  steps_down=steps_down, start_x_m=start_x_m)
+    params = dict(
+        height_m=height_m,
+        tread_m=tread_m,
+        steps_up=steps_up,
+        landing_treads=landing_treads,
+        steps_down=steps_down,
+        start_x_m=start_x_m,
+    )
     return Terrain("stairs", breaks, heights, holds, params)
 
 
@@ -201,7 +207,10 @@ def uniform_stones(
     first = step_length_m if first_x_m is None else first_x_m
     centres = first + step_length_m * np.arange(count)
     return stepping_stones(
-        centres, width_m, 0.0, name="stones",
+        centres,
+        width_m,
+        0.0,
+        name="stones",
         params=dict(step_length_m=step_length_m, count=count, width_m=width_m),
     )
 
@@ -222,9 +231,17 @@ def random_stones(
     centres = np.cumsum(spacing)
     heights = rng.uniform(*height_range_m, size=count)
     return stepping_stones(
-        centres, width_m, heights, name="random-stones",
-        params=dict(seed=seed, count=count, step_length_range_m=list(step_length_range_m),
-                    height_range_m=list(height_range_m), width_m=width_m),
+        centres,
+        width_m,
+        heights,
+        name="random-stones",
+        params=dict(
+            seed=seed,
+            count=count,
+            step_length_range_m=list(step_length_range_m),
+            height_range_m=list(height_range_m),
+            width_m=width_m,
+        ),
     )
 
 

@@ -1,0 +1,51 @@
+"""Closed-loop simulator speed (pytest-benchmark; never a timed assert).
+
+Run: ``pytest tests/benchmarks/test_simulator_benchmark.py --benchmark-enable -s``; ``crane sim-bench``
+prints the same real-time factor and split.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crane_dynamics.benchmark import format_timing, measure_closed_loop
+from crane_dynamics.gait import TimedGait, standing_start
+from crane_dynamics.model import default_crane
+from crane_dynamics.simulator import HybridSimulator, SimConfig
+from crane_dynamics.terrain import flat
+
+
+@pytest.fixture(scope="module")
+def sim_and_state():
+    sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=1.0))
+    return sim, standing_start(sim)
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "semi-implicit-euler"])
+def test_closed_loop_one_second(benchmark, integrator):
+    """One simulated second of 1 kHz PD walking on flat ground."""
+    benchmark.group = "closed loop, 1 s simulated"
+    sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=1.0, integrator=integrator))
+    initial = standing_start(sim)
+    result = benchmark(lambda: sim.run(TimedGait(), initial))
+    assert result.t[-1] == pytest.approx(1.0, abs=1e-9)
+    timing = measure_closed_loop(1.0, integrator)
+    benchmark.extra_info.update(timing.as_dict())
+    print("\n" + format_timing([timing]))
+
+
+@pytest.mark.parametrize("piece", ["rk4_step", "controller", "clearance"])
+def test_per_step_pieces(benchmark, sim_and_state, piece):
+    """Cost of the pieces of one control step."""
+    benchmark.group = "per control step"
+    sim, state = sim_and_state
+    gait = TimedGait()
+    gait.reset(state, sim)
+    tau_p = np.zeros(5)
+    fn = {
+        "rk4_step": lambda: sim.integrate(state.qp, state.vp, tau_p, 1e-3),
+        "controller": lambda: gait.torque(state, sim),
+        "clearance": lambda: sim.clearance(state.qp, state.stance_foot_xz),
+    }[piece]
+    benchmark(fn)
