@@ -1,0 +1,169 @@
+"""Closed-form kinematics of a planar 2-link leg: the oracle for the numerical IK.
+
+Convention (CRANE's, and Bolt's sagittal leg): both joints rotate about +y, the leg hangs along −z at
+zero, a positive hip angle ``h`` swings the thigh backwards, the knee angle ``k`` is 0 for a straight
+leg. With thigh length ``l1`` and shank length ``l2`` [m] the foot relative to the hip is
+
+    x = −l1 sin h − l2 sin(h + k),    z = −l1 cos h − l2 cos(h + k)                       [m]
+
+Writing a foot point as ``−r (sin φ, cos φ)`` (distance ``r``, direction ``φ`` from straight down):
+
+    cos k = (r² − l1² − l2²) / (2 l1 l2),    h = φ − atan2(l2 sin k, l1 + l2 cos k)
+
+with the knee branch chosen by the sign of ``k``. :meth:`TwoLinkLeg.closest_feasible` gives the exact
+minimiser of ‖p(h, k) − p_target‖ over a joint box, also for targets the box or the leg cannot reach.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from crane_dynamics.limits import JointLimits
+from crane_ik.exceptions import InvalidOptionError
+
+_TWO_PI = 2.0 * np.pi
+
+
+@dataclass(frozen=True)
+class TwoLinkSolution:
+    """Result of a closed-form 2-link solve.
+
+    Attributes:
+        q_rad: (hip, knee) [rad].
+        foot_xz_m: foot position reached [m].
+        distance_m: distance from the foot to the target [m] (0 when the target is reached).
+        reachable: True when the target is reached exactly (distance 0 up to rounding).
+    """
+
+    q_rad: np.ndarray
+    foot_xz_m: np.ndarray
+    distance_m: float
+    reachable: bool
+
+
+@dataclass(frozen=True)
+class TwoLinkLeg:
+    """A planar 2-link leg with thigh and shank lengths [m].
+
+    Attributes:
+        thigh_m: hip-to-knee length [m].
+        shank_m: knee-to-foot length [m].
+    """
+
+    thigh_m: float
+    shank_m: float
+
+    def __post_init__(self) -> None:
+        if not (self.thigh_m > 0.0 and self.shank_m > 0.0):
+            raise InvalidOptionError(f"link lengths must be > 0 m, got {self.thigh_m}, {self.shank_m}")
+
+    def forward(self, q_rad: np.ndarray) -> np.ndarray:
+        """Foot position (x, z) [m] relative to the hip for ``q = (hip, knee)`` [rad]."""
+        h, k = float(q_rad[0]), float(q_rad[1])
+        return np.array(
+            (
+                -self.thigh_m * np.sin(h) - self.shank_m * np.sin(h + k),
+                -self.thigh_m * np.cos(h) - self.shank_m * np.cos(h + k),
+            )
+        )
+
+    def jacobian(self, q_rad: np.ndarray) -> np.ndarray:
+        """Analytic Jacobian ∂(x, z)/∂(h, k) (2×2) [m/rad]; ``det J = l1 l2 sin k`` (singular at k = 0)."""
+        h, k = float(q_rad[0]), float(q_rad[1])
+        c1, s1, c12, s12 = np.cos(h), np.sin(h), np.cos(h + k), np.sin(h + k)
+        l1, l2 = self.thigh_m, self.shank_m
+        return np.array(((-l1 * c1 - l2 * c12, -l2 * c12), (l1 * s1 + l2 * s12, l2 * s12)))
+
+    def inverse(self, target_xz_m: np.ndarray, knee_sign: float = 1.0) -> TwoLinkSolution:
+        """Closed-form IK without joint limits on the branch ``sign(k) = knee_sign``.
+
+        A target out of reach (``r > l1 + l2`` or ``r < |l1 − l2|``) gives the closest point: the leg
+        straight or folded, pointing at the target.
+        """
+        x, z = float(target_xz_m[0]), float(target_xz_m[1])
+        l1, l2 = self.thigh_m, self.shank_m
+        r = float(np.hypot(x, z))
+        cos_k = (r * r - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        k = float(np.sign(knee_sign) or 1.0) * float(np.arccos(np.clip(cos_k, -1.0, 1.0)))
+        phi = float(np.arctan2(-x, -z))
+        h = phi - float(np.arctan2(l2 * np.sin(k), l1 + l2 * np.cos(k)))
+        q = np.array((_wrap(h), k))
+        foot = self.forward(q)
+        distance = float(np.hypot(*(foot - (x, z))))
+        return TwoLinkSolution(q, foot, distance, reachable=bool(-1.0 <= cos_k <= 1.0))
+
+    def closest_feasible(self, target_xz_m: np.ndarray, limits: JointLimits) -> TwoLinkSolution:
+        """Exact minimiser of ``‖p(q) − p_target‖`` over the box ``limits`` (hip, knee) [rad].
+
+        The minimum is either an exact solution inside the box (either knee branch), an interior
+        stationary point (leg straight or folded, pointing at the target), or lies on an edge of the box.
+        On the edge ``k = k_b`` the foot runs on a circle about the hip; on the edge ``h = h_b`` on a
+        circle of radius ``l2`` about the knee: both are closest-point-on-an-arc problems.
+
+        Args:
+            target_xz_m: target (x, z) relative to the hip [m].
+            limits: box on (hip, knee) [rad]; each range must be shorter than 2π.
+        """
+        target = np.asarray(target_xz_m, dtype=float)
+        lo, hi = limits.lower_rad, limits.upper_rad
+        candidates: list[np.ndarray] = []
+        for sign in (1.0, -1.0):
+            q = self.inverse(target, knee_sign=sign).q_rad
+            candidates.append(_unwrap_into(q, lo, hi))
+        for k_edge in (lo[1], hi[1]):
+            # Foot on a circle about the hip: radius r(k), direction φ = h + β(k).
+            r = float(np.hypot(self.thigh_m + self.shank_m * np.cos(k_edge), self.shank_m * np.sin(k_edge)))
+            beta = float(
+                np.arctan2(self.shank_m * np.sin(k_edge), self.thigh_m + self.shank_m * np.cos(k_edge))
+            )
+            for phi in _arc_candidates(np.zeros(2), r, lo[0] + beta, hi[0] + beta, target):
+                candidates.append(np.array((phi - beta, k_edge)))
+        for h_edge in (lo[0], hi[0]):
+            # Foot on a circle of radius l2 about the knee: direction φ = h + k.
+            knee = self.thigh_m * np.array((-np.sin(h_edge), -np.cos(h_edge)))
+            for phi in _arc_candidates(knee, self.shank_m, h_edge + lo[1], h_edge + hi[1], target):
+                candidates.append(np.array((h_edge, phi - h_edge)))
+        best, best_d = None, np.inf
+        for q in candidates:
+            if limits.violation_rad(q) > 1e-12:
+                continue
+            d = float(np.hypot(*(self.forward(q) - target)))
+            if d < best_d:
+                best, best_d = q, d
+        assert best is not None  # the box corners are always candidates
+        best = np.clip(best, lo, hi)
+        foot = self.forward(best)
+        distance = float(np.hypot(*(foot - target)))
+        return TwoLinkSolution(best, foot, distance, reachable=distance <= 1e-12 * (1.0 + np.hypot(*target)))
+
+
+def _wrap(angle: float) -> float:
+    """Angle wrapped into (−π, π] [rad]."""
+    return float(np.pi - np.mod(np.pi - angle, _TWO_PI))
+
+
+def _unwrap_into(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Shift each angle by a multiple of 2π into [lo, hi] when one such shift lands there."""
+    out = q.copy()
+    for i in range(q.size):
+        shifted = lo[i] + np.mod(q[i] - lo[i], _TWO_PI)
+        if shifted <= hi[i] + 1e-12:
+            out[i] = min(shifted, hi[i])
+    return out
+
+
+def _arc_candidates(centre: np.ndarray, radius: float, phi_lo: float, phi_hi: float, target: np.ndarray):
+    """Directions φ on the arc ``centre − radius (sin φ, cos φ)``, φ ∈ [phi_lo, phi_hi], that can be closest.
+
+    The two arc ends, plus the projection of the target direction when it falls inside the arc.
+    """
+    yield phi_lo
+    yield phi_hi
+    rel = target - centre
+    if np.hypot(*rel) > 0.0:
+        phi_t = float(np.arctan2(-rel[0], -rel[1]))
+        shifted = phi_lo + np.mod(phi_t - phi_lo, _TWO_PI)
+        if shifted <= phi_hi:
+            yield shifted

@@ -1,0 +1,35 @@
+"""``crane ik-bench``: benchmark every IK method, pink and the FK + Jacobian floor on CRANE and Bolt."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``ik-bench`` and its options."""
+    parser = subparsers.add_parser(
+        "ik-bench",
+        help="benchmark the IK methods (timings, limit violations, accuracy against the closed-form oracle)",
+        description="Median µs per step and per solve, max limit violation, max error against the "
+        "closed-form oracle and converged fraction for every IK method, pink and the Pinocchio "
+        "FK + Jacobian floor, on CRANE's swing leg and on Bolt's sagittal leg.",
+    )
+    parser.add_argument("--json", metavar="FILE", help="also write the table as JSON (atomically)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the target set (default 0)")
+    parser.add_argument("--targets", type=int, default=200, help="number of targets per robot (default 200)")
+    parser.set_defaults(run=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the benchmark, print the table, write the JSON if asked."""
+    if args.targets < 1:
+        raise ValueError(f"--targets must be >= 1, got {args.targets}")
+    from crane_ik.benchmark import format_table, run_benchmark, write_json_atomic
+
+    report = run_benchmark(seed=args.seed, n_targets=args.targets)
+    print(format_table(report))
+    if args.json:
+        write_json_atomic(report, args.json)
+        print(f"wrote {args.json}")
+    return 0
