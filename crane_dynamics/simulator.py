@@ -474,15 +474,8 @@ class HybridSimulator:
                     termination = "steps_done"
                     break
                 continue
-            state = HybridState(
-                qp,
-                vp,
-                state.stance,
-                state.stance_foot_xz,
-                state.t_s + dt,
-                state.step_start_s,
-                state.step_index,
-            )
+            # In place: the recorded arrays are fresh from integrate(), so earlier samples stay intact.
+            state.qp, state.vp, state.t_s = qp, vp, state.t_s + dt
             record(state, tau)
             failure = self._check_failure(state, swing, lowest)
             if failure is not None:

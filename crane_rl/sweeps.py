@@ -1,0 +1,43 @@
+"""Experiment grids over walking runs (terrain x parameter x controller x seed) on any executor."""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import replace
+
+from crane_rl.executors import Executor, LocalProcessExecutor
+from crane_rl.walking import WalkSpec, run_walk
+
+
+def walk_task(spec: WalkSpec) -> dict:
+    """One walking run as a grid task: its metrics (JSON-ready, no trajectory)."""
+    _, metrics = run_walk(spec)
+    return metrics
+
+
+def walk_grid_specs(
+    base: WalkSpec,
+    terrains: Sequence[tuple[str, dict]],
+    controllers: Sequence[str],
+    seeds: Sequence[int],
+) -> list[WalkSpec]:
+    """The grid's specs in a fixed order: for each (terrain, parameters), controller, seed.
+
+    Args:
+        base: defaults for every run (steps, dt, ...).
+        terrains: ``(name, {"height_m": ..., "step_length_m": ...})`` pairs.
+        controllers: controller names.
+        seeds: seeds.
+    """
+    return [
+        replace(base, terrain=name, controller=ctrl, seed=seed, **params)
+        for (name, params), ctrl, seed in itertools.product(terrains, controllers, seeds)
+    ]
+
+
+def run_walk_grid(specs: Sequence[WalkSpec], executor: Executor | None = None) -> list[dict]:
+    """Run every spec; results in spec order whatever the executor."""
+    for spec in specs:
+        spec.validate()
+    return (executor or LocalProcessExecutor()).map(walk_task, list(specs))
