@@ -44,14 +44,22 @@ TORQUE_MAP = tuple(np.linalg.inv(T).T[:, 1:] for T in RELABEL)
 JOINT_FROM_PINNED_TORQUE = tuple(T.T[1:, :] for T in RELABEL)
 
 
+def check_stance(stance: object) -> int:
+    """The stance label as an int; raises StateError unless it is 0 (left) or 1 (right)."""
+    if isinstance(stance, bool) or stance not in (LEFT, RIGHT):
+        raise StateError(f"stance must be 0 (left) or 1 (right), got {stance!r}")
+    return int(stance)  # type: ignore[call-overload]
+
+
 def joint_angles_from_pinned(qp: np.ndarray, stance: int) -> np.ndarray:
     """``(pitch, q1..q4)`` from pinned coordinates (works on (..., 5) arrays)."""
+    stance = check_stance(stance)
     return np.asarray(qp) @ RELABEL_INV[stance].T
 
 
 def pinned_from_floating(q: np.ndarray, v: np.ndarray, stance: int) -> tuple[np.ndarray, np.ndarray]:
     """Pinned ``(qp, vp)`` for the given stance leg from floating ``(q, v)`` (7,) each."""
-    T = RELABEL[stance]
+    T = RELABEL[check_stance(stance)]
     return T @ np.asarray(q)[2:], T @ np.asarray(v)[2:]
 
 
@@ -88,6 +96,8 @@ def floating_from_pinned(
     """
     qp, vp = np.atleast_2d(qp), np.atleast_2d(vp)
     stance_arr = np.broadcast_to(np.asarray(stance), qp.shape[:1])
+    if not np.all((stance_arr == LEFT) | (stance_arr == RIGHT)):
+        raise StateError(f"stance labels must be 0 (left) or 1 (right), got {np.unique(stance_arr)}")
     joints_q = np.empty_like(qp)
     joints_v = np.empty_like(vp)
     for s in (LEFT, RIGHT):

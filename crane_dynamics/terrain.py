@@ -200,19 +200,24 @@ def stepping_stones(
 def uniform_stones(
     step_length_m: float = 0.3, count: int = 14, width_m: float = 0.08, first_x_m: float | None = None
 ) -> Terrain:
-    """Equally spaced stones at z = 0, one footstep per stone (spacing = step length)."""
+    """Equally spaced stones at z = 0, one footstep per stone (spacing = step length).
+
+    Args:
+        step_length_m: centre-to-centre spacing [m].
+        count: number of stones.
+        width_m: stone width [m].
+        first_x_m: centre of the first stone [m] (None: one spacing from x = 0); a larger value lengthens
+            the start platform.
+    """
     _positive("uniform stones", step_length_m=step_length_m, width_m=width_m)
     if count < 1:
         raise TerrainError("uniform stones: count must be >= 1")
     first = step_length_m if first_x_m is None else first_x_m
     centres = first + step_length_m * np.arange(count)
-    return stepping_stones(
-        centres,
-        width_m,
-        0.0,
-        name="stones",
-        params=dict(step_length_m=step_length_m, count=count, width_m=width_m),
-    )
+    params = dict(step_length_m=step_length_m, count=count, width_m=width_m)
+    if first_x_m is not None:
+        params["first_x_m"] = float(first_x_m)
+    return stepping_stones(centres, width_m, 0.0, name="stones", params=params)
 
 
 def random_stones(
@@ -221,28 +226,41 @@ def random_stones(
     step_length_range_m: tuple[float, float] = (0.2, 0.32),
     height_range_m: tuple[float, float] = (-0.02, 0.02),
     width_m: float = 0.08,
+    first_x_m: float | None = None,
 ) -> Terrain:
-    """Non-uniform stones: seeded random spacing and heights (the paper's Fig. 15 terrain)."""
+    """Non-uniform stones: seeded random spacing and heights (the paper's Fig. 15 terrain).
+
+    Args:
+        seed: seeds the spacings and heights.
+        count: number of stones.
+        step_length_range_m: range of the centre-to-centre spacings [m] (the first stone sits one drawn
+            spacing from x = 0 unless ``first_x_m`` is given).
+        height_range_m: range of the stone heights [m].
+        width_m: stone width [m].
+        first_x_m: centre of the first stone [m]: the same seeded stones are shifted so that the first one
+            is there (a longer start platform). None: at its drawn spacing from x = 0.
+    """
     lo, hi = step_length_range_m
     if not (0 < lo <= hi):
         raise TerrainError(f"random stones: need 0 < min step <= max step, got {step_length_range_m}")
+    if first_x_m is not None and not (isinstance(first_x_m, int | float) and math.isfinite(first_x_m)):
+        raise TerrainError(f"random stones: first_x_m must be a finite number, got {first_x_m!r}")
     rng = np.random.default_rng(seed)
     spacing = rng.uniform(lo, hi, size=count)
     centres = np.cumsum(spacing)
+    if first_x_m is not None:
+        centres = centres - centres[0] + float(first_x_m)
     heights = rng.uniform(*height_range_m, size=count)
-    return stepping_stones(
-        centres,
-        width_m,
-        heights,
-        name="random-stones",
-        params=dict(
-            seed=seed,
-            count=count,
-            step_length_range_m=list(step_length_range_m),
-            height_range_m=list(height_range_m),
-            width_m=width_m,
-        ),
+    params = dict(
+        seed=seed,
+        count=count,
+        step_length_range_m=list(step_length_range_m),
+        height_range_m=list(height_range_m),
+        width_m=width_m,
     )
+    if first_x_m is not None:
+        params["first_x_m"] = float(first_x_m)
+    return stepping_stones(centres, width_m, heights, name="random-stones", params=params)
 
 
 TERRAINS: dict[str, Callable[..., Terrain]] = {
@@ -263,7 +281,13 @@ def make_terrain(name: str, **params) -> Terrain:
         factory = TERRAINS[name]
     except KeyError:
         raise TerrainError(f"unknown terrain {name!r}; valid terrains: {', '.join(TERRAINS)}") from None
-    try:
-        return factory(**params)
-    except TypeError as err:
-        raise TerrainError(f"terrain {name!r}: {err}") from None
+    import inspect
+
+    valid = list(inspect.signature(factory).parameters)
+    unknown = [key for key in params if key not in valid]
+    if unknown:
+        raise TerrainError(
+            f"terrain {name!r} has no parameter {', '.join(unknown)}; valid parameters: "
+            f"{', '.join(valid) or 'none'}"
+        )
+    return factory(**params)
