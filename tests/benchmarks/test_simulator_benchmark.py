@@ -29,7 +29,8 @@ def test_closed_loop_one_second(benchmark, integrator):
     sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=1.0, integrator=integrator))
     initial = standing_start(sim)
     result = benchmark(lambda: sim.run(TimedGait(), initial))
-    assert result.t[-1] == pytest.approx(1.0, abs=1e-9)
+    # Touchdowns are located off the 1 ms grid, so the last sample lies within one period past 1 s.
+    assert 1.0 - 1e-9 <= result.t[-1] < 1.0 + 1e-3
     timing = measure_closed_loop(1.0, integrator)
     benchmark.extra_info.update(timing.as_dict())
     print("\n" + format_timing([timing]))
