@@ -70,7 +70,7 @@ class TwoLinkLeg:
         )
 
     def jacobian(self, q_rad: np.ndarray) -> np.ndarray:
-        """Analytic Jacobian ∂(x, z)/∂(h, k) (2×2) [m/rad]; ``det J = l1 l2 sin k`` (singular at k = 0)."""
+        """Analytic Jacobian ∂(x, z)/∂(h, k) (2×2) [m/rad]; ``det J = −l1 l2 sin k`` (singular at k = 0)."""
         h, k = float(q_rad[0]), float(q_rad[1])
         c1, s1, c12, s12 = np.cos(h), np.sin(h), np.cos(h + k), np.sin(h + k)
         l1, l2 = self.thigh_m, self.shank_m

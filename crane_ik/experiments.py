@@ -115,6 +115,7 @@ def singularity_experiment(
     q_straight_rad: Sequence[float] = (-0.3, 0.0),
     reach_time_s: float = 0.6,
     duration_s: float = 1.0,
+    beyond_reach_m: float = 0.0,
     kinematics: FootKinematics | None = None,
 ) -> SingularityExperiment:
     """Experiment (a): drive the swing knee to 0 (straight) under the direct inverse and under DLS.
@@ -125,11 +126,14 @@ def singularity_experiment(
         q_straight_rad: (hip, knee = 0) whose foot position is the final target [rad].
         reach_time_s: when the moving target arrives [s].
         duration_s: experiment length [s].
+        beyond_reach_m: push the final target this far past full extension, along the leg [m] (0: the
+            straight-knee point itself; a few mm model a foothold just out of reach).
         kinematics: swing foot relative to the hip; CRANE's right leg when None.
     """
     kin = kinematics or crane_swing_foot_from_hip()
     start = kin.position(np.asarray(q_start_rad, dtype=float))
     end = kin.position(np.asarray(q_straight_rad, dtype=float))
+    end = end * (1.0 + beyond_reach_m / float(np.hypot(*end)))
     time, targets = linear_target_path(start, end, reach_time_s, duration_s)
     direct = track(
         kin, make_method("dls", damping=0.0, lm_damping=0.0), q_start_rad, time, targets, "direct inverse"

@@ -8,9 +8,9 @@ warm-started workspace per method object, with tolerances tight enough to hold t
 
 * ``qp-daqp``: DAQP (a dual active-set method: exact on box QPs), ``daqp.Model`` reused;
 * ``qp-proxsuite``: ProxSuite dense ProxQP with its native box constraints, warm-started,
-  eps 1e-10 and the duality-gap check (DESIGN.md §6: at the default eps 1e-5 a warm start returned
+  eps 1e-12 and the duality-gap check (DESIGN.md §6: at the default eps 1e-5 a warm start returned
   answers up to 0.1 rad off while reporting success);
-* ``qp-osqp``: OSQP 1.x, ``update()`` on one workspace, eps 1e-10, solution polishing;
+* ``qp-osqp``: OSQP 1.x, ``update()`` on one workspace, eps 1e-10 (absolute and relative), warm start;
 * ``qp-<name>`` / ``qpsolvers-<name>``: any other ``qpsolvers`` backend (``quadprog``, ``proxqp`` ...):
   a fresh problem every call (qpsolvers has no persistent workspace).
 
@@ -128,7 +128,7 @@ class ProxsuiteBoxQP(BoxQPMethod):
         limits: JointLimits | None = None,
         damping: float = 1e-4,
         lm_damping: float = 0.1,
-        eps_abs: float = 1e-10,
+        eps_abs: float = 1e-12,
     ) -> None:
         super().__init__(limits=limits, damping=damping, lm_damping=lm_damping)
         import proxsuite
@@ -169,7 +169,7 @@ class ProxsuiteBoxQP(BoxQPMethod):
 
 
 class OsqpBoxQP(BoxQPMethod):
-    """``qp-osqp``: one OSQP 1.x workspace updated in place; tight eps, polishing, warm start."""
+    """``qp-osqp``: one OSQP 1.x workspace updated in place; eps 1e-10, warm start."""
 
     name = "qp-osqp"
 
@@ -213,14 +213,17 @@ class OsqpBoxQP(BoxQPMethod):
                 u=upper,
                 eps_abs=self.eps,
                 eps_rel=self.eps,
-                polishing=True,
+                # Polishing did not change the answers here (same 4e-7 rad worst step error against an
+                # exact solver, raw bound error 3e-11 rad) and OSQP 1.1 prints a line on stdout each time it
+                # finds nothing to polish, whatever `verbose` says: it stays off.
+                polishing=False,
                 warm_starting=True,
                 verbose=False,
                 max_iter=20000,
             )
         else:
             self._solver.update(Px=values, q=linear, l=lower, u=upper)
-        result = self._solver.solve()
+        result = self._solver.solve(raise_error=False)
         # "Solved inaccurate" (tolerance 1e-10 not met within max_iter) still returns a polished,
         # near-optimal point; it is accepted and projected onto the box like every answer.
         accepted = (self._osqp.SolverStatus.OSQP_SOLVED, self._osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
@@ -233,8 +236,8 @@ class OsqpBoxQP(BoxQPMethod):
 
 #: Tolerances for qpsolvers backends whose defaults are too loose for 1e-9 rad.
 QPSOLVERS_OPTIONS: dict[str, dict[str, float | bool]] = {
-    "proxqp": {"eps_abs": 1e-10, "eps_rel": 0.0, "check_duality_gap": True},
-    "osqp": {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True},
+    "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0, "check_duality_gap": True},
+    "osqp": {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": False},
     "daqp": {"primal_tol": 1e-12},
 }
 

@@ -1,0 +1,107 @@
+"""crane_ik.benchmark and ``crane ik-bench``: schema, correctness columns and the atomic JSON write.
+
+Timings are reported, never asserted. (Named apart from tests/benchmarks/test_ik_benchmark.py, the
+pytest-benchmark module, because both sit in rootless test folders.)
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from crane_ik.benchmark import (
+    BOLT_LIMITS,
+    bolt_robot,
+    crane_robot,
+    draw_problems,
+    format_table,
+    run_benchmark,
+    write_json_atomic,
+)
+from crane_rl.cli import main
+
+ROW_KEYS = {
+    "method",
+    "median_step_us",
+    "median_solve_us",
+    "max_limit_violation_rad",
+    "max_error_m",
+    "converged_fraction",
+}
+
+
+@pytest.fixture(scope="module")
+def report():
+    return run_benchmark(seed=1, n_targets=20, methods=("dls", "dls-phi", "qp-daqp", "qp-osqp"), repeats=1)
+
+
+def test_report_schema_has_both_robots_and_every_row(report):
+    assert [r["robot"] for r in report] == ["crane", "bolt"]
+    for robot in report:
+        assert robot["floor_fk_jacobian_us"] > 0.0
+        assert [row["method"] for row in robot["rows"]] == ["dls", "dls-phi", "qp-daqp", "qp-osqp", "pink"]
+        for row in robot["rows"]:
+            assert set(row) == ROW_KEYS
+            assert 0.0 <= row["converged_fraction"] <= 1.0
+    json.dumps(report)  # plain JSON types only
+
+
+def test_exact_qp_rows_are_correct_on_both_robots(report):
+    for robot in report:
+        rows = {row["method"]: row for row in robot["rows"]}
+        for name in ("qp-daqp", "qp-osqp"):
+            assert rows[name]["max_limit_violation_rad"] <= 1e-9
+            assert rows[name]["max_error_m"] <= 1e-6
+            assert rows[name]["converged_fraction"] == 1.0
+        # The unconstrained DLS leaves the box on the targets that need the knee beyond its limit.
+        assert rows["dls"]["max_limit_violation_rad"] > 0.01
+    text = format_table(report)
+    assert "crane:" in text and "bolt:" in text and "pink" in text
+
+
+def test_bolt_leg_is_a_sagittal_two_link_leg_with_our_limits():
+    robot = bolt_robot()
+    assert robot.leg.thigh_m == pytest.approx(0.2, abs=1e-8) and robot.leg.shank_m == pytest.approx(
+        0.2, abs=1e-8
+    )
+    rng = np.random.default_rng(0)
+    for q in rng.uniform(BOLT_LIMITS.lower_rad, BOLT_LIMITS.upper_rad, size=(10, 2)):
+        assert np.allclose(robot.kinematics.position(q), robot.leg.forward(q), atol=1e-8)
+
+
+def test_problem_set_is_seeded_and_mixes_reachable_and_unreachable_targets():
+    a, b = draw_problems(crane_robot(), 50, seed=3), draw_problems(crane_robot(), 50, seed=3)
+    assert np.array_equal(a.targets_m, b.targets_m) and np.array_equal(a.starts_rad, b.starts_rad)
+    assert 0.7 <= a.reachable.mean() <= 0.85
+    assert np.any(a.starts_rad[:, 1] == 0.0)  # straight knees included
+
+
+def test_json_is_written_atomically(tmp_path, report):
+    path = tmp_path / "bench.json"
+    path.write_text("old")
+    write_json_atomic(report, path)
+    assert json.loads(path.read_text()) == report
+    assert list(tmp_path.iterdir()) == [path]  # no temporary file left behind
+    with pytest.raises(NotADirectoryError, match="does not exist"):
+        write_json_atomic(report, tmp_path / "missing" / "bench.json")
+
+
+def test_cli_prints_the_table_and_writes_json(tmp_path, capsys, monkeypatch):
+    import crane_ik.benchmark as bench
+
+    monkeypatch.setattr(bench, "BENCHMARK_METHODS", ("dls", "qp-daqp"))
+    real = bench.run_benchmark
+    monkeypatch.setattr(
+        bench, "run_benchmark", lambda **kw: real(methods=("dls", "qp-daqp"), repeats=1, **kw)
+    )
+    out = tmp_path / "ik.json"
+    assert main(["ik-bench", "--targets", "5", "--seed", "2", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "qp-daqp" in printed and "FK + Jacobian floor" in printed
+    data = json.loads(out.read_text())
+    assert [r["robot"] for r in data] == ["crane", "bolt"] and data[0]["seed"] == 2
+
+
+def test_cli_rejects_a_bad_target_count(capsys):
+    assert main(["ik-bench", "--targets", "0"]) == 2
+    assert "--targets must be >= 1" in capsys.readouterr().err

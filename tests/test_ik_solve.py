@@ -1,0 +1,179 @@
+"""crane_ik.solve: the registry, input errors, and property tests of the iterated solve against the
+closed-form oracle (QP methods: inside the limits to 1e-9 rad, reachable targets to 1e-6 m, and all
+backends agree)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS
+from crane_ik.analytic import TwoLinkLeg
+from crane_ik.exceptions import (
+    InvalidConfigurationError,
+    InvalidTargetError,
+    StartOutsideLimitsError,
+    UnknownMethodError,
+)
+from crane_ik.kinematics import crane_swing_foot_from_hip, crane_swing_foot_from_stance_foot
+from crane_ik.methods.base import StepStatus
+from crane_ik.solve import IKSolver, SolveStatus, ik_step, make_method, method_names, solve_ik
+
+LIMITS = PAPER_SWING_LEG_LIMITS
+LEG = TwoLinkLeg(0.401, 0.300)
+KIN = crane_swing_foot_from_hip()
+QP_METHODS = ["qp-daqp", "qp-proxsuite", "qp-osqp", "qp-quadprog"]
+#: Issue 3: QP answers inside the limits to 1e-9 rad, reachable targets reached to 1e-6 m.
+LIMIT_TOLERANCE_RAD = 1e-9
+REACH_TOLERANCE_M = 1e-6
+#: Persistent methods, one per name, reused across examples (as the walking controller does).
+METHODS = {name: make_method(name, limits=LIMITS) for name in QP_METHODS}
+
+joint = st.tuples(
+    st.floats(float(LIMITS.lower_rad[0]), float(LIMITS.upper_rad[0])),
+    st.one_of(st.just(0.0), st.floats(float(LIMITS.lower_rad[1]), float(LIMITS.upper_rad[1]))),
+).map(np.array)  # the straight knee (singular, and the knee's lower limit) is drawn on purpose
+
+
+def test_every_method_name_is_selectable():
+    names = method_names()
+    for required in [
+        "dls",
+        "dls-phi",
+        "dls-barrier",
+        "dls-clip",
+        "qp-daqp",
+        "qp-proxsuite",
+        "qp-osqp",
+        "qp-quadprog",
+    ]:
+        assert required in names
+        method = make_method(required, limits=LIMITS)
+        assert method.name == required
+    assert make_method("qpsolvers-daqp", limits=LIMITS).name == "qpsolvers-daqp"
+
+
+def test_unknown_method_names_the_valid_ones():
+    with pytest.raises(UnknownMethodError, match=r"unknown IK method 'qp-gurobi'.*valid names: dls, dls-phi"):
+        make_method("qp-gurobi", limits=LIMITS)
+
+
+@pytest.mark.parametrize("target", [[np.nan, -0.5], [0.1, np.inf], [0.1, -np.inf]])
+def test_non_finite_targets_are_rejected_with_the_value(target):
+    with pytest.raises(InvalidTargetError, match="must be finite"):
+        solve_ik(KIN, METHODS["qp-daqp"], [-0.3, 0.4], target)
+    with pytest.raises(InvalidTargetError, match="must be finite"):
+        ik_step(KIN, METHODS["qp-daqp"], [-0.3, 0.4], target)
+
+
+def test_target_shape_and_start_errors_are_clear():
+    with pytest.raises(InvalidTargetError, match=r"\(x, z\).*shape \(3,\)"):
+        solve_ik(KIN, METHODS["qp-daqp"], [-0.3, 0.4], [0.1, 0.0, -0.5])
+    with pytest.raises(StartOutsideLimitsError, match=r"right_knee = 1\.9 rad not in \[0, 1\.74533\]"):
+        solve_ik(KIN, METHODS["qp-daqp"], [-0.3, 1.9], [0.1, -0.5])
+    with pytest.raises(InvalidConfigurationError, match="2 joint values"):
+        solve_ik(KIN, METHODS["qp-daqp"], [-0.3], [0.1, -0.5])
+    with pytest.raises(InvalidConfigurationError, match="finite"):
+        solve_ik(KIN, METHODS["qp-daqp"], [np.nan, 0.3], [0.1, -0.5])
+    # dls has no limits to check: a start outside the paper's box is fine for it.
+    assert solve_ik(KIN, make_method("dls"), [-0.3, 1.9], [0.1, -0.5]).converged
+
+
+def test_ik_step_returns_increment_status_and_error():
+    q = np.array([-0.3, 0.4])
+    target = LEG.forward([-0.35, 0.5])
+    result = ik_step(KIN, METHODS["qp-daqp"], q, target)
+    assert result.status is StepStatus.OK
+    assert result.error_m == pytest.approx(np.hypot(*(target - LEG.forward(q))), abs=1e-15)
+    # Inside the box the QP step is the DLS step with λ_eff² = λ² + μ‖e‖² (defaults 1e-4, 0.1).
+    jac, e = LEG.jacobian(q), target - LEG.forward(q)
+    expected = np.linalg.solve(jac.T @ jac + (1e-8 + 0.1 * e @ e) * np.eye(2), jac.T @ e)
+    assert np.allclose(result.increment_rad, expected, atol=1e-12, rtol=0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(q_start=joint, q_goal=joint)
+def test_qp_methods_reach_reachable_targets_inside_the_limits_and_agree(q_start, q_goal):
+    target = LEG.forward(q_goal)
+    answers = []
+    for name, method in METHODS.items():
+        result = solve_ik(KIN, method, q_start, target)
+        assert LIMITS.violation_rad(result.q_rad) <= LIMIT_TOLERANCE_RAD, name
+        assert result.converged and result.reachable, (name, result)
+        assert result.error_m <= REACH_TOLERANCE_M, name
+        answers.append(result.q_rad)
+    # The knee-flexion branch has one solution in the box: every backend lands on it (the goal itself).
+    for q in answers:
+        assert np.max(np.abs(q - q_goal)) <= 1e-5 or q_goal[1] < 1e-3  # near k = 0 the map is flat in k
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    q_start=joint,
+    hip=st.floats(float(LIMITS.lower_rad[0]), float(LIMITS.upper_rad[0])),
+    beyond=st.floats(0.05, 0.5),
+    family=st.sampled_from(["knee-beyond-limit", "beyond-reach"]),
+)
+def test_qp_methods_return_the_best_feasible_point_of_unreachable_targets_and_say_so(
+    q_start, hip, beyond, family
+):
+    if family == "knee-beyond-limit":
+        target = LEG.forward([hip, LIMITS.upper_rad[1] + beyond])
+    else:
+        target = -0.701 * (1.0 + beyond) * np.array([np.sin(hip), np.cos(hip)])
+    oracle = LEG.closest_feasible(target, LIMITS)
+    assert not oracle.reachable
+    feet = []
+    for name, method in METHODS.items():
+        result = solve_ik(KIN, method, q_start, target)
+        assert LIMITS.violation_rad(result.q_rad) <= LIMIT_TOLERANCE_RAD, name
+        assert result.status is SolveStatus.UNREACHABLE and result.reachable is False, (name, result)
+        assert not result.converged
+        # The oracle's distance is the minimum: nobody beats it, and each solve ends at it.
+        assert result.error_m >= oracle.distance_m - 1e-12
+        assert np.hypot(*(result.foot_xz_m - oracle.foot_xz_m)) <= REACH_TOLERANCE_M, name
+        feet.append(result.foot_xz_m)
+    assert np.max(np.ptp(np.array(feet), axis=0)) <= REACH_TOLERANCE_M
+
+
+def test_the_straight_knee_saddle_is_escaped():
+    # Start with the knee straight (J singular, Jᵀe = 0 for a target straight below the hip but closer):
+    # no first-order move helps; the null-space probe bends the knee and the solve then converges.
+    q_start = np.array([-0.3, 0.0])
+    target = 0.6 * LEG.forward(q_start) / np.hypot(*LEG.forward(q_start))
+    for name, method in METHODS.items():
+        result = solve_ik(KIN, method, q_start, target)
+        assert result.converged and result.error_m <= REACH_TOLERANCE_M, name
+
+
+def test_four_joint_stance_relative_problem_reaches_reachable_targets():
+    kin = crane_swing_foot_from_stance_foot()
+    limits = kin.joint_limits()
+    method = make_method("qp-daqp", limits=limits)
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        target = kin.position(rng.uniform(limits.lower_rad, limits.upper_rad))
+        result = solve_ik(kin, method, rng.uniform(limits.lower_rad, limits.upper_rad), target)
+        assert result.converged and result.error_m <= REACH_TOLERANCE_M
+        assert limits.violation_rad(result.q_rad) <= LIMIT_TOLERANCE_RAD
+
+
+def test_ik_solver_warm_starts_from_its_last_solution():
+    ik = IKSolver(KIN, make_method("qp-daqp", limits=LIMITS), q_start_rad=[-0.3, 0.4])
+    first = ik.solve(LEG.forward([-0.4, 0.6]))
+    assert first.converged and np.allclose(ik.q_rad, first.q_rad)
+    # A target 1 mm away (one 1 kHz tick of a 1 m/s swing) converges in at most 3 steps.
+    nearby = ik.solve(LEG.forward([-0.4, 0.6]) + [1e-3, 0.0])
+    assert nearby.converged and nearby.iterations <= 3
+
+
+def test_paper_phi_iteration_crosses_the_limit_it_is_supposed_to_hold():
+    # Target needs the knee at 115° (> 100°). With a small gain Φ is negligible and eq. 10 converges to
+    # the unconstrained solution, outside the limits; the solve reports it reached the target.
+    target = LEG.forward([-0.6, np.deg2rad(115.0)])
+    result = solve_ik(
+        KIN, make_method("dls-phi", limits=LIMITS, damping=0.01, phi_gain=1e-3), [-0.5, 0.9], target
+    )
+    assert result.converged
+    assert np.rad2deg(result.q_rad[1]) == pytest.approx(115.0, abs=1e-4)
+    assert LIMITS.violation_rad(result.q_rad) == pytest.approx(np.deg2rad(15.0), abs=1e-5)
