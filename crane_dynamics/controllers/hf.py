@@ -45,36 +45,58 @@ so the table reads as "which stiffness factor :math:`\alpha` and damping factor 
 this linguistic situation". The rules (rows: ``e``; columns: ``ė``; C = converging, i.e. ``e`` and ``ė``
 of opposite sign so the error is shrinking; D = diverging, same sign, the error is growing):
 
-==========  ==============================  ==============================  ======================
-e \\ ė        NB, NS                          ZE                              PS, PB
-==========  ==============================  ==============================  ======================
-NB          PD (α = β = 1)                  PD                              PD
-NS          D: α = ``diverging_gain``       α = ``hold_gain``               C: α = ``converging_gain``,
-                                                                              β = ``converging_damping``
-ZE          β = ``zero_damping``            τ = 0 (equilibrium)             β = ``zero_damping``
-PS          C: α = ``converging_gain``,     α = ``hold_gain``               D: α = ``diverging_gain``
-            β = ``converging_damping``
-PB          PD                              PD                              PD
-==========  ==============================  ==============================  ======================
+.. code-block:: text
 
-(β = 1 and α = 1 wherever not stated.) What each rule does and why:
+    e / ė   NB, NS                        ZE                    PS, PB
+    NB      PD (α = β = 1)                PD                    PD
+    NS      D: α = diverging_gain         α = hold_gain         C: α = converging_gain, β = converging_damping
+    ZE      β = zero_damping              τ = 0 (equilibrium)   β = zero_damping
+    PS      C: α = converging_gain,       α = hold_gain         D: α = diverging_gain
+               β = converging_damping
+    PB      PD                            PD                    PD
+
+(β = 1 and α = 1 wherever not stated.) Default consequents [N m] (:meth:`HFController.describe_rules`),
+hips (q1, q3) and knees (q2, q4):
+
+.. code-block:: text
+
+    hip     NB       NS       ZE       PS       PB       knee    NB      NS      ZE      PS      PB
+    NB   -31.000  -23.000  -15.000   -7.000    1.000     NB   -10.00   -8.00   -6.00   -4.00   -2.00
+    NS   -29.125  -21.125  -13.125   -5.125    1.000     NS    -9.25   -7.25   -5.25   -3.25   -2.00
+    ZE   -16.000   -8.000    0.000    8.000   16.000     ZE    -4.00   -2.00    0.00    2.00    4.00
+    PS    -1.000    5.125   13.125   21.125   29.125     PS     2.00    3.25    5.25    7.25    9.25
+    PB    -1.000    7.000   15.000   23.000   31.000     PB     2.00    4.00    6.00    8.00   10.00
+
+What each rule does and why:
 
 * **Edge rows NB/PB = PD.** At :math:`|e| = e_1` every consequent equals :math:`K_p e + K_d\dot e`, and a
   bilinear interpolant is linear in ``ė`` along that edge, so :math:`F(\pm e_1, \dot e)` equals the PD
   law *exactly* for every ``ė``: the switch at :math:`|e| = e_1` is continuous (and Lipschitz). Removing the
   mode-switching chatter of human-simulated intelligent control is HF's stated purpose.
 * **ZE/ZE: τ = 0.** The equilibrium stays an equilibrium; the law is odd,
-  :math:`F(-e, -\dot e) = -F(e, \dot e)`, so left/right and flexion/extension behave alike.
-* **NS/PS with ė ZE: stiffen** (``hold_gain`` > 1, the HSIC "hold" mode). Near the reference the local
-  stiffness is :math:`\alpha_h K_p` instead of :math:`K_p`, so a steady load (gravity on a stance joint)
-  leaves a smaller residual error, the stateless counterpart of an integral term; the outer half of the band
-  is correspondingly softer (slope :math:`(2-\alpha_h)K_p`) so the torque at the switch is unchanged.
-* **NS/PS diverging: stiffen more** (``diverging_gain``). The error is growing (an impact or a reference
-  jump pushing the joint away): push back harder before it reaches the PD band.
-* **NS/PS converging: plain stiffness, extra damping** (``converging_gain``, ``converging_damping``). The
-  error is already shrinking; extra damping brakes the approach so the stiffened centre does not cause
-  overshoot and ringing.
-* **ZE with ė ≠ 0: damping only** (``zero_damping``). Passing through the reference, only the rate matters.
+  :math:`F(-e, -\dot e) = -F(e, \dot e)`, so flexion and extension errors are treated alike.
+* **NS/PS with ė ZE or diverging (e, ė of the same sign, the error growing): stiffen**
+  (``hold_gain`` = ``diverging_gain`` = 1.75, the HSIC "hold" mode). Near the reference the local stiffness
+  is :math:`1.75 K_p` instead of :math:`K_p`, so a steady or slowly varying load (gravity-compensation
+  error, contact forces) leaves about 1/1.75 of the PD residual error: the stateless counterpart of an
+  integral term, with no wind-up across stance/swing swaps and impacts. The outer half of the band is
+  correspondingly softer (slope :math:`0.25 K_p`), so the torque at the switch, and so the torque for large
+  errors, is the PD's: more accuracy without more peak torque.
+* **NS/PS converging (opposite signs, the error shrinking): less stiffening, relaxed damping**
+  (``converging_gain`` = 1.5, ``converging_damping`` = auto). The stiff centre would otherwise pull the joint
+  through the reference; a lower stiffness while approaching it limits overshoot. A stiffness that changes
+  with the sign of ``ė`` adds :math:`(\alpha_h - \alpha_c) K_p e_1 / \dot e_r` to the slope
+  :math:`\partial\tau/\partial\dot e`, i.e. extra *damping*, and at 1 kHz with a zero-order hold extra
+  damping on the light knee chatters (the walking PD uses kd = 2 there for that reason). So by default the
+  damping factor is relaxed by exactly that amount,
+  :math:`\beta_c = 1 - (\alpha_h - \alpha_c) K_p e_1 / (K_d \dot e_r)` (0.77 hips, 0.625 knees), which keeps
+  :math:`\partial\tau/\partial\dot e = K_d` in the converging cells: the softened gain is what removes the
+  chatter a sign-scheduled rule base would create.
+* **ZE with ė ≠ 0: PD damping** (``zero_damping`` = 1). Passing through the reference only the rate matters.
+
+Note the defaults keep :math:`\partial\tau/\partial\dot e \le K_d` everywhere and make the law
+non-decreasing in ``e`` and in ``ė`` (a restoring law; both tested). A ``diverging_gain`` above ``hold_gain``
+re-introduces extra rate slope (more torque chatter for little accuracy in the walking runs).
 
 Outside the ``ė`` universe (:math:`|\dot e| > \dot e_r`) the fuzzy output is extended linearly with slope
 :math:`K_d` (the edge columns continue as PD in ``ė``). Together with the PD outside the band, the whole law
@@ -88,29 +110,43 @@ where the bars are the inputs clipped to the fuzzy universes. Outside the band i
 (up to rounding), inside it is the fuzzy law, and it is continuous everywhere.
 
 Rule factors are validated to :math:`0 \le \alpha \le 2` (so the stiffness of both halves of the band stays
-non-negative and the torque is non-decreasing in ``e`` at ``ė = 0``) and :math:`\beta \ge 0`; keeping
-``converging_gain <= hold_gain <= diverging_gain`` also keeps it non-decreasing in ``ė``.
+non-negative) and :math:`\beta \ge 0`.
 
 Defaults and tuning
 -------------------
 
-``kp = 150 N m/rad`` and ``kd = 8 N m s/rad`` (the PD it replaces), ``e1 = 0.1 rad`` (5.7°: the band
-covers the errors of normal tracking, larger errors get plain PD), ``de_range = 2 rad/s``,
-``hold_gain = 1.6``, ``diverging_gain = 1.8``, ``converging_gain = 1.0``, ``converging_damping = 1.5``,
-``zero_damping = 1.0``, ``torque_limits_nm = 50`` (the URDF effort limit). The factors were picked by a
-seeded search over single-joint models of CRANE's swing knee, swing hip, stance hip (torso as an inverted
-pendulum) and a loaded stance knee, tracking walking-like references with reference jumps and impact
-velocity jumps at 1 kHz, minimising mean |e| without raising peak torque or torque variation over the PD
-baseline. Every parameter accepts a scalar or a per-joint (4,) array.
+``kp = (150, 60, 150, 60) N m/rad`` and ``kd = (8, 2, 8, 2) N m s/rad`` (q1..q4: the walking PD of
+:func:`crane_dynamics.gait.default_walking_pd` that HF replaces; scalars give every joint the same),
+``e1 = 0.1 rad`` (5.7°: the band covers the errors of normal tracking, larger errors get plain PD),
+``de_range = 2 rad/s``, ``hold_gain = diverging_gain = 1.75``, ``converging_gain = 1.5``,
+``converging_damping = None`` (auto, above), ``zero_damping = 1``, ``torque_limits_nm = 50`` (the URDF
+effort limit). Every parameter accepts a scalar or a per-joint (4,) array; :meth:`HFController.default_config`
+takes any of them as keyword overrides.
+
+Tuning, in two stages. (1) A seeded random search over the factors, ``e1`` and ``de_range`` on single-joint
+models built from the URDF (swing knee, swing hip, torso on the stance hip as an inverted pendulum, loaded
+stance knee; 1 Hz references with 0.05 rad jumps, impact velocity jumps, velocity noise, 1 kHz), scoring
+mean |e| against the PD with penalties on torque variation, maximum error and peak torque. It favoured a
+stiff centre (α ≈ 1.7-1.9), softer converging damping and a band of 0.05-0.1 rad. (2) The candidates were
+then run in the hybrid walking simulator (``TimedGait``, flat ground, 20 steps), which showed the rate-slope
+effect above: sign-scheduled stiffness raised torque variation 2-15x over the PD until the damping was
+compensated. With the defaults, 20 flat steps from the standing start: mean |e| per joint
+0.86/2.09/0.86/2.06° vs the PD's 1.30/2.70/1.30/2.75° (sum 5.86° vs 8.05°, -27%), peak torques 14.3/21.0/
+14.3/12.9 vs 17.2/21.0/17.2/18.1 N m, torque variation (mean |Δτ| per 1 ms step) 0.113/0.074 vs 0.110/0.079
+N m (hip/knee), i.e. no added chatter. With a 0.02 rad perturbed start (seed 1) HF walks the 20 steps and
+the PD falls; neither starts from seed 2.
 
 Fast evaluation
 ---------------
 
-:meth:`HFController.torque` evaluates all four joints at once with preallocated numpy buffers: the inputs
-are mapped to grid coordinates, clipped, split into cell index and fraction, and the precomputed bilinear
-coefficients of each cell (:math:`c_0 + c_1 f_e + c_2 f_{\dot e} + c_3 f_e f_{\dot e}`) are gathered with
-one ``np.take``. No fuzzification is done at run time; the tests check the result against
-scikit-fuzzy memberships with explicit Sugeno inference.
+No fuzzification happens at run time. The bilinear coefficients of every cell
+(:math:`c_0 + c_1 f_e + c_2 f_{\dot e} + c_3 f_e f_{\dot e}`, :func:`bilinear_cell_coefficients`) are
+precomputed; a call maps ``e`` and ``ė`` to grid coordinates, clips them, splits them into cell index and
+fraction and evaluates one cell per joint. For four joints, numpy's per-call overhead (about 1 µs per ufunc
+on a small array) dominates, so :meth:`HFController.torque` does this on Python floats (faster than the PD
+controller's ``np.clip``); :meth:`HFController.torque_numpy` is the same on preallocated numpy buffers and
+:meth:`HFController.evaluate` is the vectorised version for arrays of errors. The tests check all three
+against scikit-fuzzy memberships with explicit Sugeno inference.
 
 Example::
 
@@ -148,43 +184,59 @@ def _per_joint(value: float | np.ndarray, name: str, *, positive: bool = False) 
     return arr
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class HFConfig:
-    """Parameters of the HF controller; each accepts a scalar or a per-joint (4,) array.
+    r"""Parameters of the HF controller; each accepts a scalar or a per-joint (4,) array.
+
+    Fields are stored as read-only (4,) arrays. Derive variants with ``dataclasses.replace(cfg, e1=0.05)``
+    or :meth:`HFController.default_config` keywords.
 
     Attributes:
-        kp: PD stiffness :math:`K_p` [N m/rad], used for :math:`|e| \\ge e_1` and at the band edge.
+        kp: PD stiffness :math:`K_p` [N m/rad], used for :math:`|e| \ge e_1` and at the band edge.
         kd: PD damping :math:`K_d` [N m s/rad].
         e1: switching threshold :math:`e_1` [rad], > 0: fuzzy control for :math:`|e| < e_1`.
-        de_range: half-width :math:`\\dot e_r` [rad/s], > 0, of the error-rate universe; beyond it the fuzzy
+        de_range: half-width :math:`\dot e_r` [rad/s], > 0, of the error-rate universe; beyond it the fuzzy
             output continues linearly with slope :math:`K_d`.
         hold_gain: stiffness factor α [-] in [0, 2] for e NS/PS with ė ZE (stiffening near the reference).
         diverging_gain: stiffness factor α [-] in [0, 2] for e NS/PS with ė of the same sign (error growing).
         converging_gain: stiffness factor α [-] in [0, 2] for e NS/PS with ė of opposite sign (error
             shrinking).
-        converging_damping: damping factor β [-], >= 0, for e NS/PS with ė of opposite sign.
+        converging_damping: damping factor β [-], >= 0, for e NS/PS with ė of opposite sign; ``None``
+            (default) sets :math:`\beta_c = \max(0, 1 - (\alpha_h - \alpha_c) K_p e_1 / (K_d \dot e_r))`,
+            which keeps :math:`\partial\tau/\partial\dot e = K_d` in the converging cells.
         zero_damping: damping factor β [-], >= 0, for e ZE.
-        torque_limits_nm: symmetric saturation :math:`\\tau_{max}` [N m], > 0.
+        torque_limits_nm: symmetric saturation :math:`\tau_{max}` [N m], > 0.
     """
 
-    kp: float | np.ndarray = 150.0
-    kd: float | np.ndarray = 8.0
+    kp: float | np.ndarray = field(default_factory=lambda: np.array([150.0, 60.0, 150.0, 60.0]))
+    kd: float | np.ndarray = field(default_factory=lambda: np.array([8.0, 2.0, 8.0, 2.0]))
     e1: float | np.ndarray = 0.1
     de_range: float | np.ndarray = 2.0
-    hold_gain: float | np.ndarray = 1.6
-    diverging_gain: float | np.ndarray = 1.8
-    converging_gain: float | np.ndarray = 1.0
-    converging_damping: float | np.ndarray = 1.5
+    hold_gain: float | np.ndarray = 1.75
+    diverging_gain: float | np.ndarray = 1.75
+    converging_gain: float | np.ndarray = 1.5
+    converging_damping: float | np.ndarray | None = None
     zero_damping: float | np.ndarray = 1.0
     torque_limits_nm: float | np.ndarray = 50.0
 
     def __post_init__(self) -> None:
         positive = {"e1", "de_range", "torque_limits_nm"}
         for f in fields(self):
+            if f.name == "converging_damping" and self.converging_damping is None:
+                continue
             arr = _per_joint(getattr(self, f.name), f.name, positive=f.name in positive)
             if f.name.endswith("_gain") and np.any(arr > 2.0):
                 raise ValueError(f"{f.name} must be in [0, 2] for each of the 4 joints, got {arr}")
+            arr.setflags(write=False)
             object.__setattr__(self, f.name, arr)
+        if self.converging_damping is None:
+            # Auto: relax the damping exactly as much as the stiffness step hold -> converging adds to the
+            # rate slope, so that d tau / d de = K_d in the converging cells (see the module docstring).
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(self.kd > 0, self.kp * self.e1 / (self.de_range * self.kd), 0.0)
+            auto = np.maximum(1.0 - (self.hold_gain - self.converging_gain) * ratio, 0.0)
+            auto.setflags(write=False)
+            object.__setattr__(self, "converging_damping", auto)
 
     def rule_table(self) -> np.ndarray:
         """Rule consequents :math:`c_{ij}` [N m], shape (4, 5, 5): joint, e level (NB..PB), ė level (NB..PB).
@@ -194,20 +246,18 @@ class HFConfig:
         x = LEVELS[:, None]
         y = LEVELS[None, :]
         table = np.empty((N_JOINTS, LEVELS.size, LEVELS.size))
+        inner = np.abs(x) == 0.5  # NS, PS rows
+        same = np.sign(x) * np.sign(y) > 0  # diverging: the error is growing
+        opposite = np.sign(x) * np.sign(y) < 0  # converging: the error is shrinking
         for j in range(N_JOINTS):
             alpha = np.ones((LEVELS.size, LEVELS.size))
             beta = np.ones((LEVELS.size, LEVELS.size))
-            inner = np.abs(x) == 0.5
-            same = np.sign(x) * np.sign(y) > 0
-            opposite = np.sign(x) * np.sign(y) < 0
             alpha = np.where(inner & (y == 0), self.hold_gain[j], alpha)
             alpha = np.where(inner & same, self.diverging_gain[j], alpha)
             alpha = np.where(inner & opposite, self.converging_gain[j], alpha)
             beta = np.where(inner & opposite, self.converging_damping[j], beta)
-            beta = np.where((x == 0) & np.ones_like(y, dtype=bool), self.zero_damping[j], beta)
-            table[j] = (
-                alpha * self.kp[j] * x * self.e1[j] + beta * self.kd[j] * y * self.de_range[j]
-            )
+            beta = np.where((x == 0) & (y == y), self.zero_damping[j], beta)
+            table[j] = alpha * self.kp[j] * x * self.e1[j] + beta * self.kd[j] * y * self.de_range[j]
         return table
 
     def e_breakpoints(self) -> np.ndarray:
@@ -217,13 +267,6 @@ class HFConfig:
     def de_breakpoints(self) -> np.ndarray:
         """Peaks of the ė sets [rad/s], shape (4, 5)."""
         return self.de_range[:, None] * LEVELS[None, :]
-
-
-def _floats(x: object) -> list[float]:
-    """A (4,) array-like as a list of Python floats (fast for numpy arrays)."""
-    if type(x) is np.ndarray and x.dtype == np.float64:
-        return x.tolist()
-    return np.asarray(x, dtype=float).tolist()
 
 
 def bilinear_cell_coefficients(table: np.ndarray) -> np.ndarray:
@@ -243,13 +286,15 @@ def bilinear_cell_coefficients(table: np.ndarray) -> np.ndarray:
     return np.stack([t00, t10 - t00, t01 - t00, t11 - t10 - t01 + t00], axis=-1)
 
 
-@dataclass
+@dataclass(eq=False)
 class HFController(JointController):
     """Human-simulated fuzzy joint controller (paper Table 1; design in the module docstring).
 
     Attributes:
         config: the :class:`HFConfig` (validated, per-joint arrays).
-        torque_limits_nm: symmetric saturation [N m], shape (4,), taken from ``config``.
+        torque_limits_nm: symmetric saturation [N m], shape (4,), taken from ``config`` (read-only: the
+            fast path caches it, so change limits by building a new controller from a new config).
+        rule_table: the rule consequents [N m], shape (4, 5, 5), read-only (:meth:`HFConfig.rule_table`).
     """
 
     config: HFConfig = field(default_factory=HFConfig)
@@ -259,8 +304,9 @@ class HFController(JointController):
         if not isinstance(self.config, HFConfig):
             raise ValueError(f"config must be an HFConfig, got {type(self.config).__name__}")
         cfg = self.config
-        self.torque_limits_nm = cfg.torque_limits_nm.copy()
+        self.torque_limits_nm = cfg.torque_limits_nm  # read-only array
         self.rule_table: np.ndarray = cfg.rule_table()
+        self.rule_table.setflags(write=False)
         n = LEVELS.size
         half = (n - 1) / 2.0
         # Grid coordinates u = z * scale + offset in [0, n - 1]; z = (e (4), ė (4)).
@@ -284,7 +330,6 @@ class HFController(JointController):
         self._c = np.empty((N_JOINTS, 4))
         self._tau = np.empty(N_JOINTS)
         self._tmp = np.empty(N_JOINTS)
-        self._zeros = np.zeros(2 * N_JOINTS)
         # Python-float copies for the scalar fast path (the grid is 5 x 5, so the offset is 2 and the
         # last cell index 3, hard-coded there).
         self._coef_rows = [tuple(row) for row in self._coef.tolist()]
@@ -340,41 +385,34 @@ class HFController(JointController):
         Raises:
             ValueError: if any input is NaN or infinite, or not of length 4.
         """
+        try:
+            columns = (q_rad.tolist(), v_radps.tolist(), q_ref_rad.tolist(), v_ref_radps.tolist())
+        except AttributeError:  # not numpy arrays
+            columns = tuple(
+                np.asarray(x, dtype=float).tolist() for x in (q_rad, v_radps, q_ref_rad, v_ref_radps)
+            )
+        if not all(isinstance(c, list) and len(c) == N_JOINTS for c in columns):
+            raise ValueError(f"joint arrays must have length 4, got shapes {[np.shape(c) for c in columns]}")
         coef = self._coef_rows
         out = []
-        try:
-            rows = zip(
-                self._joint_params,
-                _floats(q_rad),
-                _floats(v_radps),
-                _floats(q_ref_rad),
-                _floats(v_ref_radps),
-                strict=True,
-            )
-            for (se, sd, ke, kd, tmax, base), q, v, qr, vr in rows:
-                u = (qr - q) * se + 2.0  # grid coordinate of e in [0, 4] inside the universe
-                w = (vr - v) * sd + 2.0  # grid coordinate of de
-                if u - u != 0.0 or w - w != 0.0:  # NaN or inf (x - x is 0 only for finite x)
-                    raise ValueError(
-                        f"non-finite joint state or reference: q={q}, v={v}, q_ref={qr}, v_ref={vr}"
-                    )
-                uc = 0.0 if u < 0.0 else (4.0 if u > 4.0 else u)
-                wc = 0.0 if w < 0.0 else (4.0 if w > 4.0 else w)
-                i = int(uc)
-                k = int(wc)
-                if i > 3:
-                    i = 3
-                if k > 3:
-                    k = 3
-                fu = uc - i
-                fw = wc - k
-                c0, c1, c2, c3 = coef[base + 4 * i + k]
-                t = c0 + c1 * fu + fw * (c2 + c3 * fu) + ke * (u - uc) + kd * (w - wc)
-                out.append(tmax if t > tmax else (-tmax if t < -tmax else t))
-        except ValueError as err:
-            if "zip()" in str(err):
-                raise ValueError(f"joint arrays must have length 4: {err}") from err
-            raise
+        for (se, sd, ke, kd, tmax, base), q, v, qr, vr in zip(self._joint_params, *columns, strict=True):
+            u = (qr - q) * se + 2.0  # grid coordinate of e, in [0, 4] inside the universe
+            w = (vr - v) * sd + 2.0  # grid coordinate of de
+            if u - u != 0.0 or w - w != 0.0:  # NaN or inf (x - x is 0 only for finite x)
+                raise ValueError(f"non-finite joint state or reference: q={q}, v={v}, q_ref={qr}, v_ref={vr}")
+            uc = 0.0 if u < 0.0 else (4.0 if u > 4.0 else u)
+            wc = 0.0 if w < 0.0 else (4.0 if w > 4.0 else w)
+            i = int(uc)
+            k = int(wc)
+            if i > 3:
+                i = 3
+            if k > 3:
+                k = 3
+            fu = uc - i
+            fw = wc - k
+            c0, c1, c2, c3 = coef[base + 4 * i + k]
+            t = c0 + c1 * fu + fw * (c2 + c3 * fu) + ke * (u - uc) + kd * (w - wc)
+            out.append(tmax if t > tmax else (-tmax if t < -tmax else t))
         return np.array(out)
 
     def torque_numpy(self, q_rad, v_radps, q_ref_rad, v_ref_radps) -> np.ndarray:
@@ -386,8 +424,7 @@ class HFController(JointController):
         z = self._z
         np.subtract(q_ref_rad, q_rad, out=z[:N_JOINTS])
         np.subtract(v_ref_radps, v_radps, out=z[N_JOINTS:])
-        # 0 * x is 0 for finite x and NaN for NaN/inf: one cheap finiteness test for all eight inputs.
-        if not np.dot(z, self._zeros) == 0.0:
+        if not np.isfinite(z).all():
             raise ValueError(f"non-finite joint state or reference: e = {z[:N_JOINTS]}, de = {z[N_JOINTS:]}")
         u, uc, r, idx = self._u, self._uc, self._r, self._idx
         np.multiply(z, self._scale, out=u)
@@ -459,7 +496,7 @@ class HFController(JointController):
         """The rule table of one joint as text: consequent torque [N m] per (e set, ė set)."""
         if not 0 <= joint < N_JOINTS:
             raise ValueError(f"joint must be in 0..3, got {joint}")
-        head = "e \\ de".ljust(8) + "".join(name.rjust(9) for name in LEVEL_NAMES)
+        head = "e / de".ljust(8) + "".join(name.rjust(9) for name in LEVEL_NAMES)
         rows = [head]
         for i, name in enumerate(LEVEL_NAMES):
             rows.append(name.ljust(8) + "".join(f"{v:9.3f}" for v in self.rule_table[joint, i]))
