@@ -82,6 +82,11 @@ class FootKinematics:
         self._base_id = model.getFrameId(base_frame) if base_frame is not None else None
         self._idx_q = np.array(idx_q, dtype=int)
         self._idx_v = np.array(idx_v, dtype=int)
+        # Consecutive joints (the usual case) are addressed by slices: views instead of fancy indexing.
+        if np.array_equal(self._idx_q, np.arange(idx_q[0], idx_q[0] + len(idx_q))):
+            self._idx_q = slice(idx_q[0], idx_q[0] + len(idx_q))
+        if np.array_equal(self._idx_v, np.arange(idx_v[0], idx_v[0] + len(idx_v))):
+            self._idx_v = slice(idx_v[0], idx_v[0] + len(idx_v))
         self._q_full = pin.neutral(model)
         if q_reference is not None:
             self.set_reference_configuration(q_reference)
@@ -131,12 +136,12 @@ class FootKinematics:
         pin.computeJointJacobians(model, data, self._q_full)
         pin.updateFramePlacement(model, data, self._foot_id)
         jac = pin.getFrameJacobian(model, data, self._foot_id, pin.LOCAL_WORLD_ALIGNED)
-        p = data.oMf[self._foot_id].translation
+        p = data.oMf[self._foot_id].translation.copy()
         if self._base_id is not None:
             pin.updateFramePlacement(model, data, self._base_id)
             jac = jac - pin.getFrameJacobian(model, data, self._base_id, pin.LOCAL_WORLD_ALIGNED)
             p = p - data.oMf[self._base_id].translation
-        return np.array((p[0], p[2])), jac[0:3:2][:, self._idx_v]
+        return p[0:3:2], jac[0:3:2, self._idx_v]
 
     def __repr__(self) -> str:
         base = self.base_frame or "world"

@@ -14,6 +14,7 @@ best probe if it lowers the error.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -231,7 +232,7 @@ def solve_ik(
         target_xz_m: foot target (x, z) [m].
         tolerance_m: convergence threshold on ``‖p_d − p(q)‖`` [m].
         max_iterations: most steps (rejected ones included).
-        stall_rad: a step with ``‖Δq‖∞`` below this [rad] counts as a stall.
+        stall_rad: a step with ``‖Δq‖₂`` below this [rad] counts as a stall.
         probe_rad: joint probe size used to escape saddles before declaring a target unreachable [rad].
         paper_iteration: full steps with constant damping; ``method.paper_iteration`` when None.
 
@@ -261,10 +262,11 @@ def solve_ik(
             break
         step, _ = method.increment(q, jac, error, nu)
         iterations += 1
-        if not np.all(np.isfinite(step)):
+        step2 = float(step @ step)
+        if not math.isfinite(step2):
             status = SolveStatus.DIVERGED
             break
-        largest = float(np.max(np.abs(step)))
+        largest = math.sqrt(step2)  # ‖Δq‖₂ [rad]
         if (
             nu > MAX_DAMPING_FACTOR
             or largest <= stall_rad
@@ -283,7 +285,7 @@ def solve_ik(
         foot_new, jac_new = kinematics.position_and_jacobian(q_new)
         error_new = target - foot_new
         err2_new = float(error_new @ error_new)
-        if not np.isfinite(err2_new):
+        if not math.isfinite(err2_new):
             q, foot, err2 = q_new, foot_new, err2_new
             status = SolveStatus.DIVERGED
             break
@@ -301,7 +303,7 @@ def solve_ik(
                 elif ratio > 0.75:
                     nu = max(0.25 * nu, 1.0)
         q, foot, jac, error, err2 = q_new, foot_new, jac_new, error_new, err2_new
-    err = float(np.sqrt(err2))
+    err = math.sqrt(err2)
     return IKResult(q, status is SolveStatus.CONVERGED, err, iterations, status, foot)
 
 

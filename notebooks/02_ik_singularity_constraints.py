@@ -60,8 +60,8 @@ for label, run in (("exact", exact), ("2 mm past", past)):
 # %% [markdown]
 # With the target exactly at the straight knee the direct inverse still gets there, but its knee
 # velocity grows like 1/sin(q4) on the way. Two millimetres past full extension (a foothold just out
-# of reach) the undamped Newton map has no fixed point and settles into a 2-cycle whose knee reference
-# jumps by radians every millisecond: the "severe shaking" of Fig. 3. DLS (Fig. 4) keeps the velocities
+# of reach) the undamped Newton map has no fixed point: its knee reference keeps jumping, typically by
+# tenths of a radian to radians every millisecond (thousands of rad/s): the "severe shaking" of Fig. 3. DLS (Fig. 4) keeps the velocities
 # bounded and smooth in both cases, at the price of a sub-millimetre lag near the singularity.
 
 # %% [markdown]

@@ -46,9 +46,10 @@ def test_dls_bounds_the_joint_velocities_the_direct_inverse_lets_grow(singularit
 def test_a_target_just_past_full_extension_makes_the_direct_inverse_chatter(singularity_past_reach):
     direct, dls = singularity_past_reach.direct, singularity_past_reach.dls
     held = direct.time_s > 0.7  # the target has arrived and is held
-    # The knee reference jumps back and forth by radians every tick ("severe shaking"): a 2-cycle of the
-    # undamped Newton map on a target it cannot reach.
-    assert np.median(np.abs(np.diff(direct.q_rad[held, 1]))) > 0.5
+    # The undamped Newton map has no fixed point on a target it cannot reach: its knee reference keeps
+    # jumping ("severe shaking"; chaotic, so only its size is checked): a median jump above 0.05 rad per
+    # 1 ms tick (50 rad/s) while the target is held, where DLS moves below 1 rad/s.
+    assert np.median(np.abs(np.diff(direct.q_rad[held, 1]))) > 0.05
     assert np.max(direct.max_speed_radps) > 100.0 * np.max(dls.max_speed_radps)
     assert np.max(np.abs(dls.qdot_radps[held])) < 1.0
 

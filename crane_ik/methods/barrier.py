@@ -80,7 +80,7 @@ class BarrierDampedLeastSquares(IKMethod):
             extra = np.where(towards_limit, self.barrier_gain * np.abs(grad), 0.0)
             frozen = ~np.isfinite(extra)  # on a limit and pushing into it: the joint does not move
             hessian = jacobian.T @ jacobian
-            hessian[np.diag_indices_from(hessian)] += lam2 + np.where(frozen, 0.0, extra)
+            hessian.flat[:: hessian.shape[0] + 1] += lam2 + np.where(frozen, 0.0, extra)
             step = np.zeros_like(q_rad)
             free = ~frozen
             if np.any(free):

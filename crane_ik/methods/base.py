@@ -66,11 +66,20 @@ class IKMethod(ABC):
             if not (np.isfinite(value) and value >= 0.0):
                 raise InvalidOptionError(f"{label} must be a finite number >= 0, got {value}")
         self.limits = limits
+        self._eyes: dict[int, np.ndarray] = {}
         self.damping = float(damping)
         self.lm_damping = float(lm_damping)
         if limits is not None:
             self._lower = limits.lower_rad
             self._upper = limits.upper_rad
+
+    def damped_hessian(self, jacobian: np.ndarray, damping_squared: float) -> np.ndarray:
+        """``JᵀJ + λ_eff² I`` [m²/rad²] (a new array)."""
+        n = jacobian.shape[1]
+        eye = self._eyes.get(n)
+        if eye is None:
+            eye = self._eyes[n] = np.eye(n)
+        return jacobian.T @ jacobian + damping_squared * eye
 
     def damping_squared(self, error_m: np.ndarray, scale: float = 1.0) -> float:
         """``λ_eff² = ν (λ² + μ ‖e‖²)`` [m²/rad²] with the solver's adaptive factor ``ν = scale``."""

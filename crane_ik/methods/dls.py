@@ -19,7 +19,7 @@ def damped_least_squares_step(
     """Solve ``(JᵀJ + λ² I) Δq = Jᵀ e`` [rad]; the minimum-norm least-squares step when it is singular."""
     hessian = jacobian.T @ jacobian
     if damping_squared > 0.0:
-        hessian[np.diag_indices_from(hessian)] += damping_squared
+        hessian.flat[:: hessian.shape[0] + 1] += damping_squared
     gradient = jacobian.T @ error_m
     try:
         return np.linalg.solve(hessian, gradient), StepStatus.OK

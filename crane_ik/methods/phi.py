@@ -56,7 +56,7 @@ class PaperPhiDampedLeastSquares(IKMethod):
     def matrix(self, q_rad: np.ndarray, jacobian: np.ndarray, error_m: np.ndarray) -> np.ndarray:
         """The matrix ``JᵀJ + λ² I + Φ(q)`` of eq. 10 [m²/rad²]."""
         hessian = jacobian.T @ jacobian
-        hessian[np.diag_indices_from(hessian)] += self.damping_squared(error_m) + paper_phi_diagonal(
+        hessian.flat[:: hessian.shape[0] + 1] += self.damping_squared(error_m) + paper_phi_diagonal(
             q_rad, self.limits, self.phi_gain
         )
         return hessian
@@ -66,7 +66,7 @@ class PaperPhiDampedLeastSquares(IKMethod):
     ) -> tuple[np.ndarray, StepStatus]:
         phi = paper_phi_diagonal(q_rad, self.limits, self.phi_gain)
         hessian = jacobian.T @ jacobian
-        hessian[np.diag_indices_from(hessian)] += self.damping_squared(error_m, damping_scale) + phi
+        hessian.flat[:: hessian.shape[0] + 1] += self.damping_squared(error_m, damping_scale) + phi
         gradient = jacobian.T @ error_m
         try:
             step = np.linalg.solve(hessian, gradient)

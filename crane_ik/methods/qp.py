@@ -67,18 +67,17 @@ class BoxQPMethod(IKMethod):
     def increment(
         self, q_rad: np.ndarray, jacobian: np.ndarray, error_m: np.ndarray, damping_scale: float = 1.0
     ) -> tuple[np.ndarray, StepStatus]:
-        hessian = jacobian.T @ jacobian
-        hessian[np.diag_indices_from(hessian)] += self.damping_squared(error_m, damping_scale)
+        hessian = self.damped_hessian(jacobian, self.damping_squared(error_m, damping_scale))
         linear = -(jacobian.T @ error_m)
         lower = self._lower - q_rad
         upper = self._upper - q_rad
         step = self.solve_box_qp(hessian, linear, lower, upper)
-        raw_violation = max(float(np.max(lower - step)), float(np.max(step - upper)), 0.0)
-        self.last_raw_violation_rad = raw_violation
-        if raw_violation > 0.0:
+        # Smallest distance to a bound: negative when the backend's answer is outside the box.
+        margin = min((step - lower).min(), (upper - step).min())
+        self.last_raw_violation_rad = max(-float(margin), 0.0)
+        if margin < 0.0:
             step = np.minimum(np.maximum(step, lower), upper)
-        active = (step - lower <= ACTIVE_BOUND_TOLERANCE_RAD) | (upper - step <= ACTIVE_BOUND_TOLERANCE_RAD)
-        return step, StepStatus.LIMITED if np.any(active) else StepStatus.OK
+        return step, StepStatus.LIMITED if margin <= ACTIVE_BOUND_TOLERANCE_RAD else StepStatus.OK
 
 
 class DaqpBoxQP(BoxQPMethod):
