@@ -143,10 +143,11 @@ No fuzzification happens at run time. The bilinear coefficients of every cell
 (:math:`c_0 + c_1 f_e + c_2 f_{\dot e} + c_3 f_e f_{\dot e}`, :func:`bilinear_cell_coefficients`) are
 precomputed; a call maps ``e`` and ``ė`` to grid coordinates, clips them, splits them into cell index and
 fraction and evaluates one cell per joint. For four joints, numpy's per-call overhead (about 1 µs per ufunc
-on a small array) dominates, so :meth:`HFController.torque` does this on Python floats (faster than the PD
-controller's ``np.clip``); :meth:`HFController.torque_numpy` is the same on preallocated numpy buffers and
-:meth:`HFController.evaluate` is the vectorised version for arrays of errors. The tests check all three
-against scikit-fuzzy memberships with explicit Sugeno inference.
+on a small array) dominates, so :meth:`HFController.torque` does this on Python floats: about 10 µs per
+call for four joints, the cost of the PD controller, 4x faster than the numpy version and 25x faster than
+scikit-fuzzy (``tests/benchmarks/test_controller_benchmark.py``). :meth:`HFController.torque_numpy` is the
+same on preallocated numpy buffers and :meth:`HFController.evaluate` the vectorised version for arrays of
+errors. The tests check all three against scikit-fuzzy memberships with explicit Sugeno inference.
 
 Example::
 
@@ -370,8 +371,8 @@ class HFController(JointController):
 
         This is the 1 kHz fast path. For four joints, per-call numpy overhead (about 1 µs per ufunc on
         small arrays) dominates, so the bilinear lookup runs on Python floats over precomputed per-cell
-        coefficients (measured faster than both :meth:`torque_numpy` and the PD controller's
-        ``np.clip``); the result is identical to :meth:`evaluate` to rounding.
+        coefficients (about 4x faster than :meth:`torque_numpy`, on par with the PD controller); the
+        result is identical to :meth:`evaluate` to rounding.
 
         Args:
             q_rad: joint positions [rad], shape (4,).
