@@ -1,0 +1,707 @@
+"""The paper's control chain (Fig. 2) as a walking controller for the hybrid simulator.
+
+    terrain ─► foothold p_d ─► swing-foot trajectory ─► IK ─► joint reference q_r ─► joint controller ─► τ
+
+:class:`FootholdGait` implements :class:`crane_dynamics.simulator.GaitController`. Each step:
+
+1. **Foothold.** :class:`FootholdPlanner` lists the footholds of the run: the terrain's own footholds
+   (mid-tread on stairs, stone centres on stones), extended *backwards* over the start platform and
+   *forwards* over the run-out. On a free platform the planner chooses the steps so that they land exactly
+   on the first fixed foothold with lengths that ramp toward the terrain's spacing (at most
+   ``max_step_ratio`` times the spacing, as few steps as that allows), so the gait is already walking at
+   the stones' step length when it reaches the first stone. On flat ground the footholds are spaced
+   ``flat_step_length_m``.
+2. **Swing-foot trajectory.** The trajectory is parametrised by a monotonic phase, the hip's forward
+   travel since lift-off, ``s = (x_hip − x_hip,0) / D`` with ``D = x_hip,td − x_hip,0`` and the planned
+   touchdown hip position ``x_hip,td`` midway between the stance foot and the foothold (plus
+   ``touchdown_hip_offset_m``). The foot x follows a cubic blend ``b(u) = 3u² − 2u³`` from the lift-off
+   point to the foothold, reached at ``s = xfrac``; z rises (sine) to an apex ``clearance_m`` above the
+   highest terrain between lift-off and foothold at ``s = apex_phase`` and descends (cubic) to the
+   foothold height at ``s = 1``; past ``s = 1`` it continues downward at ``descent_m_per_phase`` so the
+   touchdown always happens. A timed lift ``s_z = max(s, lift_phase · min(t / lift_time_s, 1))`` raises the
+   foot even before the hip moves (no toe scuff at a slow start). A phase variable instead of a clock is
+   the classic robust choice for point-foot walkers (HZD, RABBIT; DESIGN.md §5): the swing keeps step
+   with the body whatever its speed.
+3. **IK.** The swing-foot point relative to the hip (world axes) is turned into the swing hip and knee
+   references by :data:`IK_METHODS`: ``"closed-form"`` (:class:`crane_ik.analytic.TwoLinkLeg`) or an
+   exact box QP through :class:`crane_ik.solve.IKSolver` (``"qp-daqp"``, any ``crane_ik`` method name),
+   which holds the URDF joint limits. The reference velocity is the foot-trajectory velocity mapped
+   through the damped inverse of the leg Jacobian (feedforward for the joint controller's D term).
+4. **Stance leg.** The stance hip holds the torso pitch at a forward lean (``q_ref = q + (pitch −
+   lean)``, i.e. the error is the pitch error) and the stance knee at ``stance_knee_rad``.
+5. **Joint controller** (PD or HF, any :class:`~crane_dynamics.controllers.base.JointController`) plus
+   gravity compensation of the actuated joints.
+
+Speed regulation: the stance ankle of a point foot is unactuated, so speed is set by the torso lean (the
+reaction of the torque that holds a forward-leaning torso pushes the stance leg forward). At each
+touchdown the lean gets a feedforward term for the next step's length and the step's measured speed
+error: ``lean = clip(lean + lean_gain (v_des − v), lean_min, lean_max)`` with ``v_des = ℓ_next /
+step_time_s`` (clipped to the speed range).
+
+Start-up: the walker starts from :func:`crane_dynamics.gait.standing_start` (both feet on the ground, at
+rest). The foothold chain does not start well from rest (the hip barely moves, the phase stalls), so the
+first ``startup_steps`` steps use the time-based :class:`crane_dynamics.gait.TimedGait` (same joint
+controller), which walks from rest; then the foothold gait takes over. Start-up steps are not foothold
+steps: they are not counted in the foothold errors.
+
+Everything is configured by one :class:`WalkerConfig`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+import pinocchio as pin
+
+from crane_dynamics.controllers.base import JointController
+from crane_dynamics.controllers.pd import PDController
+from crane_dynamics.coordinates import JOINT_FROM_PINNED_TORQUE
+from crane_dynamics.gait import LEG_JOINTS, GaitConfig, TimedGait
+from crane_dynamics.simulator import HybridSimulator, HybridState
+from crane_dynamics.terrain import Terrain
+
+#: IK back-ends of the walker: the closed form, or any crane_ik method name (``qp-daqp`` is exact).
+IK_METHODS = ("closed-form", "qp-daqp", "qp-proxsuite", "qp-osqp", "dls-clip", "dls-barrier")
+#: Joint controllers the walker can build from its config.
+JOINT_CONTROLLERS = ("pd", "hf")
+
+
+@dataclass(frozen=True)
+class WalkerConfig:
+    """Gait parameters of :class:`FootholdGait` (SI units, angles in the code convention).
+
+    Defaults were chosen on the simulator (seeded runs of every terrain of issue 4, PD and HF) and are
+    explained per field.
+
+    Attributes:
+        speed_mps: desired walking speed v [m/s], the same for every step length (the step time is then
+            ``ℓ / v``; the paper's foothold ``p_d = T_s v / 2`` ahead of the hip at mid-step). 0.7 m/s is
+            what this walker reaches with moderate leans for 0.2–0.4 m steps; slower walking with point feet
+            stalls and falls backwards. None: a constant step time instead, ``v = ℓ / step_time_s``.
+        step_time_s: step time T [s] used when ``speed_mps`` is None.
+        min_speed_mps: lower clip of ``ℓ / step_time_s`` [m/s].
+        max_speed_mps: upper clip of ``ℓ / step_time_s`` [m/s].
+        flat_step_length_m: step length on free ground (flat terrain, run-out) [m].
+        max_step_ratio: longest platform step relative to the terrain's foothold spacing [-].
+        lean_ref_rad: feedforward torso lean [rad] (forward positive) for a step of ``lean_ref_step_m``.
+        lean_ref_step_m: step length of ``lean_ref_rad`` [m].
+        lean_per_step_rad_per_m: feedforward lean slope with the step length [rad/m]: longer steps lose
+            more energy at impact and need more lean for the same speed. Measured on flat ground at fixed
+            leans: 0.7 m/s needs ≈ 0.05 rad at 0.2 m steps, ≈ 0.22 rad at 0.3 m, ≈ 0.39 rad at 0.4 m.
+        lean_gain_rad_per_mps: integral speed feedback: the lean bias changes by this per m/s of the last
+            step's speed error [rad s/m].
+        lean_min_rad: smallest torso lean [rad].
+        lean_max_rad: largest torso lean [rad].
+        stance_knee_rad: stance-knee flexion [rad].
+        clearance_m: swing apex above the highest terrain between lift-off and foothold [m].
+        xfrac: phase at which the foot x reaches the foothold [-], in (0, 1].
+        apex_phase: phase of the swing apex [-], in (0, 1).
+        lift_time_s: time over which the timed lift reaches ``lift_phase`` [s].
+        lift_phase: phase the timed lift raises z to (the z-phase is at least this after lift_time_s) [-].
+        descent_m_per_phase: downward foot-reference slope past s = 1 [m per unit phase].
+        touchdown_hip_offset_m: planned hip position at touchdown ahead of the midpoint between the feet
+            [m].
+        touchdown_leg_fraction: swing-leg length (hip to foot) planned at touchdown, as a fraction of the
+            straight leg [-]. With a height change Δz between the stance foot and the foothold, the planned
+            touchdown hip position moves from the midpoint by ``x(Δz) − x(0)``, ``x`` the hip x where a
+            circle of the stance-leg length about the stance foot meets a circle of this length about the
+            foothold, when that is ahead of the midpoint: stepping down, the hip must travel further before
+            the foot can reach (the stance leg is nearly straight, so the hip cannot drop). Stepping up
+            the plan keeps the midpoint (the swing knee is simply more bent at touchdown).
+        touchdown_speed_gain_s: per-step touchdown-offset feedback [m per m/s]: the hip's planned touchdown
+            position moves by ``gain (v_des − v)`` (too fast: touch down earlier, with the hip further
+            behind the new stance foot, which brakes the next stance like Raibert's foot placement).
+        touchdown_offset_max_m: clip of that feedback [m].
+        min_hip_travel_m: smallest hip travel D used to normalise the phase [m].
+        startup_steps: number of start-up steps with :class:`TimedGait` before the foothold gait [-].
+        controller: joint controller, ``"pd"`` or ``"hf"`` (:class:`~crane_dynamics.controllers.hf.HFController`
+            with its documented fuzzy defaults and the gains below).
+        kp: joint-controller stiffness (q1..q4) during foothold steps [N m/rad].
+        kd: joint-controller damping (q1..q4) during foothold steps [N m s/rad].
+        startup_kp: stiffness during the timed start-up steps [N m/rad] (those :class:`TimedGait` was tuned
+            with, :func:`crane_dynamics.gait.default_walking_pd`).
+        startup_kd: damping during the start-up steps [N m s/rad].
+        gravity_compensation: add the actuated rows of the gravity vector to the torque.
+        ik_method: ``"closed-form"`` or a crane_ik method name (:data:`IK_METHODS`).
+        ik_damping: λ of the QP / DLS methods [m/rad].
+        jacobian_damping: damping of the velocity feedforward's pseudo-inverse [m²]; keeps the
+            feedforward bounded near the straight knee (singular Jacobian).
+        max_reach_fraction: the swing-foot point is pulled toward the hip to at most this fraction of the
+            leg length (thigh + shank) before the IK, so the reference never asks for a straight,
+            singular knee [-].
+        foothold_tolerance_m: a foothold error above this is counted as misplaced [m].
+    """
+
+    speed_mps: float | None = 0.7
+    step_time_s: float = 0.45
+    min_speed_mps: float = 0.4
+    max_speed_mps: float = 1.0
+    flat_step_length_m: float = 0.34
+    max_step_ratio: float = 1.1
+    lean_ref_rad: float = 0.22
+    lean_ref_step_m: float = 0.3
+    lean_per_step_rad_per_m: float = 1.7
+    lean_gain_rad_per_mps: float = 0.1
+    lean_min_rad: float = 0.0
+    lean_max_rad: float = 0.5
+    stance_knee_rad: float = 0.15
+    clearance_m: float = 0.06
+    xfrac: float = 0.7
+    apex_phase: float = 0.5
+    lift_time_s: float = 0.125
+    lift_phase: float = 0.5
+    descent_m_per_phase: float = 0.3
+    touchdown_hip_offset_m: float = 0.0
+    touchdown_leg_fraction: float = 0.98
+    touchdown_speed_gain_s: float = 0.0
+    touchdown_offset_max_m: float = 0.05
+    min_hip_travel_m: float = 0.05
+    startup_steps: int = 2
+    controller: str = "pd"
+    kp: tuple[float, float, float, float] = (400.0, 80.0, 400.0, 80.0)
+    kd: tuple[float, float, float, float] = (20.0, 2.5, 20.0, 2.5)
+    startup_kp: tuple[float, float, float, float] = (150.0, 60.0, 150.0, 60.0)
+    startup_kd: tuple[float, float, float, float] = (8.0, 2.0, 8.0, 2.0)
+    gravity_compensation: bool = True
+    ik_method: str = "closed-form"
+    ik_damping: float = 1e-4
+    jacobian_damping: float = 1e-3
+    max_reach_fraction: float = 0.995
+    foothold_tolerance_m: float = 0.02
+
+    def __post_init__(self) -> None:
+        positive = ("step_time_s", "min_speed_mps", "max_speed_mps", "flat_step_length_m", "max_step_ratio",
+                    "lift_time_s", "min_hip_travel_m", "ik_damping", "foothold_tolerance_m")
+        for name in positive:
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"walker config: {name} must be a positive number, got {value!r}")
+        if self.speed_mps is not None and not (math.isfinite(self.speed_mps) and self.speed_mps > 0):
+            raise ValueError(f"walker config: speed_mps must be a positive number or None, got {self.speed_mps!r}")
+        finite = ("lean_ref_rad", "lean_ref_step_m", "lean_per_step_rad_per_m", "lean_gain_rad_per_mps", "lean_min_rad",
+                  "lean_max_rad", "stance_knee_rad", "clearance_m", "descent_m_per_phase",
+                  "touchdown_hip_offset_m", "jacobian_damping")
+        for name in finite:
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"walker config: {name} must be finite, got {getattr(self, name)!r}")
+        if not 0.0 < self.xfrac <= 1.0:
+            raise ValueError(f"walker config: xfrac must be in (0, 1], got {self.xfrac}")
+        if not 0.0 < self.apex_phase < 1.0:
+            raise ValueError(f"walker config: apex_phase must be in (0, 1), got {self.apex_phase}")
+        if not 0.0 <= self.lift_phase < 1.0:
+            raise ValueError(f"walker config: lift_phase must be in [0, 1), got {self.lift_phase}")
+        if self.min_speed_mps > self.max_speed_mps or self.lean_min_rad > self.lean_max_rad:
+            raise ValueError("walker config: need min_speed <= max_speed and lean_min <= lean_max")
+        if self.clearance_m < 0 or self.descent_m_per_phase <= 0 or self.jacobian_damping < 0:
+            raise ValueError("walker config: need clearance >= 0, descent > 0, jacobian_damping >= 0")
+        if not isinstance(self.startup_steps, int) or self.startup_steps < 0:
+            raise ValueError(f"walker config: startup_steps must be an integer >= 0, got {self.startup_steps!r}")
+        if self.controller not in JOINT_CONTROLLERS:
+            raise ValueError(f"walker config: unknown controller {self.controller!r}; valid: {', '.join(JOINT_CONTROLLERS)}")
+        for name in ("kp", "kd", "startup_kp", "startup_kd"):
+            gains = np.asarray(getattr(self, name), dtype=float)
+            if gains.shape != (4,) or not np.all(np.isfinite(gains)) or np.any(gains < 0):
+                raise ValueError(f"walker config: {name} must be 4 finite gains >= 0, got {getattr(self, name)!r}")
+        if self.ik_method not in IK_METHODS:
+            raise ValueError(f"walker config: unknown ik_method {self.ik_method!r}; valid: {', '.join(IK_METHODS)}")
+
+    def as_dict(self) -> dict:
+        """The configuration as plain JSON-able values."""
+        return asdict(self)
+
+
+def default_walker_config(**overrides) -> WalkerConfig:
+    """The default :class:`WalkerConfig` with keyword overrides."""
+    return replace(WalkerConfig(), **overrides)
+
+
+def make_joint_controller(name: str, kp, kd) -> JointController:
+    """A joint controller by name (``pd`` or ``hf``) with stiffness ``kp`` [N m/rad] and damping ``kd``
+    [N m s/rad] per joint; HF keeps its other (fuzzy) parameters at their documented defaults."""
+    kp = np.asarray(kp, dtype=float)
+    kd = np.asarray(kd, dtype=float)
+    if name == "pd":
+        return PDController(kp=kp, kd=kd)
+    if name == "hf":
+        from crane_dynamics.controllers.hf import HFController
+
+        return HFController.default_config(kp=kp, kd=kd)
+    raise ValueError(f"unknown joint controller {name!r}; valid: {', '.join(JOINT_CONTROLLERS)}")
+
+
+def walker_pd(config: WalkerConfig) -> PDController:
+    """The PD joint controller with the walker's foothold-step gains."""
+    return make_joint_controller("pd", config.kp, config.kd)
+
+
+# -- footholds -----------------------------------------------------------------------------------------
+class FootholdPlanner:
+    """Footholds of a run: the terrain's own ones plus free ones on the start platform and the run-out.
+
+    Args:
+        terrain: the ground.
+        config: walker configuration (``flat_step_length_m``, ``max_step_ratio``).
+    """
+
+    def __init__(self, terrain: Terrain, config: WalkerConfig) -> None:
+        self.terrain = terrain
+        self.config = config
+        holds = terrain.footholds()
+        self.fixed_x_m = holds[:, 0].copy() if holds.shape[0] else np.zeros(0)
+
+    def spacing_at(self, index: int) -> float:
+        """Terrain foothold spacing [m] around fixed foothold ``index`` (the flat step without any)."""
+        xs = self.fixed_x_m
+        if xs.size < 2:
+            return self.config.flat_step_length_m
+        index = min(max(index, 1), xs.size - 1)
+        return float(xs[index] - xs[index - 1])
+
+    def next_foothold(self, stance_x_m: float) -> tuple[np.ndarray, bool]:
+        """Next foothold ``(x, z)`` [m] from a stance foot at ``stance_x_m``, and whether it is a terrain
+        (fixed) foothold rather than a free one.
+
+        A fixed foothold less than a quarter of a spacing ahead of the stance foot is taken as already used
+        (the stance foot is on it). Before the first fixed foothold the free steps divide the remaining
+        distance evenly into as few steps as ``max_step_ratio`` allows; after the last one, free steps of
+        the last spacing follow (``flat_step_length_m`` on flat ground).
+        """
+        xs = self.fixed_x_m
+        cfg = self.config
+        if xs.size == 0:
+            x = stance_x_m + cfg.flat_step_length_m
+            return np.array([x, self.terrain.height(x)]), False
+        first_spacing = self.spacing_at(0)
+        if stance_x_m < xs[0] - 0.25 * first_spacing:
+            # On the start platform: divide the way to the first fixed foothold into even steps.
+            distance = float(xs[0] - stance_x_m)
+            n = max(1, math.ceil(distance / (cfg.max_step_ratio * first_spacing) - 1e-9))
+            if n == 1:
+                return np.array([xs[0], self.terrain.height(float(xs[0]))]), True
+            x = stance_x_m + distance / n
+            return np.array([x, self.terrain.height(x)]), False
+        ahead = np.flatnonzero(xs > stance_x_m + 0.25 * np.diff(xs, prepend=xs[0] - first_spacing))
+        if ahead.size == 0:
+            x = stance_x_m + self.spacing_at(xs.size - 1)
+            return np.array([x, self.terrain.height(x)]), False
+        k = int(ahead[0])
+        return np.array([xs[k], self.terrain.height(float(xs[k]))]), True
+
+
+# -- swing-foot trajectory ------------------------------------------------------------------------------
+@dataclass
+class SwingPlan:
+    """One swing: lift-off point, foothold, apex and the hip travel that normalises the phase.
+
+    Attributes:
+        start_xz: swing foot at lift-off (x, z) [m].
+        target_xz: foothold (x, z) [m].
+        apex_z_m: apex height [m].
+        hip_x0_m: hip x at lift-off [m].
+        hip_travel_m: D, hip travel from lift-off to the planned touchdown [m].
+    """
+
+    start_xz: np.ndarray
+    target_xz: np.ndarray
+    apex_z_m: float
+    hip_x0_m: float
+    hip_travel_m: float
+
+
+def swing_point(plan: SwingPlan, config: WalkerConfig, s: float, s_z: float) -> tuple[float, float, float, float]:
+    """Foot reference ``(x, z)`` [m] and its phase derivatives ``(dx/ds, dz/ds_z)`` [m per unit phase].
+
+    Args:
+        plan: the swing.
+        config: walker configuration (``xfrac``, ``apex_phase``, ``descent_m_per_phase``).
+        s: horizontal phase (hip travel fraction) [-].
+        s_z: vertical phase (``max(s, timed lift)``) [-].
+    """
+    x0, z0 = float(plan.start_xz[0]), float(plan.start_xz[1])
+    xt, zt = float(plan.target_xz[0]), float(plan.target_xz[1])
+    xf = config.xfrac
+    u = min(max(s / xf, 0.0), 1.0)
+    x = x0 + (xt - x0) * u * u * (3.0 - 2.0 * u)
+    dx = (xt - x0) * 6.0 * u * (1.0 - u) / xf if 0.0 < s < xf else 0.0
+    sa = config.apex_phase
+    top = plan.apex_z_m
+    if s_z < sa:
+        w = max(s_z, 0.0) / sa
+        z = z0 + (top - z0) * math.sin(0.5 * math.pi * w)
+        dz = (top - z0) * 0.5 * math.pi * math.cos(0.5 * math.pi * w) / sa
+    elif s_z <= 1.0:
+        w = (s_z - sa) / (1.0 - sa)
+        z = top + (zt - top) * w * w * (3.0 - 2.0 * w)
+        dz = (zt - top) * 6.0 * w * (1.0 - w) / (1.0 - sa)
+    else:
+        z = zt - config.descent_m_per_phase * (s_z - 1.0)
+        dz = -config.descent_m_per_phase
+    return x, z, dx, dz
+
+
+def touchdown_hip_x(step_m: float, dz_m: float, stance_leg_m: float, swing_leg_m: float) -> float:
+    """Hip x [m] relative to the stance foot where the stance leg (length ``stance_leg_m`` from the stance
+    foot) and the swing leg (``swing_leg_m`` from a foothold ``step_m`` ahead and ``dz_m`` higher) meet,
+    the upper intersection of the two circles; NaN when they do not meet."""
+    d = math.hypot(step_m, dz_m)
+    if d <= 0.0:
+        return math.nan
+    a = (d * d + stance_leg_m * stance_leg_m - swing_leg_m * swing_leg_m) / (2.0 * d)
+    h2 = stance_leg_m * stance_leg_m - a * a
+    if h2 < 0.0:
+        return math.nan
+    return (a * step_m - math.sqrt(h2) * dz_m) / d
+
+
+# -- IK back-ends ------------------------------------------------------------------------------------------
+class ClosedFormLegIK:
+    """Closed-form 2-link IK of the swing leg (:class:`crane_ik.analytic.TwoLinkLeg`), knee ≥ 0.
+
+    Args:
+        thigh_m: thigh length [m].
+        shank_m: shank length [m].
+    """
+
+    name = "closed-form"
+
+    def __init__(self, thigh_m: float, shank_m: float) -> None:
+        self.lt, self.ls = float(thigh_m), float(shank_m)
+
+    def reset(self, leg: int, q_rad: np.ndarray) -> None:
+        """Start of a swing of ``leg`` (no state)."""
+
+    def solve(self, leg: int, foot_rel_xz: tuple[float, float], pitch_rad: float) -> tuple[float, float]:
+        """Swing hip (relative to the torso) and knee [rad] putting the foot at ``foot_rel_xz`` [m] from
+        the hip (world axes); out-of-reach targets give the straight leg pointing at them."""
+        lt, ls = self.lt, self.ls
+        rx, rz = foot_rel_xz
+        d = min(math.hypot(rx, rz), lt + ls - 1e-9)
+        c = (lt * lt + ls * ls - d * d) / (2.0 * lt * ls)
+        knee = math.pi - math.acos(max(-1.0, min(1.0, c)))
+        psi = math.atan2(-rx, -rz)
+        thigh = psi - math.atan2(ls * math.sin(knee), lt + ls * math.cos(knee))
+        return thigh - pitch_rad, knee
+
+
+class CraneIKLegIK:
+    """Swing-leg IK through :class:`crane_ik.solve.IKSolver` (persistent solver per leg, warm-started).
+
+    The kinematics is CRANE's swing foot relative to the hip with the torso pitch set each call, so the
+    solved joints are the hip angle relative to the torso and the knee, inside the URDF limits.
+
+    Args:
+        method: crane_ik method name (``qp-daqp``: exact box QP).
+        damping: λ [m/rad].
+        tolerance_m: IK convergence tolerance [m].
+    """
+
+    def __init__(self, method: str = "qp-daqp", damping: float = 1e-4, tolerance_m: float = 1e-9) -> None:
+        from crane_ik.kinematics import crane_swing_foot_from_hip
+        from crane_ik.solve import IKSolver, make_method
+
+        self.name = method
+        self._kin = []
+        self._solvers = []
+        for leg in ("left", "right"):
+            kin = crane_swing_foot_from_hip(leg)
+            limits = kin.joint_limits()
+            solver = IKSolver(kin, make_method(method, limits=limits, damping=damping),
+                              np.array([0.0, 0.3]), tolerance_m=tolerance_m, max_iterations=30)
+            self._kin.append(kin)
+            self._solvers.append(solver)
+        self._q_ref = np.zeros(7)
+        self.last_result = None
+
+    def _clip(self, leg: int, q_rad: np.ndarray) -> np.ndarray:
+        limits = self._solvers[leg].method.limits
+        return np.minimum(np.maximum(np.asarray(q_rad, dtype=float), limits.lower_rad), limits.upper_rad)
+
+    def reset(self, leg: int, q_rad: np.ndarray) -> None:
+        """Warm start the ``leg`` solver (0 left, 1 right) from joints ``q_rad`` (hip, knee) [rad]."""
+        self._solvers[leg].q_rad = self._clip(leg, q_rad)
+
+    def solve(self, leg: int, foot_rel_xz: tuple[float, float], pitch_rad: float) -> tuple[float, float]:
+        """Swing hip (relative to the torso) and knee [rad] for the foot at ``foot_rel_xz`` [m] from the hip."""
+        self._q_ref[2] = pitch_rad
+        self._kin[leg].set_reference_configuration(self._q_ref)
+        result = self._solvers[leg].solve(np.array(foot_rel_xz, dtype=float))
+        self.last_result = result
+        return float(result.q_rad[0]), float(result.q_rad[1])
+
+
+def make_leg_ik(method: str, thigh_m: float, shank_m: float, damping: float = 1e-4):
+    """The IK back-end named ``method`` (:data:`IK_METHODS`)."""
+    if method == "closed-form":
+        return ClosedFormLegIK(thigh_m, shank_m)
+    if method not in IK_METHODS:
+        raise ValueError(f"unknown ik method {method!r}; valid: {', '.join(IK_METHODS)}")
+    return CraneIKLegIK(method, damping=damping)
+
+
+# -- the walker ----------------------------------------------------------------------------------------
+@dataclass
+class FootholdStep:
+    """One foothold step of the walker: its plan and outcome.
+
+    Attributes:
+        step_index: touchdown count at lift-off [-].
+        liftoff_t_s: time of lift-off [s].
+        stance_x_m: stance foot x [m].
+        target_xz: planned foothold (x, z) [m].
+        fixed: the foothold is one of the terrain's (stair tread, stone), not a free platform step.
+        lean_rad: torso lean used during the step [rad].
+        desired_speed_mps: v_des of the step [m/s].
+        achieved_xz: touchdown point [m] (None until it lands).
+    """
+
+    step_index: int
+    liftoff_t_s: float
+    stance_x_m: float
+    target_xz: np.ndarray
+    fixed: bool
+    lean_rad: float
+    desired_speed_mps: float
+    achieved_xz: np.ndarray | None = None
+
+
+@dataclass
+class FootholdGait:
+    """Foothold → swing trajectory → IK → q_r → joint controller (+ gravity compensation) → τ.
+
+    Args:
+        terrain: the ground (footholds come from it).
+        config: gait parameters.
+        joint_controller: the foothold steps' joint controller (any
+            :class:`~crane_dynamics.controllers.base.JointController`); built from ``config.controller``,
+            ``config.kp`` and ``config.kd`` when None.
+        startup_controller: the start-up steps' joint controller; ``config.controller`` with
+            ``config.startup_kp/kd`` when None.
+        startup_config: :class:`GaitConfig` of the timed start-up steps.
+    """
+
+    terrain: Terrain
+    config: WalkerConfig = field(default_factory=WalkerConfig)
+    joint_controller: JointController | None = None
+    startup_controller: JointController | None = None
+    startup_config: GaitConfig = field(default_factory=GaitConfig)
+
+    def __post_init__(self) -> None:
+        cfg = self.config
+        if self.joint_controller is None:
+            self.joint_controller = make_joint_controller(cfg.controller, cfg.kp, cfg.kd)
+        if self.startup_controller is None:
+            self.startup_controller = make_joint_controller(cfg.controller, cfg.startup_kp, cfg.startup_kd)
+        self.planner = FootholdPlanner(self.terrain, cfg)
+        self._startup = TimedGait(self.startup_config, self.startup_controller)
+        self._ik = None
+        self._clear()
+
+    def _clear(self) -> None:
+        self.steps: list[FootholdStep] = []
+        self.log_t: list[float] = []
+        self.log_q_ref: list[np.ndarray] = []
+        self.log_q: list[np.ndarray] = []
+        self.log_phase: list[float] = []
+        self.lean_rad = self.config.lean_ref_rad
+        self.lean_bias_rad = 0.0
+        self._plan: SwingPlan | None = None
+        self._last_td: tuple[float, float] | None = None  # (t, hip x) at the last touchdown
+        self._speeds: list[float] = []
+
+    # -- protocol ----------------------------------------------------------------------------------------
+    def reset(self, state: HybridState, sim: HybridSimulator) -> None:
+        self._clear()
+        self.joint_controller.reset()
+        self.startup_controller.reset()
+        if self._ik is None:
+            self._ik = make_leg_ik(self.config.ik_method, sim.params.thigh.length_m, sim.params.shank.length_m,
+                                   self.config.ik_damping)
+        self._startup.reset(state, sim)
+        self._last_td = (state.t_s, float(sim.hip_xz(state)[0][0]))
+        if self.config.startup_steps == 0:
+            self._start_step(state, sim)
+
+    def on_touchdown(self, state: HybridState, sim: HybridSimulator) -> None:
+        hip_x = float(sim.hip_xz(state)[0][0])
+        if self.steps and self.steps[-1].achieved_xz is None:
+            self.steps[-1].achieved_xz = state.stance_foot_xz.copy()
+        if self._last_td is not None and state.t_s > self._last_td[0]:
+            self._speeds.append((hip_x - self._last_td[1]) / (state.t_s - self._last_td[0]))
+        self._last_td = (state.t_s, hip_x)
+        if state.step_index < self.config.startup_steps:
+            self._startup.on_touchdown(state, sim)
+        else:
+            self._start_step(state, sim)
+
+    def torque(self, state: HybridState, sim: HybridSimulator) -> np.ndarray:
+        if state.step_index < self.config.startup_steps:
+            tau = self._startup.torque(state, sim)
+            q_ref = self._startup.last_reference[0]
+            self._log(state, q_ref, float("nan"))
+            return tau
+        q_ref, v_ref, phase = self.reference(state, sim)
+        joints = state.joint_positions()
+        rates = state.joint_velocities()
+        tau = self.joint_controller.torque(joints[1:], rates[1:], q_ref, v_ref)
+        if self.config.gravity_compensation:
+            g = pin.computeGeneralizedGravity(sim.pinned, sim.pinned_data, state.qp).copy()
+            g[0] = 0.0
+            tau = tau + JOINT_FROM_PINNED_TORQUE[state.stance] @ g
+        self._log(state, q_ref, phase)
+        return tau
+
+    # -- internals -----------------------------------------------------------------------------------------
+    def _log(self, state: HybridState, q_ref: np.ndarray, phase: float) -> None:
+        self.log_t.append(state.t_s)
+        self.log_q_ref.append(np.array(q_ref, dtype=float))
+        self.log_q.append(state.joint_positions()[1:])
+        self.log_phase.append(phase)
+
+    def desired_speed(self, step_length_m: float) -> float:
+        """v_des [m/s] of a step of length ``step_length_m`` [m]."""
+        cfg = self.config
+        if cfg.speed_mps is not None:
+            return cfg.speed_mps
+        return min(max(step_length_m / cfg.step_time_s, cfg.min_speed_mps), cfg.max_speed_mps)
+
+    def _start_step(self, state: HybridState, sim: HybridSimulator) -> None:
+        cfg = self.config
+        stance_x = float(state.stance_foot_xz[0])
+        target, fixed = self.planner.next_foothold(stance_x)
+        length = float(target[0] - stance_x)
+        v_des = self.desired_speed(length)
+        previous = self.steps[-1] if self.steps else None
+        if previous is not None and self._speeds:
+            self.lean_bias_rad += cfg.lean_gain_rad_per_mps * (previous.desired_speed_mps - self._speeds[-1])
+        lean = cfg.lean_ref_rad + cfg.lean_per_step_rad_per_m * (length - cfg.lean_ref_step_m) + self.lean_bias_rad
+        self.lean_rad = min(max(lean, cfg.lean_min_rad), cfg.lean_max_rad)
+        swing = sim.swing_foot_xz(state).copy()
+        hip_x = float(sim.hip_xz(state)[0][0])
+        offset = cfg.touchdown_hip_offset_m
+        if previous is not None and self._speeds:
+            feedback = cfg.touchdown_speed_gain_s * (previous.desired_speed_mps - self._speeds[-1])
+            offset += min(max(feedback, -cfg.touchdown_offset_max_m), cfg.touchdown_offset_max_m)
+        lt, ls = sim._lt, sim._ls
+        stance_leg = math.sqrt(lt * lt + ls * ls + 2.0 * lt * ls * math.cos(cfg.stance_knee_rad))
+        swing_leg = cfg.touchdown_leg_fraction * (lt + ls)
+        dz = float(target[1]) - float(state.stance_foot_xz[1])
+        shift = touchdown_hip_x(length, dz, stance_leg, swing_leg) - touchdown_hip_x(length, 0.0, stance_leg, swing_leg)
+        hip_td = 0.5 * (stance_x + float(target[0])) + offset + (max(shift, 0.0) if math.isfinite(shift) else 0.0)
+        travel = max(hip_td - hip_x, cfg.min_hip_travel_m)
+        top = max(float(swing[1]), float(target[1]),
+                  self.terrain.max_height_between(float(swing[0]), float(target[0]))) + cfg.clearance_m
+        self._plan = SwingPlan(swing, target, top, hip_x, travel)
+        self.steps.append(FootholdStep(state.step_index, state.t_s, stance_x, target.copy(), fixed,
+                                       self.lean_rad, v_des))
+        joints = state.joint_positions()
+        hip_w, knee_w = LEG_JOINTS[1 - state.stance]
+        self._ik.reset(1 - state.stance, np.array([joints[1 + hip_w], joints[1 + knee_w]]))
+
+    def reference(self, state: HybridState, sim: HybridSimulator) -> tuple[np.ndarray, np.ndarray, float]:
+        """Joint references ``(q_ref, v_ref)`` for q1..q4 [rad, rad/s] and the swing phase s [-]."""
+        cfg = self.config
+        plan = self._plan
+        joints = state.joint_positions()
+        rates = state.joint_velocities()
+        pitch, pitch_rate = float(joints[0]), float(rates[0])
+        hip_s, knee_s = LEG_JOINTS[state.stance]
+        hip_w, knee_w = LEG_JOINTS[1 - state.stance]
+        (hx, hz), (vx, vz) = sim.hip_xz(state)
+        s = (hx - plan.hip_x0_m) / plan.hip_travel_m
+        s_dot = vx / plan.hip_travel_m
+        t_in = state.time_in_step_s
+        timed = cfg.lift_phase * min(t_in / cfg.lift_time_s, 1.0)
+        s_z = max(s, timed)
+        x, z, dx, dz = swing_point(plan, cfg, s, s_z)
+        foot_vx = dx * s_dot
+        if s_z > s:
+            foot_vz = dz * (cfg.lift_phase / cfg.lift_time_s if t_in < cfg.lift_time_s else 0.0)
+        else:
+            foot_vz = dz * s_dot
+        rx, rz = x - hx, z - hz
+        reach = cfg.max_reach_fraction * (sim._lt + sim._ls)
+        dist = math.hypot(rx, rz)
+        if dist > reach:
+            rx, rz = rx * reach / dist, rz * reach / dist
+        rel = (rx, rz)
+        hip_rel, knee = self._ik.solve(1 - state.stance, rel, pitch)
+        # Velocity feedforward: foot velocity relative to the hip through the damped leg-Jacobian inverse.
+        lt, ls = self._ik_lengths(sim)
+        phi = hip_rel + pitch
+        c1, s1 = math.cos(phi), math.sin(phi)
+        c12, s12 = math.cos(phi + knee), math.sin(phi + knee)
+        j11, j12 = -lt * c1 - ls * c12, -ls * c12
+        j21, j22 = lt * s1 + ls * s12, ls * s12
+        ex, ez = foot_vx - vx, foot_vz - vz
+        lam = cfg.jacobian_damping
+        a11 = j11 * j11 + j21 * j21 + lam
+        a12 = j11 * j12 + j21 * j22
+        a22 = j12 * j12 + j22 * j22 + lam
+        b1 = j11 * ex + j21 * ez
+        b2 = j12 * ex + j22 * ez
+        det = a11 * a22 - a12 * a12
+        dphi = (a22 * b1 - a12 * b2) / det
+        dknee = (a11 * b2 - a12 * b1) / det
+        q_ref = np.empty(4)
+        v_ref = np.empty(4)
+        q_ref[hip_s] = joints[1 + hip_s] + (pitch - self.lean_rad)
+        v_ref[hip_s] = rates[1 + hip_s] + pitch_rate
+        q_ref[knee_s] = cfg.stance_knee_rad
+        v_ref[knee_s] = 0.0
+        q_ref[hip_w] = hip_rel
+        v_ref[hip_w] = dphi - pitch_rate
+        q_ref[knee_w] = knee
+        v_ref[knee_w] = dknee
+        return q_ref, v_ref, s
+
+    def _ik_lengths(self, sim: HybridSimulator) -> tuple[float, float]:
+        return sim._lt, sim._ls
+
+    # -- results -------------------------------------------------------------------------------------------
+    def reference_log(self) -> dict[str, np.ndarray]:
+        """What the joint controller tracked at each control call: ``t`` [s] (M,), ``q_ref`` and ``q``
+        [rad] (M, 4), ``phase`` [-] (M,; NaN during start-up)."""
+        return {
+            "t": np.asarray(self.log_t, dtype=float),
+            "q_ref": np.asarray(self.log_q_ref, dtype=float).reshape(-1, 4),
+            "q": np.asarray(self.log_q, dtype=float).reshape(-1, 4),
+            "phase": np.asarray(self.log_phase, dtype=float),
+        }
+
+    def foothold_table(self) -> dict[str, np.ndarray]:
+        """Per foothold step: target and achieved (x, z) [m] (NaN if it never landed), stance x [m],
+        fixed flag, lean [rad], desired speed [m/s]."""
+        n = len(self.steps)
+        achieved = np.full((n, 2), np.nan)
+        for i, st in enumerate(self.steps):
+            if st.achieved_xz is not None:
+                achieved[i] = st.achieved_xz
+        return {
+            "step_index": np.array([st.step_index for st in self.steps], dtype=int),
+            "target_xz": np.array([st.target_xz for st in self.steps], dtype=float).reshape(-1, 2),
+            "achieved_xz": achieved,
+            "stance_x_m": np.array([st.stance_x_m for st in self.steps], dtype=float),
+            "fixed": np.array([st.fixed for st in self.steps], dtype=bool),
+            "lean_rad": np.array([st.lean_rad for st in self.steps], dtype=float),
+            "desired_speed_mps": np.array([st.desired_speed_mps for st in self.steps], dtype=float),
+        }
+
+
+__all__ = [
+    "IK_METHODS",
+    "JOINT_CONTROLLERS",
+    "ClosedFormLegIK",
+    "CraneIKLegIK",
+    "FootholdGait",
+    "FootholdPlanner",
+    "FootholdStep",
+    "SwingPlan",
+    "WalkerConfig",
+    "default_walker_config",
+    "make_joint_controller",
+    "make_leg_ik",
+    "swing_point",
+    "walker_pd",
+]
