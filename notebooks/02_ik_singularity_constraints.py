@@ -91,7 +91,8 @@ print(
 # the same answer) stops the knee at 100° and moves the hip to the closest feasible foot position, which
 # matches the closed-form optimum; DLS + clip also stays inside but lands on a worse point (clipping
 # does not let the hip compensate within a step); the barrier approaches 100° from inside without
-# touching it (Fig. 6). The paper's Φ form crosses the limit.
+# touching it (Fig. 6). The paper's Φ form (k = 0.1, λ = 0.01) crosses the limit and, once outside,
+# where Φ is negative, oscillates between roughly 104° and 119° around the unconstrained solution.
 
 # %% [markdown]
 # ## What Φ(q) really does
@@ -117,8 +118,9 @@ for gain, q, err, indefinite in zip(sweep.gains, sweep.q_rad, sweep.error_m, swe
 # negative damping beyond it, where JᵀJ + λ²I + Φ turns indefinite. Damping only scales the step, so the
 # fixed points are still the points where Jᵀe = 0; for this square 2-DoF leg the solution on the knee
 # branch is unique, and no gain can hold a limit that the target needs crossed:
-# small k converges to 115°, k = 0.1 crawls past the limit, k = 1 goes indefinite and diverges,
-# k = 10 crawls past 100° with an indefinite matrix. The tests (`tests/test_ik_methods.py`,
+# small k converges to 115°, k = 0.1 overshoots and oscillates around 115°, k = 1 goes indefinite
+# and diverges, k = 10 crawls towards the limit for ~120 iterations and then crosses it anyway, with an
+# indefinite matrix. The tests (`tests/test_ik_methods.py`,
 # `tests/test_ik_experiments.py`) check each of these facts.
 
 # %% [markdown]
