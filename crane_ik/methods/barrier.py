@@ -23,7 +23,7 @@ import numpy as np
 
 from crane_dynamics.limits import JointLimits
 from crane_ik.exceptions import InvalidOptionError
-from crane_ik.methods.base import IKMethod, StepStatus
+from crane_ik.methods.base import IKMethod, StepStatus, add_to_diagonal
 from crane_ik.methods.dls import damped_least_squares_step
 
 
@@ -80,7 +80,7 @@ class BarrierDampedLeastSquares(IKMethod):
             extra = np.where(towards_limit, self.barrier_gain * np.abs(grad), 0.0)
             frozen = ~np.isfinite(extra)  # on a limit and pushing into it: the joint does not move
             hessian = jacobian.T @ jacobian
-            hessian.flat[:: hessian.shape[0] + 1] += lam2 + np.where(frozen, 0.0, extra)
+            add_to_diagonal(hessian, lam2 + np.where(frozen, 0.0, extra))
             step = np.zeros_like(q_rad)
             free = ~frozen
             if np.any(free):

@@ -22,6 +22,20 @@ from crane_dynamics.limits import JointLimits
 from crane_ik.exceptions import InvalidOptionError
 
 
+def add_to_diagonal(matrix: np.ndarray, value: float | np.ndarray) -> np.ndarray:
+    """``matrix + diag(value)`` in place (scalar or per-joint values); returns ``matrix``.
+
+    A Python loop over the n ≤ 4 diagonal entries costs less than any numpy indexing call here.
+    """
+    if np.ndim(value) == 0:
+        for i in range(matrix.shape[0]):
+            matrix[i, i] += value
+    else:
+        for i, v in enumerate(value.tolist()):
+            matrix[i, i] += v
+    return matrix
+
+
 class StepStatus(str, enum.Enum):
     """What happened in one IK step."""
 
@@ -66,7 +80,6 @@ class IKMethod(ABC):
             if not (np.isfinite(value) and value >= 0.0):
                 raise InvalidOptionError(f"{label} must be a finite number >= 0, got {value}")
         self.limits = limits
-        self._eyes: dict[int, np.ndarray] = {}
         self.damping = float(damping)
         self.lm_damping = float(lm_damping)
         if limits is not None:
@@ -75,11 +88,7 @@ class IKMethod(ABC):
 
     def damped_hessian(self, jacobian: np.ndarray, damping_squared: float) -> np.ndarray:
         """``JᵀJ + λ_eff² I`` [m²/rad²] (a new array)."""
-        n = jacobian.shape[1]
-        eye = self._eyes.get(n)
-        if eye is None:
-            eye = self._eyes[n] = np.eye(n)
-        return jacobian.T @ jacobian + damping_squared * eye
+        return add_to_diagonal(jacobian.T @ jacobian, damping_squared)
 
     def damping_squared(self, error_m: np.ndarray, scale: float = 1.0) -> float:
         """``λ_eff² = ν (λ² + μ ‖e‖²)`` [m²/rad²] with the solver's adaptive factor ``ν = scale``."""

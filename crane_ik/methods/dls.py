@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from crane_ik.methods.base import IKMethod, StepStatus
+from crane_ik.methods.base import IKMethod, StepStatus, add_to_diagonal
 
 
 def damped_least_squares_step(
@@ -19,7 +19,7 @@ def damped_least_squares_step(
     """Solve ``(JᵀJ + λ² I) Δq = Jᵀ e`` [rad]; the minimum-norm least-squares step when it is singular."""
     hessian = jacobian.T @ jacobian
     if damping_squared > 0.0:
-        hessian.flat[:: hessian.shape[0] + 1] += damping_squared
+        add_to_diagonal(hessian, damping_squared)
     gradient = jacobian.T @ error_m
     try:
         return np.linalg.solve(hessian, gradient), StepStatus.OK

@@ -19,7 +19,7 @@ import numpy as np
 
 from crane_dynamics.limits import JointLimits
 from crane_ik.exceptions import InvalidOptionError
-from crane_ik.methods.base import IKMethod, StepStatus
+from crane_ik.methods.base import IKMethod, StepStatus, add_to_diagonal
 
 
 def paper_phi_diagonal(q_rad: np.ndarray, limits: JointLimits, gain: float) -> np.ndarray:
@@ -56,17 +56,15 @@ class PaperPhiDampedLeastSquares(IKMethod):
     def matrix(self, q_rad: np.ndarray, jacobian: np.ndarray, error_m: np.ndarray) -> np.ndarray:
         """The matrix ``JᵀJ + λ² I + Φ(q)`` of eq. 10 [m²/rad²]."""
         hessian = jacobian.T @ jacobian
-        hessian.flat[:: hessian.shape[0] + 1] += self.damping_squared(error_m) + paper_phi_diagonal(
-            q_rad, self.limits, self.phi_gain
-        )
-        return hessian
+        phi = paper_phi_diagonal(q_rad, self.limits, self.phi_gain)
+        return add_to_diagonal(hessian, self.damping_squared(error_m) + phi)
 
     def increment(
         self, q_rad: np.ndarray, jacobian: np.ndarray, error_m: np.ndarray, damping_scale: float = 1.0
     ) -> tuple[np.ndarray, StepStatus]:
         phi = paper_phi_diagonal(q_rad, self.limits, self.phi_gain)
         hessian = jacobian.T @ jacobian
-        hessian.flat[:: hessian.shape[0] + 1] += self.damping_squared(error_m, damping_scale) + phi
+        add_to_diagonal(hessian, self.damping_squared(error_m, damping_scale) + phi)
         gradient = jacobian.T @ error_m
         try:
             step = np.linalg.solve(hessian, gradient)

@@ -73,7 +73,8 @@ class BoxQPMethod(IKMethod):
         upper = self._upper - q_rad
         step = self.solve_box_qp(hessian, linear, lower, upper)
         # Smallest distance to a bound: negative when the backend's answer is outside the box.
-        margin = min((step - lower).min(), (upper - step).min())
+        steps, lows, ups = step.tolist(), lower.tolist(), upper.tolist()
+        margin = min(min(map(float.__sub__, steps, lows)), min(map(float.__sub__, ups, steps)))
         self.last_raw_violation_rad = max(-float(margin), 0.0)
         if margin < 0.0:
             step = np.minimum(np.maximum(step, lower), upper)
