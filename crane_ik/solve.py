@@ -294,6 +294,11 @@ def solve_ik(
             if actual <= 0.0:
                 nu *= 4.0
                 continue
+            if actual >= 0.75 * err2:
+                # The predicted reduction is at most ‖e‖², so the ratio is above 3/4 already.
+                nu = max(0.25 * nu, 1.0)
+                q, foot, jac, error, err2 = q_new, foot_new, jac_new, error_new, err2_new
+                continue
             model_residual = error - jac @ step
             predicted = err2 - float(model_residual @ model_residual)
             if predicted > 0.0:
