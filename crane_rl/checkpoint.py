@@ -1,0 +1,90 @@
+"""Weights-only, atomic checkpoint files for training state and exported policies.
+
+Every file is a ``torch.save`` of a plain dict with a ``format`` key (``crane-rl-checkpoint`` or
+``crane-rl-policy``) and a ``version`` int, containing only tensors, numbers, strings, lists and dicts.
+Loading always uses ``torch.load(weights_only=True)``: nothing is unpickled beyond those types. A file
+that is corrupt, truncated, of another format or of a newer version raises :class:`CheckpointError`
+naming the file and the problem.
+
+Writes are atomic: the payload goes to a temporary file in the same folder, is flushed to disk, and
+replaces the target with ``os.replace`` — an interrupt leaves either the old file or the new one.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from crane_dynamics.exceptions import CraneError
+
+CHECKPOINT_FORMAT = "crane-rl-checkpoint"
+POLICY_FORMAT = "crane-rl-policy"
+FORMAT_VERSION = 1
+
+
+class CheckpointError(CraneError, ValueError):
+    """A checkpoint or policy file is unreadable, corrupt, foreign or incompatible."""
+
+
+def save_atomic(payload: dict[str, Any], path: str | os.PathLike) -> Path:
+    """Write ``payload`` to ``path`` atomically (temp file + fsync + ``os.replace``).
+
+    Args:
+        payload: dict of tensors / numbers / strings / lists / dicts.
+        path: target file.
+
+    Returns:
+        The target path.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as fh:
+            torch.save(payload, fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def load_checked(path: str | os.PathLike, expected_format: str) -> dict[str, Any]:
+    """Load a file written by :func:`save_atomic` and check its format and version.
+
+    Args:
+        path: the file.
+        expected_format: :data:`CHECKPOINT_FORMAT` or :data:`POLICY_FORMAT`.
+
+    Returns:
+        The payload dict.
+
+    Raises:
+        CheckpointError: missing, unreadable, corrupt, foreign or too new.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such file")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001 - any failure to parse means "not a readable file"
+        # (seen: UnpicklingError, RuntimeError, EOFError, BadZipFile, struct.error, OSError)
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise CheckpointError(
+            f"{path}: not a readable {expected_format} file (corrupt, truncated, or it holds objects a "
+            f"weights-only load refuses): {first[:200]}"
+        ) from err
+    if not isinstance(payload, dict) or "format" not in payload:
+        raise CheckpointError(f"{path}: not a {expected_format} file (no 'format' key)")
+    if payload["format"] != expected_format:
+        raise CheckpointError(f"{path}: is a {payload['format']!r} file, expected {expected_format!r}")
+    version = payload.get("version")
+    if not isinstance(version, int) or version > FORMAT_VERSION:
+        raise CheckpointError(
+            f"{path}: format version {version!r} is not supported (this code reads <= {FORMAT_VERSION})"
+        )
+    return payload

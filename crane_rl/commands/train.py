@@ -1,0 +1,85 @@
+"""``crane train``: train CDDPG or the conventional DDPG on the deviation task (paper §3.3, §4.2).
+
+Writes ``policy.pt``, ``checkpoint.pt``, ``curve.csv`` and ``summary.json`` to ``--out``; rerunning the
+same command resumes from ``checkpoint.pt``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from crane_dynamics.exceptions import CraneError
+
+
+class TrainUsageError(CraneError, ValueError):
+    """An argument of ``crane train`` is invalid."""
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``crane train``."""
+    parser = subparsers.add_parser(
+        "train",
+        help="train CDDPG or conventional DDPG on the swing-leg deviation task",
+        description=__doc__.splitlines()[0],
+    )
+    parser.add_argument(
+        "--method",
+        choices=("cddpg", "ddpg"),
+        default="cddpg",
+        help="cddpg: actor with the eq. 16-17 constraint layer; ddpg: terminate on violation",
+    )
+    parser.add_argument(
+        "--state",
+        type=int,
+        choices=(1, 2, 3, 4),
+        default=1,
+        help="training state = quadrant of the initial (hip, knee) deviation (Fig. 7 a-d)",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="random seed (same seed -> same numbers)")
+    parser.add_argument("--steps", type=int, default=5000, help="environment steps to train for")
+    parser.add_argument("--out", type=Path, required=True, help="output folder (its parent must exist)")
+    parser.add_argument(
+        "--e-max",
+        type=float,
+        nargs=2,
+        metavar=("HIP", "KNEE"),
+        default=None,
+        help="largest initial deviation |e_max| [rad] (default 0.3 0.4; also the bound)",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(run=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate the arguments, train, print the summary's key numbers."""
+    if args.steps <= 0:
+        raise TrainUsageError(f"--steps must be > 0, got {args.steps}")
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise TrainUsageError(f"--out {out}: parent folder {out.parent} does not exist")
+    if out.exists() and not out.is_dir():
+        raise TrainUsageError(f"--out {out}: exists and is not a folder")
+    from crane_rl.deviation_env import DeviationEnvConfig
+    from crane_rl.training import TrainConfig, train
+
+    env = DeviationEnvConfig() if args.e_max is None else DeviationEnvConfig(e_max_rad=tuple(args.e_max))
+    config = TrainConfig(
+        method=args.method, state=args.state, seed=args.seed, total_steps=args.steps, env=env
+    )
+    result = train(config, out, progress=None if not args.quiet else False)
+    keys = (
+        "method",
+        "state",
+        "seed",
+        "env_steps",
+        "steps_to_converge",
+        "max_reward",
+        "violations_during_training",
+        "wall_time_s",
+    )
+    print(json.dumps({k: result.summary[k] for k in keys}))
+    print(f"wrote {out}/policy.pt, curve.csv, summary.json")
+    return 0

@@ -1,0 +1,521 @@
+"""Train CDDPG or the conventional-constraint DDPG on the deviation task — one file, top to bottom.
+
+CleanRL-style: :class:`TrainConfig` holds every knob (each field documents itself); :func:`train` seeds
+everything up front, builds env / agent / loss / buffer / collector, runs the loop, and writes
+
+* ``checkpoint.pt`` — full training state (networks, target networks, optimizer, replay buffer, env step,
+  torch and environment RNG states, the curve so far), written atomically every
+  ``checkpoint_every_steps`` and at the end. Running the same call again resumes from it (episodes that
+  were in progress at the checkpoint are dropped; the environment restarts from fresh initial states
+  drawn by the restored generator, so a resumed run is deterministic but not bit-identical to an
+  uninterrupted one). A finished run is not retrained; a larger ``total_steps`` continues it.
+* ``policy.pt`` — the deterministic actor alone, for :func:`crane_rl.corrector.load_corrector`.
+* ``curve.csv`` — one row per finished training episode.
+* ``summary.json`` — steps to converge (definition included), max reward, violations, wall time.
+
+Convergence (:data:`CONVERGENCE_DEFINITION`): each episode's return is normalised by the return of the
+optimal policy from the same initial state (:func:`crane_rl.deviation_env.oracle_return`), so 1 is
+perfect and a violation (−penalty) pulls it below 0. The run has converged at the env step that ends the
+first episode from which on the trailing moving average (``convergence_window`` episodes) of the
+normalised return stays >= ``convergence_threshold`` until the end of training. Because a violating
+episode scores < 0, a run that still violates cannot count as converged.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import random
+import time
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+import torch
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs.utils import ExplorationType
+from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators, group_optimizers
+from tqdm.auto import tqdm
+
+from crane_rl.agents import METHODS, Agent, make_agent
+from crane_rl.checkpoint import (
+    CHECKPOINT_FORMAT,
+    FORMAT_VERSION,
+    POLICY_FORMAT,
+    CheckpointError,
+    load_checked,
+    save_atomic,
+)
+from crane_rl.deviation_env import DeviationEnv, DeviationEnvConfig, oracle_return
+
+CURVE_COLUMNS = (
+    "env_step",
+    "episode_reward",
+    "violations",
+    "episode_length",
+    "normalized_reward",
+    "violations_cumulative",
+)
+
+CONVERGENCE_DEFINITION = (
+    "first env step (end of an episode) from which the trailing {window}-episode moving average of the "
+    "normalised episode return (return / return of the optimal policy from the same initial state; a "
+    "violation scores -penalty) stays >= {threshold} until the end of training; null if never"
+)
+
+PLATEAU_DEFINITION = (
+    "first env step from which the trailing {window}-episode moving average of the normalised episode return "
+    "stays within ±{tol} of the run's own final plateau (mean normalised return of its last {pct}% of "
+    "episodes); null if never"
+)
+
+
+@dataclass
+class TrainConfig:
+    """Every setting of one training run (paper §3.3, Algorithm 1).
+
+    Attributes:
+        method: ``"cddpg"`` (actor with the eq. 16–17 constraint layer) or ``"ddpg"`` (conventional:
+            no layer, the episode is terminated and restarted on a violation).
+        state: training state 1..4 = quadrant of the initial deviation (paper Fig. 7 a–d).
+        seed: seeds torch, numpy, python and the environment generator.
+        total_steps: environment steps to train for [steps] (rounded up to a whole collector batch).
+        env: the deviation task; ``quadrant`` and ``terminate_on_violation`` are set from ``state`` and
+            ``method``.
+        num_envs: environments stepped together (batch dimension) [-].
+        frames_per_batch: env steps per collector batch (a multiple of ``num_envs``) [steps].
+        updates_per_step: gradient updates per env step (update-to-data ratio) [-].
+        warmup_steps: first env steps use uniform random increments (through the layer for CDDPG) [steps].
+        learning_starts: no gradient update before this many env steps [steps].
+        hidden: hidden widths of actor and critic.
+        actor_lr: Adam learning rate of the actor [-].
+        critic_lr: Adam learning rate of the critic [-].
+        gamma: discount factor [-].
+        tau: soft target update rate, ``θ' ← τθ + (1−τ)θ'`` [-].
+        batch_size: replay mini-batch size N of eq. 8–9 [samples].
+        buffer_size: replay buffer capacity [transitions].
+        noise_std_fraction: Gaussian exploration std as a fraction of Δq_max [-], added before the layer.
+        zero_init_last: zero-initialise the actor's last layer (start from "no correction").
+        checkpoint_every_steps: write checkpoint.pt every this many env steps [steps].
+        convergence_window: moving-average window of the convergence criterion [episodes].
+        convergence_threshold: normalised-return level of the convergence criterion [-].
+        plateau_tolerance: secondary criterion, "reached its own plateau": the moving average stays
+            within this distance of the final plateau (mean normalised return of the last
+            ``plateau_fraction`` of episodes) [-].
+        plateau_fraction: share of the last episodes that defines the final plateau [-].
+        num_threads: torch intra-op threads; 1 keeps results identical across executors.
+    """
+
+    method: str = "cddpg"
+    state: int = 1
+    seed: int = 0
+    total_steps: int = 5000
+    env: DeviationEnvConfig = field(default_factory=DeviationEnvConfig)
+    num_envs: int = 4
+    frames_per_batch: int = 8
+    updates_per_step: float = 0.5
+    warmup_steps: int = 400
+    learning_starts: int = 400
+    hidden: tuple[int, ...] = (64, 64)
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    gamma: float = 0.9
+    tau: float = 0.01
+    batch_size: int = 128
+    buffer_size: int = 100_000
+    noise_std_fraction: float = 0.3
+    zero_init_last: bool = False
+    checkpoint_every_steps: int = 2000
+    convergence_window: int = 10
+    convergence_threshold: float = 0.9
+    plateau_tolerance: float = 0.05
+    plateau_fraction: float = 0.2
+    num_threads: int = 1
+
+    def __post_init__(self) -> None:
+        if isinstance(self.env, dict):
+            self.env = DeviationEnvConfig.from_dict(self.env)
+        self.hidden = tuple(int(h) for h in self.hidden)
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.state not in (1, 2, 3, 4):
+            raise ValueError(f"state must be 1, 2, 3 or 4, got {self.state}")
+        if self.total_steps <= 0:
+            raise ValueError(f"total_steps must be > 0, got {self.total_steps}")
+        if self.num_envs < 1 or self.frames_per_batch % self.num_envs:
+            raise ValueError(
+                f"frames_per_batch ({self.frames_per_batch}) must be a multiple of num_envs ({self.num_envs})"
+            )
+        if (
+            self.updates_per_step < 0
+            or self.batch_size < 1
+            or not 0 < self.tau <= 1
+            or not 0 <= self.gamma < 1
+        ):
+            raise ValueError("need updates_per_step >= 0, batch_size >= 1, 0 < tau <= 1, 0 <= gamma < 1")
+        # the method and the training state define the task variant
+        self.env = DeviationEnvConfig.from_dict(
+            {**self.env.to_dict(), "quadrant": self.state, "terminate_on_violation": self.method == "ddpg"}
+        )
+
+    def to_dict(self) -> dict:
+        """Plain-python view (JSON- and weights-only-safe)."""
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["env"] = self.env.to_dict()
+        d["hidden"] = list(self.hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TrainConfig:
+        """Inverse of :meth:`to_dict`."""
+        return cls(**d)
+
+
+@dataclass
+class TrainResult:
+    """What :func:`train` returns (also written to ``summary.json`` and ``curve.csv``)."""
+
+    summary: dict
+    curve: np.ndarray  # (episodes, len(CURVE_COLUMNS))
+    out_dir: Path | None = None
+    resumed_from_step: int = 0
+
+
+def seed_everything(seed: int, num_threads: int = 1) -> None:
+    """Seed python, numpy and torch, and fix torch's thread count (same seed -> same numbers)."""
+    random.seed(seed)
+    np.random.seed(seed % 2**32)  # noqa: NPY002 - seeds legacy global numpy users, if any
+    torch.manual_seed(seed)
+    torch.set_num_threads(num_threads)
+
+
+def steps_to_converge(
+    env_steps: np.ndarray, normalized: np.ndarray, window: int, threshold: float
+) -> int | None:
+    """Convergence step per :data:`CONVERGENCE_DEFINITION` (``None`` if the run never converged)."""
+    x = np.asarray(normalized, dtype=float)
+    if x.size < window:
+        return None
+    ma = np.convolve(x, np.ones(window) / window, mode="valid")  # ma[k] ends at episode k + window - 1
+    bad = np.flatnonzero(ma < threshold)
+    k = 0 if bad.size == 0 else int(bad[-1]) + 1
+    if k >= ma.size:
+        return None
+    return int(np.asarray(env_steps)[k + window - 1])
+
+
+def steps_to_plateau(
+    env_steps: np.ndarray, normalized: np.ndarray, window: int, tolerance: float, fraction: float
+) -> int | None:
+    """First env step after which the moving average stays within ``tolerance`` of the final plateau."""
+    x = np.asarray(normalized, dtype=float)
+    tail = max(window, int(round(fraction * x.size)))
+    if x.size < window + tail:
+        return None
+    plateau = float(np.mean(x[-tail:]))
+    return _stays_within(env_steps, x, window, plateau, tolerance)
+
+
+def _stays_within(
+    env_steps: np.ndarray, x: np.ndarray, window: int, level: float, tolerance: float
+) -> int | None:
+    ma = np.convolve(x, np.ones(window) / window, mode="valid")
+    bad = np.flatnonzero(np.abs(ma - level) > tolerance)
+    k = 0 if bad.size == 0 else int(bad[-1]) + 1
+    return None if k >= ma.size else int(np.asarray(env_steps)[k + window - 1])
+
+
+def _policy_payload(config: TrainConfig, agent: Agent, env_step: int) -> dict:
+    return {
+        "format": POLICY_FORMAT,
+        "version": FORMAT_VERSION,
+        "method": config.method,
+        "state": config.state,
+        "seed": config.seed,
+        "env_step": env_step,
+        "hidden": list(config.hidden),
+        "env_config": config.env.to_dict(),
+        "actor_state_dict": {k: v.detach().clone() for k, v in agent.actor_net.state_dict().items()},
+    }
+
+
+def _config_mismatch(saved: dict, current: dict) -> str | None:
+    for key in current:
+        if key in ("total_steps", "checkpoint_every_steps"):
+            continue
+        if saved.get(key) != current[key]:
+            return f"{key}: checkpoint has {saved.get(key)!r}, this run asks for {current[key]!r}"
+    return None
+
+
+def train(
+    config: TrainConfig, out_dir: str | Path | None = None, progress: bool | None = None
+) -> TrainResult:
+    """Run (or resume) one training run and write its files to ``out_dir``.
+
+    Args:
+        config: all settings.
+        out_dir: output folder (created; its parent must exist). ``None`` = in memory only, no files.
+        progress: tqdm bar; ``None`` = only when writing to a terminal.
+
+    Returns:
+        The :class:`TrainResult`.
+
+    Raises:
+        CheckpointError: ``out_dir`` holds a checkpoint that is corrupt, foreign or from another config.
+    """
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        if not out.parent.is_dir():
+            raise FileNotFoundError(f"parent folder of {out} does not exist")
+        out.mkdir(exist_ok=True)
+    ckpt_path = out / "checkpoint.pt" if out is not None else None
+
+    # --- 1. seeding, up front -----------------------------------------------------------------------
+    seed_everything(config.seed, config.num_threads)
+
+    # --- 2. environment, agent, loss, optimizers, replay buffer -----------------------------------------
+    env = DeviationEnv(config.env, batch_size=config.num_envs, seed=config.seed)
+    agent = make_agent(
+        config.method, config.env, config.hidden, config.noise_std_fraction, config.zero_init_last
+    )
+    loss_module = DDPGLoss(
+        actor_network=agent.actor, value_network=agent.critic, delay_actor=True, delay_value=True
+    )
+    loss_module.make_value_estimator(ValueEstimators.TD0, gamma=config.gamma)
+    target_updater = SoftUpdate(loss_module, tau=config.tau)
+    actor_params = [p for p in loss_module.actor_network_params.flatten_keys().values() if p.requires_grad]
+    critic_params = [p for p in loss_module.value_network_params.flatten_keys().values() if p.requires_grad]
+    optimizer = group_optimizers(
+        torch.optim.Adam(actor_params, lr=config.actor_lr),
+        torch.optim.Adam(critic_params, lr=config.critic_lr),
+    )
+    buffer = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(config.buffer_size), batch_size=config.batch_size
+    )
+
+    # --- 3. resume from the last checkpoint, if any ----------------------------------------------------
+    env_step, n_updates, wall_prev, curve_rows = 0, 0, 0.0, []
+    if ckpt_path is not None and ckpt_path.exists():
+        ck = load_checked(ckpt_path, CHECKPOINT_FORMAT)
+        mismatch = _config_mismatch(ck["config"], config.to_dict())
+        if mismatch:
+            raise CheckpointError(
+                f"{ckpt_path}: written by a different configuration ({mismatch}); use another --out"
+            )
+        try:
+            loss_module.load_state_dict(ck["loss"])
+            optimizer.load_state_dict(ck["optimizer"])
+            buffer.load_state_dict(ck["replay"])
+        except (KeyError, RuntimeError, ValueError) as err:
+            raise CheckpointError(f"{ckpt_path}: training state does not fit this model: {err}") from err
+        env_step, n_updates, wall_prev = int(ck["env_step"]), int(ck["n_updates"]), float(ck["wall_time_s"])
+        curve_rows = [list(map(float, r)) for r in ck["curve"].tolist()]
+        torch.set_rng_state(ck["torch_rng"])
+        env.set_rng_state(ck["env_rng"])
+    resumed_from = env_step
+
+    # --- 4. training loop ---------------------------------------------------------------------------
+    t0 = time.perf_counter()
+    violations_total = int(sum(r[2] for r in curve_rows))
+    pending_violations = 0  # violations in episodes still running (added when they finish)
+    ep_reward = np.zeros(config.num_envs)
+    ep_len = np.zeros(config.num_envs, dtype=int)
+    ep_viol = np.zeros(config.num_envs, dtype=int)
+    ep_start: list[np.ndarray | None] = [None] * config.num_envs
+    updates_per_batch = config.frames_per_batch * config.updates_per_step
+    update_credit = 0.0
+    last_ckpt = env_step
+
+    def write_checkpoint() -> None:
+        if ckpt_path is None:
+            return
+        save_atomic(
+            {
+                "format": CHECKPOINT_FORMAT,
+                "version": FORMAT_VERSION,
+                "config": config.to_dict(),
+                "env_step": env_step,
+                "n_updates": n_updates,
+                "wall_time_s": wall_prev + time.perf_counter() - t0,
+                "loss": loss_module.state_dict(),
+                "optimizer": optimizer.state_dict(),
+                "replay": buffer.state_dict(),
+                "torch_rng": torch.get_rng_state(),
+                "env_rng": env.rng_state(),
+                "curve": torch.tensor(curve_rows, dtype=torch.float64).reshape(-1, len(CURVE_COLUMNS)),
+            },
+            ckpt_path,
+        )
+        save_atomic(_policy_payload(config, agent, env_step), out / "policy.pt")
+
+    collector = None
+    if env_step < config.total_steps:
+        agent.warmup.active = env_step < config.warmup_steps
+        collector = Collector(
+            env,
+            agent.exploration_policy,
+            frames_per_batch=config.frames_per_batch,
+            total_frames=-1,
+            exploration_type=ExplorationType.RANDOM,
+            auto_register_policy_transforms=False,
+        )
+    bar = tqdm(
+        total=config.total_steps,
+        initial=env_step,
+        disable=None if progress is None else not progress,
+        desc=f"{config.method} state {config.state} seed {config.seed}",
+        unit="step",
+    )
+    try:
+        for data in collector if collector is not None else ():
+            # data: [num_envs, frames_per_batch // num_envs]
+            buffer.extend(data.reshape(-1).exclude("collector").detach())
+            obs = data["observation"].numpy()
+            nxt = data["next"]
+            reward = nxt["reward"].squeeze(-1).numpy()
+            done = nxt["done"].squeeze(-1).numpy()
+            viol = nxt["violation"].squeeze(-1).numpy()
+            for t in range(data.shape[1]):
+                env_step += config.num_envs
+                for i in range(config.num_envs):
+                    if ep_start[i] is None:
+                        ep_start[i] = obs[i, t].astype(float)
+                    ep_reward[i] += reward[i, t]
+                    ep_len[i] += 1
+                    ep_viol[i] += int(viol[i, t])
+                    if done[i, t]:
+                        violations_total += int(ep_viol[i])
+                        norm = ep_reward[i] / max(oracle_return(ep_start[i], config.env), 1e-9)
+                        curve_rows.append(
+                            [env_step, ep_reward[i], ep_viol[i], ep_len[i], norm, violations_total]
+                        )
+                        ep_reward[i], ep_len[i], ep_viol[i], ep_start[i] = 0.0, 0, 0, None
+            pending_violations = int(ep_viol.sum())
+
+            # gradient updates: one backward on loss_actor + loss_value, grouped optimizers (DESIGN §7)
+            if env_step >= config.learning_starts and len(buffer) >= config.batch_size:
+                update_credit += updates_per_batch
+                while update_credit >= 1.0:
+                    update_credit -= 1.0
+                    losses = loss_module(buffer.sample())
+                    optimizer.zero_grad(set_to_none=True)
+                    (losses["loss_actor"] + losses["loss_value"]).backward()
+                    optimizer.step()
+                    target_updater.step()
+                    n_updates += 1
+            agent.warmup.active = env_step < config.warmup_steps
+            bar.update(data.numel())
+            if env_step - last_ckpt >= config.checkpoint_every_steps:
+                write_checkpoint()
+                last_ckpt = env_step
+            if env_step >= config.total_steps:
+                break
+    finally:
+        bar.close()
+        if collector is not None:
+            collector.shutdown()
+    write_checkpoint()  # at the end (also reached when resuming a finished run)
+
+    # --- 5. summary ---------------------------------------------------------------------------------
+    curve = np.asarray(curve_rows, dtype=float).reshape(-1, len(CURVE_COLUMNS))
+    wall = wall_prev + time.perf_counter() - t0
+    summary = summarize(config, curve, wall, env_step, n_updates, pending_violations)
+    if out is not None:
+        with open(out / "curve.csv", "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(CURVE_COLUMNS)
+            for row in curve:
+                writer.writerow(
+                    [int(row[0]), f"{row[1]:.6g}", int(row[2]), int(row[3]), f"{row[4]:.6g}", int(row[5])]
+                )
+        tmp = out / ".summary.json.tmp"
+        tmp.write_text(json.dumps(summary, indent=2) + "\n")
+        tmp.replace(out / "summary.json")
+    return TrainResult(summary=summary, curve=curve, out_dir=out, resumed_from_step=resumed_from)
+
+
+def summarize(
+    config: TrainConfig,
+    curve: np.ndarray,
+    wall_time_s: float,
+    env_step: int,
+    n_updates: int,
+    open_violations: int = 0,
+) -> dict:
+    """The ``summary.json`` dict of a run from its curve."""
+    window, threshold = config.convergence_window, config.convergence_threshold
+    conv = steps_to_converge(curve[:, 0], curve[:, 4], window, threshold) if len(curve) else None
+    tail = curve[-window:, 4] if len(curve) else np.array([math.nan])
+    return {
+        "method": config.method,
+        "state": config.state,
+        "seed": config.seed,
+        "env_steps": int(env_step),
+        "gradient_updates": int(n_updates),
+        "episodes": int(len(curve)),
+        "steps_to_converge": conv,
+        "converged": conv is not None,
+        "convergence_definition": CONVERGENCE_DEFINITION.format(window=window, threshold=threshold),
+        "steps_to_plateau": (
+            steps_to_plateau(
+                curve[:, 0], curve[:, 4], window, config.plateau_tolerance, config.plateau_fraction
+            )
+            if len(curve)
+            else None
+        ),
+        "plateau_definition": PLATEAU_DEFINITION.format(
+            window=window, tol=config.plateau_tolerance, pct=round(100 * config.plateau_fraction)
+        ),
+        "max_reward": float(curve[:, 1].max()) if len(curve) else None,
+        "max_moving_average_reward": (
+            float(np.convolve(curve[:, 1], np.ones(window) / window, "valid").max())
+            if len(curve) >= window
+            else None
+        ),
+        "final_normalized_reward": float(np.mean(tail)),
+        "violations_during_training": int(curve[:, 2].sum() + open_violations)
+        if len(curve)
+        else int(open_violations),
+        "wall_time_s": float(wall_time_s),
+        "config": config.to_dict(),
+    }
+
+
+def evaluate(actor, env_config: DeviationEnvConfig, episodes: int = 16, seed: int = 1234) -> dict:
+    """Deterministic-actor evaluation: mean normalised return and violations over ``episodes`` [-]."""
+    env = DeviationEnv(env_config, batch_size=episodes, seed=seed)
+    from torchrl.envs.utils import set_exploration_type
+
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.reset()
+        start = td["observation"].numpy().copy()
+        roll = env.rollout(
+            env_config.max_steps, actor, auto_reset=False, tensordict=td, break_when_all_done=True
+        )
+    rew = roll["next", "reward"].squeeze(-1)
+    done = roll["next", "done"].squeeze(-1)
+    alive = torch.cat([torch.ones_like(done[:, :1]), ~done[:, :-1]], 1).cumprod(1).bool()
+    returns = (rew * alive).sum(1).numpy()
+    oracle = np.array([oracle_return(s, env_config) for s in start])
+    return {
+        "normalized_return": float(np.mean(returns / oracle)),
+        "violations": int((roll["next", "violation"].squeeze(-1) & alive).sum()),
+    }
+
+
+__all__ = [
+    "CONVERGENCE_DEFINITION",
+    "CURVE_COLUMNS",
+    "PLATEAU_DEFINITION",
+    "steps_to_plateau",
+    "TrainConfig",
+    "TrainResult",
+    "evaluate",
+    "seed_everything",
+    "steps_to_converge",
+    "summarize",
+    "train",
+]

@@ -1,0 +1,72 @@
+"""Throughput of the deviation task (pytest-benchmark; never a timed assert).
+
+Run with ``pytest tests/benchmarks/test_rl_benchmark.py --benchmark-enable``; in the normal test run
+(``--benchmark-disable``) each body runs once as a smoke test.
+"""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from crane_rl.agents import make_agent
+from crane_rl.deviation_env import DeviationEnv, DeviationEnvConfig
+
+torch.set_num_threads(1)
+
+STEPS = 200
+
+
+@pytest.mark.parametrize("batch", [1, 16, 256])
+def test_env_steps_per_second(benchmark, batch: int) -> None:
+    """Env steps (random actions, auto-reset); steps/s = batch * STEPS / time."""
+    benchmark.group = "rl-env-steps"
+    benchmark.extra_info["env_steps_per_round"] = batch * STEPS
+    env = DeviationEnv(DeviationEnvConfig(terminate_on_violation=True), batch_size=batch, seed=0)
+
+    def run() -> None:
+        td = env.reset()
+        for _ in range(STEPS):
+            td["action"] = env.action_spec.rand()
+            _, td = env.step_and_maybe_reset(td)
+
+    benchmark(run)
+
+
+@pytest.mark.parametrize("hidden", [(64, 64), (256, 256)])
+def test_gradient_updates_per_second(benchmark, hidden: tuple[int, int]) -> None:
+    """One DDPG update (loss_actor + loss_value, one backward, grouped Adam, soft update), batch 128."""
+    from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators, group_optimizers
+
+    benchmark.group = "rl-gradient-updates"
+    cfg = DeviationEnvConfig()
+    agent = make_agent("cddpg", cfg, hidden=hidden)
+    loss = DDPGLoss(agent.actor, agent.critic, delay_actor=True, delay_value=True)
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=0.9)
+    upd = SoftUpdate(loss, tau=0.01)
+    opt = group_optimizers(
+        torch.optim.Adam([p for p in loss.actor_network_params.flatten_keys().values() if p.requires_grad]),
+        torch.optim.Adam([p for p in loss.value_network_params.flatten_keys().values() if p.requires_grad]),
+    )
+    env = DeviationEnv(cfg, batch_size=128, seed=0)
+    td = env.reset()
+    td["action"] = env.action_spec.rand()
+    batch = env.step(td)
+
+    def update() -> None:
+        out = loss(batch.clone(False))
+        opt.zero_grad(set_to_none=True)
+        (out["loss_actor"] + out["loss_value"]).backward()
+        opt.step()
+        upd.step()
+
+    benchmark(update)
+
+
+def test_training_run_1k_steps(benchmark) -> None:
+    """A whole short training run, default settings (collector + buffer + updates); 20k steps: see README."""
+    from crane_rl.training import TrainConfig, train
+
+    benchmark.group = "rl-training-run"
+    config = TrainConfig(total_steps=1000)
+    benchmark.pedantic(lambda: train(config, None, progress=False), rounds=1, iterations=1)
