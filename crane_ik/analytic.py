@@ -136,7 +136,9 @@ class TwoLinkLeg:
         best = np.clip(best, lo, hi)
         foot = self.forward(best)
         distance = float(np.hypot(*(foot - target)))
-        return TwoLinkSolution(best, foot, distance, reachable=distance <= 1e-12 * (1.0 + np.hypot(*target)))
+        return TwoLinkSolution(
+            best, foot, distance, reachable=bool(distance <= 1e-12 * (1.0 + np.hypot(*target)))
+        )
 
 
 def _wrap(angle: float) -> float:

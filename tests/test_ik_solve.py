@@ -177,3 +177,22 @@ def test_paper_phi_iteration_crosses_the_limit_it_is_supposed_to_hold():
     assert result.converged
     assert np.rad2deg(result.q_rad[1]) == pytest.approx(115.0, abs=1e-4)
     assert LIMITS.violation_rad(result.q_rad) == pytest.approx(np.deg2rad(15.0), abs=1e-5)
+
+
+def test_ik_solver_tracks_a_swing_at_1khz_and_flags_the_ticks_it_cannot_reach():
+    # A swing whose lift-off lies behind the hip, out of reach with the paper's hip range [−90°, 0°]:
+    # every tick must end at the closed-form best feasible point, with the right verdict.
+    from crane_ik.swing_trajectory import SwingTrajectory
+
+    traj = SwingTrajectory((-0.14, -0.68), (0.14, -0.65), 0.35, clearance_m=0.04, obstacle_height_m=-0.65)
+    ik = IKSolver(KIN, make_method("qp-daqp", limits=LIMITS), q_start_rad=[-0.3, 0.6])
+    verdicts = []
+    for t in np.arange(0.0, 0.35, 1e-3):
+        target = traj.position(t)
+        result = ik.solve(target)
+        oracle = LEG.closest_feasible(target, LIMITS)
+        assert abs(result.error_m - oracle.distance_m) <= REACH_TOLERANCE_M
+        assert LIMITS.violation_rad(result.q_rad) <= LIMIT_TOLERANCE_RAD
+        assert result.reachable is oracle.reachable
+        verdicts.append(oracle.reachable)
+    assert 0 < verdicts.count(False) < len(verdicts)  # both kinds of tick occur
