@@ -102,6 +102,8 @@ def test_cli_prints_the_table_and_writes_json(tmp_path, capsys, monkeypatch):
     assert [r["robot"] for r in data] == ["crane", "bolt"] and data[0]["seed"] == 2
 
 
-def test_cli_rejects_a_bad_target_count(capsys):
+def test_cli_rejects_a_bad_target_count_and_a_missing_json_folder(tmp_path, capsys):
     assert main(["ik-bench", "--targets", "0"]) == 2
     assert "--targets must be >= 1" in capsys.readouterr().err
+    assert main(["ik-bench", "--json", str(tmp_path / "no" / "such.json")]) == 2  # before any benchmarking
+    assert "does not exist" in capsys.readouterr().err

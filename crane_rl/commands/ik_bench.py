@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -27,6 +28,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--targets must be >= 1, got {args.targets}")
     from crane_ik.benchmark import format_table, run_benchmark, write_json_atomic
 
+    if args.json:  # fail before a minute of benchmarking, not after
+        directory = Path(args.json).parent
+        if not directory.is_dir():
+            raise NotADirectoryError(f"cannot write {args.json}: directory {directory} does not exist")
     report = run_benchmark(seed=args.seed, n_targets=args.targets)
     print(format_table(report))
     if args.json:
