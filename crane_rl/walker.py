@@ -116,10 +116,15 @@ class WalkerConfig:
         touchdown_offset_max_m: clip of that feedback [m].
         min_hip_travel_m: smallest hip travel D used to normalise the phase [m].
         startup_steps: number of start-up steps with :class:`TimedGait` before the foothold gait [-].
-        controller: joint controller, ``"pd"`` or ``"hf"`` (:class:`~crane_dynamics.controllers.hf.HFController`
+        controller: joint controller, ``"pd"`` or ``"hf"``
+            (:class:`~crane_dynamics.controllers.hf.HFController`
             with its documented fuzzy defaults and the gains below).
-        kp: joint-controller stiffness (q1..q4) during foothold steps [N m/rad].
-        kd: joint-controller damping (q1..q4) during foothold steps [N m s/rad].
+        stance_kp: joint-controller stiffness (hip, knee) of the stance leg during foothold steps
+            [N m/rad]. The gains are scheduled by support phase: two joint controllers, one per stance leg,
+            each with the per-joint gains of its legs' roles.
+        stance_kd: damping (hip, knee) of the stance leg [N m s/rad].
+        swing_kp: stiffness (hip, knee) of the swing leg [N m/rad].
+        swing_kd: damping (hip, knee) of the swing leg [N m s/rad].
         startup_kp: stiffness during the timed start-up steps [N m/rad] (those :class:`TimedGait` was tuned
             with, :func:`crane_dynamics.gait.default_walking_pd`).
         startup_kd: damping during the start-up steps [N m s/rad].
@@ -160,8 +165,10 @@ class WalkerConfig:
     min_hip_travel_m: float = 0.05
     startup_steps: int = 2
     controller: str = "pd"
-    kp: tuple[float, float, float, float] = (400.0, 80.0, 400.0, 80.0)
-    kd: tuple[float, float, float, float] = (20.0, 2.5, 20.0, 2.5)
+    stance_kp: tuple[float, float] = (400.0, 80.0)
+    stance_kd: tuple[float, float] = (30.0, 2.5)
+    swing_kp: tuple[float, float] = (400.0, 80.0)
+    swing_kd: tuple[float, float] = (30.0, 2.5)
     startup_kp: tuple[float, float, float, float] = (150.0, 60.0, 150.0, 60.0)
     startup_kd: tuple[float, float, float, float] = (8.0, 2.0, 8.0, 2.0)
     gravity_compensation: bool = True
@@ -172,17 +179,38 @@ class WalkerConfig:
     foothold_tolerance_m: float = 0.02
 
     def __post_init__(self) -> None:
-        positive = ("step_time_s", "min_speed_mps", "max_speed_mps", "flat_step_length_m", "max_step_ratio",
-                    "lift_time_s", "min_hip_travel_m", "ik_damping", "foothold_tolerance_m")
+        positive = (
+            "step_time_s",
+            "min_speed_mps",
+            "max_speed_mps",
+            "flat_step_length_m",
+            "max_step_ratio",
+            "lift_time_s",
+            "min_hip_travel_m",
+            "ik_damping",
+            "foothold_tolerance_m",
+        )
         for name in positive:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(f"walker config: {name} must be a positive number, got {value!r}")
         if self.speed_mps is not None and not (math.isfinite(self.speed_mps) and self.speed_mps > 0):
-            raise ValueError(f"walker config: speed_mps must be a positive number or None, got {self.speed_mps!r}")
-        finite = ("lean_ref_rad", "lean_ref_step_m", "lean_per_step_rad_per_m", "lean_gain_rad_per_mps", "lean_min_rad",
-                  "lean_max_rad", "stance_knee_rad", "clearance_m", "descent_m_per_phase",
-                  "touchdown_hip_offset_m", "jacobian_damping")
+            raise ValueError(
+                f"walker config: speed_mps must be a positive number or None, got {self.speed_mps!r}"
+            )
+        finite = (
+            "lean_ref_rad",
+            "lean_ref_step_m",
+            "lean_per_step_rad_per_m",
+            "lean_gain_rad_per_mps",
+            "lean_min_rad",
+            "lean_max_rad",
+            "stance_knee_rad",
+            "clearance_m",
+            "descent_m_per_phase",
+            "touchdown_hip_offset_m",
+            "jacobian_damping",
+        )
         for name in finite:
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"walker config: {name} must be finite, got {getattr(self, name)!r}")
@@ -197,15 +225,31 @@ class WalkerConfig:
         if self.clearance_m < 0 or self.descent_m_per_phase <= 0 or self.jacobian_damping < 0:
             raise ValueError("walker config: need clearance >= 0, descent > 0, jacobian_damping >= 0")
         if not isinstance(self.startup_steps, int) or self.startup_steps < 0:
-            raise ValueError(f"walker config: startup_steps must be an integer >= 0, got {self.startup_steps!r}")
+            raise ValueError(
+                f"walker config: startup_steps must be an integer >= 0, got {self.startup_steps!r}"
+            )
         if self.controller not in JOINT_CONTROLLERS:
-            raise ValueError(f"walker config: unknown controller {self.controller!r}; valid: {', '.join(JOINT_CONTROLLERS)}")
-        for name in ("kp", "kd", "startup_kp", "startup_kd"):
+            raise ValueError(
+                f"walker config: unknown controller {self.controller!r}; "
+                f"valid: {', '.join(JOINT_CONTROLLERS)}"
+            )
+        for name, size in (
+            ("stance_kp", 2),
+            ("stance_kd", 2),
+            ("swing_kp", 2),
+            ("swing_kd", 2),
+            ("startup_kp", 4),
+            ("startup_kd", 4),
+        ):
             gains = np.asarray(getattr(self, name), dtype=float)
-            if gains.shape != (4,) or not np.all(np.isfinite(gains)) or np.any(gains < 0):
-                raise ValueError(f"walker config: {name} must be 4 finite gains >= 0, got {getattr(self, name)!r}")
+            if gains.shape != (size,) or not np.all(np.isfinite(gains)) or np.any(gains < 0):
+                raise ValueError(
+                    f"walker config: {name} must be {size} finite gains >= 0, got {getattr(self, name)!r}"
+                )
         if self.ik_method not in IK_METHODS:
-            raise ValueError(f"walker config: unknown ik_method {self.ik_method!r}; valid: {', '.join(IK_METHODS)}")
+            raise ValueError(
+                f"walker config: unknown ik_method {self.ik_method!r}; valid: {', '.join(IK_METHODS)}"
+            )
 
     def as_dict(self) -> dict:
         """The configuration as plain JSON-able values."""
@@ -231,9 +275,20 @@ def make_joint_controller(name: str, kp, kd) -> JointController:
     raise ValueError(f"unknown joint controller {name!r}; valid: {', '.join(JOINT_CONTROLLERS)}")
 
 
-def walker_pd(config: WalkerConfig) -> PDController:
-    """The PD joint controller with the walker's foothold-step gains."""
-    return make_joint_controller("pd", config.kp, config.kd)
+def stance_gains(config: WalkerConfig, stance: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-joint ``(kp, kd)`` (q1..q4) of the foothold steps with leg ``stance`` (0 left, 1 right) in
+    support."""
+    kp, kd = np.empty(4), np.empty(4)
+    hs, ks = LEG_JOINTS[stance]
+    hw, kw = LEG_JOINTS[1 - stance]
+    kp[[hs, ks]], kd[[hs, ks]] = config.stance_kp, config.stance_kd
+    kp[[hw, kw]], kd[[hw, kw]] = config.swing_kp, config.swing_kd
+    return kp, kd
+
+
+def walker_pd(config: WalkerConfig, stance: int = 0) -> PDController:
+    """The PD joint controller of the foothold steps with ``stance`` as support leg."""
+    return make_joint_controller("pd", *stance_gains(config, stance))
 
 
 # -- footholds -----------------------------------------------------------------------------------------
@@ -310,7 +365,9 @@ class SwingPlan:
     hip_travel_m: float
 
 
-def swing_point(plan: SwingPlan, config: WalkerConfig, s: float, s_z: float) -> tuple[float, float, float, float]:
+def swing_point(
+    plan: SwingPlan, config: WalkerConfig, s: float, s_z: float
+) -> tuple[float, float, float, float]:
     """Foot reference ``(x, z)`` [m] and its phase derivatives ``(dx/ds, dz/ds_z)`` [m per unit phase].
 
     Args:
@@ -407,8 +464,13 @@ class CraneIKLegIK:
         for leg in ("left", "right"):
             kin = crane_swing_foot_from_hip(leg)
             limits = kin.joint_limits()
-            solver = IKSolver(kin, make_method(method, limits=limits, damping=damping),
-                              np.array([0.0, 0.3]), tolerance_m=tolerance_m, max_iterations=30)
+            solver = IKSolver(
+                kin,
+                make_method(method, limits=limits, damping=damping),
+                np.array([0.0, 0.3]),
+                tolerance_m=tolerance_m,
+                max_iterations=30,
+            )
             self._kin.append(kin)
             self._solvers.append(solver)
         self._q_ref = np.zeros(7)
@@ -423,7 +485,8 @@ class CraneIKLegIK:
         self._solvers[leg].q_rad = self._clip(leg, q_rad)
 
     def solve(self, leg: int, foot_rel_xz: tuple[float, float], pitch_rad: float) -> tuple[float, float]:
-        """Swing hip (relative to the torso) and knee [rad] for the foot at ``foot_rel_xz`` [m] from the hip."""
+        """Swing hip (relative to the torso) and knee [rad] for the foot at ``foot_rel_xz`` [m] from the
+        hip (world axes)."""
         self._q_ref[2] = pitch_rad
         self._kin[leg].set_reference_configuration(self._q_ref)
         result = self._solvers[leg].solve(np.array(foot_rel_xz, dtype=float))
@@ -473,9 +536,9 @@ class FootholdGait:
     Args:
         terrain: the ground (footholds come from it).
         config: gait parameters.
-        joint_controller: the foothold steps' joint controller (any
-            :class:`~crane_dynamics.controllers.base.JointController`); built from ``config.controller``,
-            ``config.kp`` and ``config.kd`` when None.
+        joint_controllers: the foothold steps' joint controllers for left and right stance (any
+            :class:`~crane_dynamics.controllers.base.JointController`); built from ``config.controller``
+            and the stance/swing gains when None.
         startup_controller: the start-up steps' joint controller; ``config.controller`` with
             ``config.startup_kp/kd`` when None.
         startup_config: :class:`GaitConfig` of the timed start-up steps.
@@ -483,14 +546,16 @@ class FootholdGait:
 
     terrain: Terrain
     config: WalkerConfig = field(default_factory=WalkerConfig)
-    joint_controller: JointController | None = None
+    joint_controllers: tuple[JointController, JointController] | None = None
     startup_controller: JointController | None = None
     startup_config: GaitConfig = field(default_factory=GaitConfig)
 
     def __post_init__(self) -> None:
         cfg = self.config
-        if self.joint_controller is None:
-            self.joint_controller = make_joint_controller(cfg.controller, cfg.kp, cfg.kd)
+        if self.joint_controllers is None:
+            self.joint_controllers = tuple(
+                make_joint_controller(cfg.controller, *stance_gains(cfg, stance)) for stance in (0, 1)
+            )
         if self.startup_controller is None:
             self.startup_controller = make_joint_controller(cfg.controller, cfg.startup_kp, cfg.startup_kd)
         self.planner = FootholdPlanner(self.terrain, cfg)
@@ -513,11 +578,16 @@ class FootholdGait:
     # -- protocol ----------------------------------------------------------------------------------------
     def reset(self, state: HybridState, sim: HybridSimulator) -> None:
         self._clear()
-        self.joint_controller.reset()
+        for controller in self.joint_controllers:
+            controller.reset()
         self.startup_controller.reset()
         if self._ik is None:
-            self._ik = make_leg_ik(self.config.ik_method, sim.params.thigh.length_m, sim.params.shank.length_m,
-                                   self.config.ik_damping)
+            self._ik = make_leg_ik(
+                self.config.ik_method,
+                sim.params.thigh.length_m,
+                sim.params.shank.length_m,
+                self.config.ik_damping,
+            )
         self._startup.reset(state, sim)
         self._last_td = (state.t_s, float(sim.hip_xz(state)[0][0]))
         if self.config.startup_steps == 0:
@@ -544,7 +614,7 @@ class FootholdGait:
         q_ref, v_ref, phase = self.reference(state, sim)
         joints = state.joint_positions()
         rates = state.joint_velocities()
-        tau = self.joint_controller.torque(joints[1:], rates[1:], q_ref, v_ref)
+        tau = self.joint_controllers[state.stance].torque(joints[1:], rates[1:], q_ref, v_ref)
         if self.config.gravity_compensation:
             g = pin.computeGeneralizedGravity(sim.pinned, sim.pinned_data, state.qp).copy()
             g[0] = 0.0
@@ -575,7 +645,11 @@ class FootholdGait:
         previous = self.steps[-1] if self.steps else None
         if previous is not None and self._speeds:
             self.lean_bias_rad += cfg.lean_gain_rad_per_mps * (previous.desired_speed_mps - self._speeds[-1])
-        lean = cfg.lean_ref_rad + cfg.lean_per_step_rad_per_m * (length - cfg.lean_ref_step_m) + self.lean_bias_rad
+        lean = (
+            cfg.lean_ref_rad
+            + cfg.lean_per_step_rad_per_m * (length - cfg.lean_ref_step_m)
+            + self.lean_bias_rad
+        )
         self.lean_rad = min(max(lean, cfg.lean_min_rad), cfg.lean_max_rad)
         swing = sim.swing_foot_xz(state).copy()
         hip_x = float(sim.hip_xz(state)[0][0])
@@ -587,14 +661,25 @@ class FootholdGait:
         stance_leg = math.sqrt(lt * lt + ls * ls + 2.0 * lt * ls * math.cos(cfg.stance_knee_rad))
         swing_leg = cfg.touchdown_leg_fraction * (lt + ls)
         dz = float(target[1]) - float(state.stance_foot_xz[1])
-        shift = touchdown_hip_x(length, dz, stance_leg, swing_leg) - touchdown_hip_x(length, 0.0, stance_leg, swing_leg)
-        hip_td = 0.5 * (stance_x + float(target[0])) + offset + (max(shift, 0.0) if math.isfinite(shift) else 0.0)
+        shift = touchdown_hip_x(length, dz, stance_leg, swing_leg) - touchdown_hip_x(
+            length, 0.0, stance_leg, swing_leg
+        )
+        hip_td = (
+            0.5 * (stance_x + float(target[0])) + offset + (max(shift, 0.0) if math.isfinite(shift) else 0.0)
+        )
         travel = max(hip_td - hip_x, cfg.min_hip_travel_m)
-        top = max(float(swing[1]), float(target[1]),
-                  self.terrain.max_height_between(float(swing[0]), float(target[0]))) + cfg.clearance_m
+        top = (
+            max(
+                float(swing[1]),
+                float(target[1]),
+                self.terrain.max_height_between(float(swing[0]), float(target[0])),
+            )
+            + cfg.clearance_m
+        )
         self._plan = SwingPlan(swing, target, top, hip_x, travel)
-        self.steps.append(FootholdStep(state.step_index, state.t_s, stance_x, target.copy(), fixed,
-                                       self.lean_rad, v_des))
+        self.steps.append(
+            FootholdStep(state.step_index, state.t_s, stance_x, target.copy(), fixed, self.lean_rad, v_des)
+        )
         joints = state.joint_positions()
         hip_w, knee_w = LEG_JOINTS[1 - state.stance]
         self._ik.reset(1 - state.stance, np.array([joints[1 + hip_w], joints[1 + knee_w]]))
@@ -701,6 +786,7 @@ __all__ = [
     "WalkerConfig",
     "default_walker_config",
     "make_joint_controller",
+    "stance_gains",
     "make_leg_ik",
     "swing_point",
     "walker_pd",

@@ -1,12 +1,28 @@
 """Closed-loop walking runs: terrain + walking controller + simulator, and the files they write.
 
 This is where planner, IK and joint controller meet (``crane_dynamics`` knows nothing of IK or RL).
+
+The walking controller is the paper's chain (:class:`crane_rl.walker.FootholdGait`: foothold → swing
+trajectory → IK → joint reference → PD or HF), started from standing by timed start-up steps. The old
+time-based baseline (:class:`crane_dynamics.gait.TimedGait`) stays available as ``gait="timed"``.
+
+Terrain layouts of a run (:func:`build_terrain`; chosen so the start-up and the step-length ramp happen on
+level ground before the terrain feature, and documented in the README):
+
+* ``flat``: z = 0 everywhere; free footholds every ``--step-length`` (default the walker's
+  ``flat_step_length_m``, 0.34 m).
+* ``stairs``: 3 steps up, a 2-tread landing, 3 steps down, riser ``--height`` (default 0.02 m), tread
+  ``--step-length`` (default 0.3 m: one footstep per tread), first riser at :data:`STAIRS_START_X_M`.
+* ``stones``: :data:`STONE_COUNT` stones of width :data:`STONE_WIDTH_M` spaced ``--step-length`` (default
+  0.3 m), the first at :data:`STONES_FIRST_X_M` (a start platform ends 5 cm before it).
+* ``random-stones``: the same count and width, seeded spacings in [0.2, 0.32] m and heights in
+  ±``--height`` (default 0.02 m), the first at :data:`STONES_FIRST_X_M`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +34,23 @@ from crane_dynamics.metrics import trajectory_arrays, walk_metrics
 from crane_dynamics.model import CraneModel, default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig, SimResult
 from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
+from crane_rl.walk_metrics import foothold_walk_metrics
+from crane_rl.walker import FootholdGait, WalkerConfig, make_joint_controller
 
-CONTROLLERS = ("pd",)
+CONTROLLERS = ("pd", "hf")
+GAITS = ("foothold", "timed")
+
+#: x of the first stair riser [m]: the start-up (≈ 0.6 m) and two ramp steps come first.
+STAIRS_START_X_M = 1.0
+#: Centre of the first stone [m] (uniform and random stones).
+STONES_FIRST_X_M = 1.2
+#: Stone width [m]: 10 cm (±5 cm around each centre), more than the largest foothold error of the
+#: uncorrected controllers (≈ 3.6 cm measured), so a misplaced foot (> 2 cm) is counted, not fatal.
+STONE_WIDTH_M = 0.10
+#: Number of stones.
+STONE_COUNT = 14
+#: Default stone height amplitude of ``random-stones`` [m] (heights uniform in ±this).
+RANDOM_STONE_HEIGHT_M = 0.02
 
 
 @dataclass
@@ -28,14 +59,16 @@ class WalkSpec:
 
     Attributes:
         terrain: terrain name (``flat``, ``stairs``, ``stones``, ``random-stones``).
-        steps: touchdowns to simulate.
-        controller: joint-level controller name.
+        steps: touchdowns to simulate (start-up steps included).
+        controller: joint-level controller name (``pd`` or ``hf``).
         seed: seeds the random terrain and the initial-state perturbation.
-        height_m: stair height [m] (stairs).
+        height_m: stair riser height [m] (stairs) or stone height amplitude [m] (random stones).
         step_length_m: stone spacing / stair tread [m] (stones, stairs).
         init_noise_rad: std of a seeded perturbation of the initial joint angles [rad].
         control_dt_s: control period [s].
         integrator: ``rk4`` or ``semi-implicit-euler``.
+        gait: ``foothold`` (the paper's chain) or ``timed`` (the time-based baseline).
+        walker: walker configuration (None: :class:`WalkerConfig` defaults with ``controller``).
     """
 
     terrain: str = "flat"
@@ -47,13 +80,19 @@ class WalkSpec:
     init_noise_rad: float = 0.0
     control_dt_s: float = 1e-3
     integrator: str = "rk4"
+    gait: str = "foothold"
+    walker: WalkerConfig | None = field(default=None, repr=False)
 
     def validate(self) -> None:
         if self.terrain not in TERRAINS:
             raise ValueError(f"unknown terrain {self.terrain!r}; valid terrains: {', '.join(TERRAINS)}")
         if self.controller not in CONTROLLERS:
-            raise ValueError(f"unknown controller {self.controller!r}; valid controllers: {', '.join(CONTROLLERS)}")
-        if not isinstance(self.steps, int) or self.steps < 1:
+            raise ValueError(
+                f"unknown controller {self.controller!r}; valid controllers: {', '.join(CONTROLLERS)}"
+            )
+        if self.gait not in GAITS:
+            raise ValueError(f"unknown gait {self.gait!r}; valid gaits: {', '.join(GAITS)}")
+        if not isinstance(self.steps, int) or isinstance(self.steps, bool) or self.steps < 1:
             raise ValueError(f"steps must be a positive integer, got {self.steps!r}")
         for name in ("height_m", "step_length_m"):
             value = getattr(self, name)
@@ -61,37 +100,83 @@ class WalkSpec:
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         if not (math.isfinite(self.init_noise_rad) and self.init_noise_rad >= 0):
             raise ValueError(f"init_noise_rad must be >= 0, got {self.init_noise_rad!r}")
+        if self.walker is not None and not isinstance(self.walker, WalkerConfig):
+            raise ValueError(f"walker must be a WalkerConfig, got {type(self.walker).__name__}")
+
+    def walker_config(self) -> WalkerConfig:
+        """The walker configuration of the run: ``controller`` set to this spec's; on flat ground
+        ``step_length_m`` sets the free step length."""
+        from dataclasses import replace
+
+        cfg = replace(self.walker or WalkerConfig(), controller=self.controller)
+        if self.terrain == "flat" and self.step_length_m is not None:
+            cfg = replace(cfg, flat_step_length_m=self.step_length_m)
+        return cfg
+
+    def as_dict(self) -> dict:
+        """JSON-able description (the walker config expanded)."""
+        out = {k: v for k, v in self.__dict__.items() if k != "walker"}
+        out["walker"] = self.walker_config().as_dict() if self.gait == "foothold" else None
+        return out
 
 
 def build_terrain(spec: WalkSpec) -> Terrain:
-    """The terrain of a run."""
+    """The terrain of a run (layouts in the module docstring)."""
     params: dict = {}
     if spec.terrain == "stairs":
+        params = dict(steps_up=3, landing_treads=2, steps_down=3, start_x_m=STAIRS_START_X_M)
         if spec.height_m is not None:
             params["height_m"] = spec.height_m
         if spec.step_length_m is not None:
             params["tread_m"] = spec.step_length_m
     elif spec.terrain == "stones":
+        params = dict(count=STONE_COUNT, width_m=STONE_WIDTH_M, first_x_m=STONES_FIRST_X_M)
         if spec.step_length_m is not None:
             params["step_length_m"] = spec.step_length_m
     elif spec.terrain == "random-stones":
-        params["seed"] = spec.seed
+        amplitude = RANDOM_STONE_HEIGHT_M if spec.height_m is None else spec.height_m
+        params = dict(
+            seed=spec.seed,
+            count=STONE_COUNT,
+            width_m=STONE_WIDTH_M,
+            first_x_m=STONES_FIRST_X_M,
+            height_range_m=(-amplitude, amplitude),
+        )
     return make_terrain(spec.terrain, **params)
 
 
-def build_controller(spec: WalkSpec, crane: CraneModel):
+def build_controller(spec: WalkSpec, crane: CraneModel, terrain: Terrain | None = None):
     """The walking controller of a run."""
-    return TimedGait()
+    if spec.gait == "timed":
+        cfg = spec.walker_config()
+        return TimedGait(
+            joint_controller=make_joint_controller(spec.controller, cfg.startup_kp, cfg.startup_kd)
+        )
+    return FootholdGait(terrain if terrain is not None else build_terrain(spec), spec.walker_config())
 
 
-def run_walk(spec: WalkSpec, crane: CraneModel | None = None, progress: bool = False) -> tuple[SimResult, dict]:
-    """Simulate one run and compute its metrics."""
+@dataclass
+class WalkRun:
+    """A finished run: the rollout, its metrics, and what produced them."""
+
+    spec: WalkSpec
+    result: SimResult
+    metrics: dict
+    terrain: Terrain
+    controller: object
+
+
+def simulate_walk(spec: WalkSpec, crane: CraneModel | None = None, progress: bool = False) -> WalkRun:
+    """Simulate one run and compute all its metrics."""
     spec.validate()
     crane = crane or default_crane()
     terrain = build_terrain(spec)
     sim = HybridSimulator(
-        crane, terrain,
-        SimConfig(control_dt_s=spec.control_dt_s, integrator=spec.integrator, max_time_s=2.0 * spec.steps + 5.0),
+        crane,
+        terrain,
+        SimConfig(
+            control_dt_s=spec.control_dt_s, integrator=spec.integrator, max_time_s=2.0 * spec.steps + 5.0
+        ),
     )
     initial = standing_start(sim)
     if spec.init_noise_rad > 0:
@@ -99,21 +184,117 @@ def run_walk(spec: WalkSpec, crane: CraneModel | None = None, progress: bool = F
         initial.qp = initial.qp + rng.normal(0.0, spec.init_noise_rad, size=5) * np.array([0, 1, 1, 1, 1])
     if not np.all(np.isfinite(initial.qp)):
         raise StateError("initial state is not finite")
-    controller = build_controller(spec, crane)
+    controller = build_controller(spec, crane, terrain)
     result = sim.run(controller, initial, n_steps=spec.steps, progress=progress)
-    metrics = walk_metrics(result, spec.steps)
-    metrics["spec"] = spec.__dict__.copy()
+    if isinstance(controller, FootholdGait):
+        metrics = foothold_walk_metrics(
+            result,
+            terrain,
+            controller.reference_log(),
+            controller.foothold_table(),
+            spec.steps,
+            controller.config.foothold_tolerance_m,
+        )
+    else:
+        metrics = walk_metrics(result, spec.steps)
+    metrics["spec"] = spec.as_dict()
     metrics["terrain"] = {"name": terrain.name, **terrain.params}
-    return result, metrics
+    return WalkRun(spec, result, metrics, terrain, controller)
 
 
-def write_walk(out_dir: str | Path, result: SimResult, metrics: dict) -> dict[str, Path]:
-    """Write ``metrics.json`` and ``trajectory.npz`` into ``out_dir`` (created; parent must exist)."""
+def run_walk(
+    spec: WalkSpec, crane: CraneModel | None = None, progress: bool = False
+) -> tuple[SimResult, dict]:
+    """Simulate one run and compute its metrics (see :func:`simulate_walk` for the controller too)."""
+    run = simulate_walk(spec, crane, progress)
+    return run.result, run.metrics
+
+
+def reference_on_samples(result: SimResult, log_t: np.ndarray, log_q_ref: np.ndarray) -> np.ndarray:
+    """The joint reference in force over the control period ending at each sample, (N, 4) [rad].
+
+    Sample 0 gets the first reference; NaN where no reference was logged.
+    """
+    out = np.full((result.t.size, 4), np.nan)
+    if len(log_t) == 0:
+        return out
+    idx = np.searchsorted(np.asarray(log_t), result.t, side="left") - 1
+    idx = np.clip(idx, 0, len(log_t) - 1)
+    return np.asarray(log_q_ref)[idx]
+
+
+def write_walk(
+    out_dir: str | Path, result: SimResult, metrics: dict, run: WalkRun | None = None, replay: bool = True
+) -> dict[str, Path]:
+    """Write the run's files into ``out_dir`` (created; its parent must exist).
+
+    Always ``metrics.json`` and ``trajectory.npz``; with ``run`` (a foothold-gait run) also
+    ``footholds.png``, ``joint_errors.png`` and (``replay``) ``replay.html``. ``trajectory.npz`` then also
+    holds ``q_ref`` (N, 4) [rad] (the reference in force over the control period ending at each sample),
+    ``foothold_target_xz`` and ``foothold_achieved_xz`` (K, 2) [m] (NaN: never landed).
+    """
     out = Path(out_dir)
     if not out.parent.exists():
         raise FileNotFoundError(f"output folder's parent {out.parent} does not exist")
     out.mkdir(exist_ok=True)
-    return {
-        "trajectory": write_npz(out / "trajectory.npz", **trajectory_arrays(result)),
+    arrays = trajectory_arrays(result)
+    gait = run.controller if run is not None and isinstance(run.controller, FootholdGait) else None
+    if gait is not None:
+        log = gait.reference_log()
+        table = gait.foothold_table()
+        arrays["q_ref"] = reference_on_samples(result, log["t"], log["q_ref"])
+        arrays["foothold_target_xz"] = table["target_xz"]
+        arrays["foothold_achieved_xz"] = table["achieved_xz"]
+    paths = {
+        "trajectory": write_npz(out / "trajectory.npz", **arrays),
         "metrics": write_json(out / "metrics.json", metrics),
     }
+    if gait is not None:
+        from crane_rl.plots import new_axes, plot_footholds, plot_joint_errors, save_figure
+
+        name = f"{run.spec.terrain} / {run.spec.controller}"
+        fig = plot_footholds(
+            new_axes(9.0, 3.5),
+            run.terrain,
+            table["target_xz"],
+            table["achieved_xz"],
+            gait.config.foothold_tolerance_m,
+            title=f"foot placement: {name}",
+        )
+        save_figure(fig, out / "footholds.png")
+        paths["footholds"] = out / "footholds.png"
+        fig = plot_joint_errors(
+            new_axes(9.0, 3.5), log["t"], log["q_ref"], log["q"], title=f"joint errors: {name}"
+        )
+        save_figure(fig, out / "joint_errors.png")
+        paths["joint_errors"] = out / "joint_errors.png"
+        if replay:
+            from crane_rl.replay import write_replay
+
+            paths["replay"] = write_replay(
+                out / "replay.html",
+                result.t,
+                arrays["q"],
+                result.crane.params,
+                run.terrain,
+                table["target_xz"],
+            )
+    return paths
+
+
+__all__ = [
+    "CONTROLLERS",
+    "GAITS",
+    "STAIRS_START_X_M",
+    "STONES_FIRST_X_M",
+    "STONE_COUNT",
+    "STONE_WIDTH_M",
+    "WalkRun",
+    "WalkSpec",
+    "build_controller",
+    "build_terrain",
+    "reference_on_samples",
+    "run_walk",
+    "simulate_walk",
+    "write_walk",
+]

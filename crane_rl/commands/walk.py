@@ -1,12 +1,19 @@
-"""``crane walk``: simulate CRANE walking on a terrain and write metrics and the trajectory."""
+"""``crane walk``: simulate CRANE walking on a terrain with the paper's control chain and write the results.
+
+Writes into ``--out``: ``metrics.json`` (success, steps, speed, joint tracking errors per joint in degrees and
+radians, SAME, foothold errors, misplaced fraction, peak torques, joint-limit violations, ...),
+``trajectory.npz``, ``footholds.png``, ``joint_errors.png`` and ``replay.html`` (a self-contained meshcat
+replay). Exit code 0 when the robot walked all ``--steps``, 1 when it fell, 2 on bad input.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from crane_dynamics.terrain import TERRAINS
-from crane_rl.walking import CONTROLLERS, WalkSpec, run_walk, write_walk
+from crane_rl.walking import CONTROLLERS, GAITS, WalkSpec, simulate_walk, write_walk
 
 
 def _positive_int(text: str) -> int:
@@ -24,49 +31,104 @@ def _positive_float(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
+    if not (value > 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
     return value
 
 
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text}")
+    return value
+
+
 def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser("walk", help="walk CRANE on a terrain", description=__doc__)
+    parser = subparsers.add_parser(
+        "walk",
+        help="walk CRANE on a terrain",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--terrain", choices=list(TERRAINS), default="flat")
-    parser.add_argument("--height", type=_positive_float, default=None, help="stair height [m]")
-    parser.add_argument("--step-length", type=_positive_float, default=None, help="stone spacing / stair tread [m]")
+    parser.add_argument(
+        "--height",
+        type=_positive_float,
+        default=None,
+        help="stair riser height [m] (stairs, default 0.02) or stone height amplitude [m] "
+        "(random-stones, default 0.02)",
+    )
+    parser.add_argument(
+        "--step-length",
+        type=_positive_float,
+        default=None,
+        help="stone spacing (stones, default 0.3) / stair tread (stairs, default 0.3) / free "
+        "step (flat, default 0.34) [m]",
+    )
     parser.add_argument("--steps", type=_positive_int, default=20, help="touchdowns to simulate")
-    parser.add_argument("--controller", choices=list(CONTROLLERS), default="pd")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--init-noise", type=float, default=0.0, help="initial joint-angle noise std [rad]")
+    parser.add_argument("--controller", choices=list(CONTROLLERS), default="pd", help="joint controller")
+    parser.add_argument(
+        "--gait",
+        choices=list(GAITS),
+        default="foothold",
+        help="foothold: the paper's chain (default); timed: the time-based baseline",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seeds random stones and the initial noise")
+    parser.add_argument(
+        "--init-noise", type=_non_negative_float, default=0.0, help="initial joint-angle noise std [rad]"
+    )
     parser.add_argument("--dt", type=_positive_float, default=1e-3, help="control period [s]")
     parser.add_argument("--integrator", choices=["rk4", "semi-implicit-euler"], default="rk4")
+    parser.add_argument("--no-replay", action="store_true", help="skip replay.html")
     parser.add_argument("--out", default=None, help="output folder (its parent must exist)")
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     spec = WalkSpec(
-        terrain=args.terrain, steps=args.steps, controller=args.controller, seed=args.seed,
-        height_m=args.height, step_length_m=args.step_length, init_noise_rad=args.init_noise,
-        control_dt_s=args.dt, integrator=args.integrator,
+        terrain=args.terrain,
+        steps=args.steps,
+        controller=args.controller,
+        seed=args.seed,
+        height_m=args.height,
+        step_length_m=args.step_length,
+        init_noise_rad=args.init_noise,
+        control_dt_s=args.dt,
+        integrator=args.integrator,
+        gait=args.gait,
     )
     spec.validate()
     if args.out is not None:
         from pathlib import Path
 
-        parent = Path(args.out).resolve().parent
-        if not parent.is_dir():
-            raise FileNotFoundError(f"--out {args.out}: parent folder {parent} does not exist")
-    result, metrics = run_walk(spec, progress=sys.stderr.isatty())
-    m = metrics
-    print(
-        f"{spec.terrain} / {spec.controller}: {'success' if m['success'] else 'FAILED (' + m['termination'] + ')'}"
+        out = Path(args.out).resolve()
+        if not out.parent.is_dir():
+            raise FileNotFoundError(f"--out {args.out}: parent folder {out.parent} does not exist")
+        if out.exists() and not out.is_dir():
+            raise NotADirectoryError(f"--out {args.out} exists and is not a folder")
+    walk = simulate_walk(spec, progress=sys.stderr.isatty())
+    m = walk.metrics
+    line = (
+        f"{spec.terrain} / {spec.controller}: "
+        f"{'success' if m['success'] else 'FAILED (' + m['termination'] + ')'}"
         f" - {m['steps']} steps, {m['distance_m']:.2f} m in {m['sim_time_s']:.2f} s"
         f" ({m['mean_speed_mps']:.2f} m/s), step {m['step_length_m']['last10_mean'] or 0:.3f} m,"
         f" period {m['period_s']['last10_mean'] or 0:.3f} s, limit violation"
         f" {m['max_joint_limit_violation_rad']:.3g} rad, {m['realtime_factor'] or 0:.1f}x real time"
     )
+    if m.get("same_deg") is not None:
+        mean_err = m.get("foothold_mean_abs_error_m")
+        frac = m.get("misplaced_fraction")
+        line += f"; SAME {m['same_deg']:.3f} deg ({m['same_rad']:.4f} rad)" + (
+            f", foothold |error| {mean_err * 100:.1f} cm, misplaced {frac:.0%}"
+            if mean_err is not None
+            else ""
+        )
+    print(line)
     if args.out is not None:
-        paths = write_walk(args.out, result, metrics)
+        paths = write_walk(args.out, walk.result, m, walk, replay=not args.no_replay)
         print("wrote " + ", ".join(str(p) for p in paths.values()))
     return 0 if m["success"] else 1

@@ -1,0 +1,278 @@
+"""The paper's control chain walking every terrain of issue 4 (item 3), with PD and HF.
+
+Each terrain run is the layout ``crane walk`` uses (:func:`crane_rl.walking.build_terrain`), short and seeded:
+the start-up, the ramp on the start platform and enough steps to reach past the terrain feature (stairs: up,
+across the landing and down to the ground again). Runs are cached per module so the no-fall, impact-height
+and foothold-metric tests share them.
+
+Tolerances: impacts lie on the surface to 1e-9 m (the simulator locates touchdown by bisection to ~1e-15 s);
+the closed-form and QP IK agree to 1e-7 rad on reachable targets inside the joint limits (the QP solve stops
+at a foot error of 1e-9 m; with the leg Jacobian's smallest singular value ≳ 0.03 m/rad there, that is
+≲ 3e-8 rad).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from crane_dynamics.terrain import flat, stairs, uniform_stones
+from crane_rl.walk_metrics import foothold_metrics, joint_error_stats
+from crane_rl.walker import (
+    ClosedFormLegIK,
+    CraneIKLegIK,
+    FootholdPlanner,
+    SwingPlan,
+    WalkerConfig,
+    swing_point,
+    touchdown_hip_x,
+)
+from crane_rl.walking import WalkSpec, simulate_walk
+
+#: (terrain, height [m], step length [m], seed, steps): the issue's terrains, each walked past its feature.
+TERRAIN_CASES = [
+    ("flat", None, None, 0, 8),
+    ("stairs", 0.01, None, 0, 12),
+    ("stairs", 0.02, None, 0, 12),
+    ("stairs", 0.03, None, 0, 12),
+    ("stones", None, 0.2, 0, 10),
+    ("stones", None, 0.23, 0, 10),
+    ("stones", None, 0.3, 0, 10),
+    ("stones", None, 0.4, 0, 10),
+    ("random-stones", None, None, 0, 10),
+    ("random-stones", None, None, 1, 10),
+]
+CONTROLLERS = ("pd", "hf")
+
+
+def _case_id(case) -> str:
+    name, h, length, seed, steps = case
+    return (
+        f"{name}"
+        + (f"-h{h}" if h else "")
+        + (f"-L{length}" if length else "")
+        + (f"-seed{seed}" if name == "random-stones" else "")
+    )
+
+
+_RUNS: dict = {}
+
+
+def walk(case, controller: str):
+    """The cached run of ``case`` with ``controller``."""
+    key = (case, controller)
+    if key not in _RUNS:
+        name, h, length, seed, steps = case
+        spec = WalkSpec(
+            terrain=name, steps=steps, controller=controller, seed=seed, height_m=h, step_length_m=length
+        )
+        _RUNS[key] = simulate_walk(spec)
+    return _RUNS[key]
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("case", TERRAIN_CASES, ids=_case_id)
+def test_walks_terrain_without_falling(case, controller: str) -> None:
+    run = walk(case, controller)
+    m = run.metrics
+    assert m["termination"] == "steps_done", (
+        f"{_case_id(case)} / {controller}: {m['termination']} {m['events']}"
+    )
+    assert m["success"] and not m["fell"]
+    assert m["steps"] == case[4]
+    # Every foothold step landed; the planner's fixed footholds (treads, stones) were all on the support.
+    assert m["foothold_landed"] == m["foothold_planned"] - 1  # the last one is in flight when the run stops
+    assert m["off_support_steps"] == 0
+    if case[0] == "stairs":
+        # Up, across the landing, down: the touchdowns visit every level 0, h, 2h, 3h and come back to 0.
+        h = case[1]
+        zs = np.array([imp.foot_xz[1] for imp in run.result.impacts])
+        top = int(np.argmax(zs))
+        np.testing.assert_allclose(zs.max(), 3 * h, atol=1e-12)
+        assert np.sum(np.isclose(zs, 3 * h, atol=1e-12)) >= 2, "no step across the landing"
+        assert np.isclose(zs[-1], 0.0, atol=1e-12) and top < zs.size - 1, "did not come down again"
+    if case[0] in ("stones", "random-stones"):
+        fixed = run.controller.foothold_table()["fixed"]
+        assert fixed.sum() >= 4, "fewer than 4 stones walked"
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("case", TERRAIN_CASES, ids=_case_id)
+def test_impacts_on_the_surface(case, controller: str) -> None:
+    run = walk(case, controller)
+    for imp in run.result.impacts:
+        x, z = float(imp.foot_xz[0]), float(imp.foot_xz[1])
+        assert abs(z - run.terrain.height(x)) < 1e-9
+        assert imp.result.valid
+    assert run.metrics["impact_height_error_max_m"] < 1e-9
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize("case", [c for c in TERRAIN_CASES if c[0] != "flat"], ids=_case_id)
+def test_foothold_metrics_match_the_touchdowns(case, controller: str) -> None:
+    run = walk(case, controller)
+    m = run.metrics
+    table = run.controller.foothold_table()
+    landed = np.isfinite(table["achieved_xz"][:, 0])
+    expected = table["achieved_xz"][landed, 0] - table["target_xz"][landed, 0]
+    np.testing.assert_allclose(m["foothold_errors_m"], expected, rtol=0, atol=0)
+    # The achieved points are the impact points of the foothold steps.
+    impacts = np.array([imp.foot_xz for imp in run.result.impacts])
+    startup = run.controller.config.startup_steps
+    np.testing.assert_allclose(
+        table["achieved_xz"][landed], impacts[startup : startup + landed.sum()], atol=0
+    )
+    tol = m["foothold_tolerance_m"]
+    assert m["misplaced_steps"] == int(np.sum(np.abs(expected) > tol))
+    assert m["misplaced_fraction"] == pytest.approx(m["misplaced_steps"] / len(expected))
+    # SAME is the sum of |mean| over the joints, in both units.
+    means = [m["joint_error"][j]["mean_rad"] for j in ("q1", "q2", "q3", "q4")]
+    assert m["same_rad"] == pytest.approx(sum(abs(v) for v in means))
+    assert m["same_deg"] == pytest.approx(math.degrees(m["same_rad"]))
+    assert len(m["peak_torque_nm"]) == 4 and max(m["peak_torque_nm"]) <= 50.0 + 1e-9
+
+
+def test_foothold_metrics_definition() -> None:
+    terrain = uniform_stones(0.3, count=3, width_m=0.1, first_x_m=1.0)
+    target = np.array([[1.0, 0.0], [1.3, 0.0], [1.6, 0.0], [1.9, 0.0]])
+    achieved = np.array([[1.01, 0.0], [1.33, 0.0], [1.66, 0.0], [np.nan, np.nan]])
+    m = foothold_metrics(terrain, target, achieved, tolerance_m=0.02)
+    np.testing.assert_allclose(m["foothold_errors_m"], [0.01, 0.03, 0.06], atol=1e-12)
+    assert m["misplaced_steps"] == 2 and m["off_support_steps"] == 1  # 1.66 is past the stone's edge 1.65
+    assert m["misplaced_fraction"] == pytest.approx(2 / 3)
+    assert m["foothold_landed"] == 3 and m["foothold_planned"] == 4
+
+
+def test_joint_error_stats_units() -> None:
+    q = np.zeros((4, 4))
+    q_ref = np.array([[0.1, -0.2, 0.0, 0.05]] * 4) + np.array([[0.01], [-0.01], [0.01], [-0.01]])
+    stats = joint_error_stats(q_ref, q)
+    assert stats["joint_error"]["q1"]["mean_rad"] == pytest.approx(0.1)
+    assert stats["joint_error"]["q2"]["mean_deg"] == pytest.approx(math.degrees(-0.2))
+    assert stats["joint_error"]["q3"]["std_rad"] == pytest.approx(0.01)
+    assert stats["same_rad"] == pytest.approx(0.35)
+    assert stats["same_deg"] == pytest.approx(math.degrees(0.35))
+
+
+def test_planner_ramps_to_the_first_stone_and_takes_stones_in_order() -> None:
+    cfg = WalkerConfig()
+    terrain = uniform_stones(0.4, count=4, width_m=0.1, first_x_m=1.2)
+    planner = FootholdPlanner(terrain, cfg)
+    x, steps = 0.3, []
+    fixed_flags = []
+    while x < 2.3:
+        target, fixed = planner.next_foothold(x)
+        steps.append(target[0] - x)
+        fixed_flags.append(fixed)
+        x = float(target[0])
+    assert max(steps) <= cfg.max_step_ratio * 0.4 + 1e-12
+    lands = np.cumsum(steps) + 0.3
+    assert np.any(np.isclose(lands, 1.2, atol=1e-12))
+    np.testing.assert_allclose(lands[np.array(fixed_flags)], [1.2, 1.6, 2.0, 2.4], atol=1e-12)
+    # Free platform steps are even.
+    free = np.array(steps)[~np.array(fixed_flags)]
+    np.testing.assert_allclose(free, free[0], atol=1e-12)
+    # Flat ground: free steps of the configured length.
+    assert FootholdPlanner(flat(), cfg).next_foothold(1.0)[0][0] == pytest.approx(
+        1.0 + cfg.flat_step_length_m
+    )
+    # A foot that landed a bit short of a stone still counts as on it.
+    target, fixed = planner.next_foothold(1.6 - 0.03)
+    assert fixed and target[0] == pytest.approx(2.0)
+    # Stairs footholds are mid-tread.
+    sterrain = stairs(0.02, 0.3, 1, 1, 1, start_x_m=1.0)
+    target, fixed = FootholdPlanner(sterrain, cfg).next_foothold(1.15)
+    assert fixed and target[0] == pytest.approx(1.45) and target[1] == pytest.approx(0.02)
+
+
+def test_swing_trajectory_shape() -> None:
+    cfg = WalkerConfig()
+    plan = SwingPlan(np.array([0.0, 0.0]), np.array([0.6, 0.02]), 0.08, -0.2, 0.3)
+    x0, z0, _, _ = swing_point(plan, cfg, 0.0, 0.0)
+    assert (x0, z0) == (0.0, 0.0)
+    x, z, dx, _ = swing_point(plan, cfg, cfg.xfrac, cfg.xfrac)
+    assert x == pytest.approx(0.6) and dx == 0.0  # x reaches the foothold at xfrac and stays
+    _, z, _, dz = swing_point(plan, cfg, cfg.apex_phase, cfg.apex_phase)
+    assert z == pytest.approx(0.08) and abs(dz) < 1e-12  # the apex
+    _, z, _, _ = swing_point(plan, cfg, 1.0, 1.0)
+    assert z == pytest.approx(0.02)  # the foothold height at s = 1
+    _, z2, _, dz2 = swing_point(plan, cfg, 1.2, 1.2)
+    assert z2 < 0.02 and dz2 < 0  # and on below it, so touchdown always happens
+    # Continuous in z across the apex and s = 1.
+    for s in (cfg.apex_phase, 1.0):
+        a = swing_point(plan, cfg, s - 1e-9, s - 1e-9)[1]
+        b = swing_point(plan, cfg, s + 1e-9, s + 1e-9)[1]
+        assert abs(a - b) < 1e-7
+
+
+def test_touchdown_hip_geometry() -> None:
+    # Level step, equal legs: the hip is midway.
+    assert touchdown_hip_x(0.3, 0.0, 0.7, 0.7) == pytest.approx(0.15)
+    # Stepping down moves the meeting point forward; the point is at the right distances.
+    x = touchdown_hip_x(0.3, -0.03, 0.699, 0.687)
+    assert x > touchdown_hip_x(0.3, 0.0, 0.699, 0.687)
+    z = math.sqrt(0.699**2 - x**2)
+    assert math.hypot(0.3 - x, -0.03 - z) == pytest.approx(0.687)
+    assert math.isnan(touchdown_hip_x(2.0, 0.0, 0.7, 0.7))
+
+
+def test_closed_form_and_qp_ik_agree() -> None:
+    """The exact box QP through crane_ik and the closed form give the same swing-leg joints for reachable
+    targets inside the limits (URDF: hip [-100°, 30°], knee [0°, 100°])."""
+    lt, ls = 0.401, 0.300
+    closed = ClosedFormLegIK(lt, ls)
+    qp = CraneIKLegIK("qp-daqp")
+    rng = np.random.default_rng(0)
+    checked = 0
+    for _ in range(200):
+        pitch = rng.uniform(-0.1, 0.4)
+        hip = rng.uniform(-1.2, 0.4)
+        knee = rng.uniform(0.1, 1.5)
+        thigh = hip + pitch
+        foot = (
+            -lt * math.sin(thigh) - ls * math.sin(thigh + knee),
+            -lt * math.cos(thigh) - ls * math.cos(thigh + knee),
+        )
+        h_cf, k_cf = closed.solve(0, foot, pitch)
+        qp.reset(0, np.array([hip + rng.normal(0, 0.05), knee + rng.normal(0, 0.05)]))
+        h_qp, k_qp = qp.solve(0, foot, pitch)
+        assert qp.last_result.converged
+        assert abs(h_cf - hip) < 1e-9 and abs(k_cf - knee) < 1e-9
+        assert abs(h_qp - h_cf) < 1e-7 and abs(k_qp - k_cf) < 1e-7
+        checked += 1
+    assert checked == 200
+
+
+def test_walking_with_qp_ik_matches_closed_form() -> None:
+    """The same short run with the QP IK in the loop: the references agree with the closed form's."""
+    from dataclasses import replace
+
+    spec = WalkSpec(terrain="stones", steps=5, controller="hf", step_length_m=0.3)
+    a = simulate_walk(spec)
+    b = simulate_walk(replace(spec, walker=WalkerConfig(ik_method="qp-daqp")))
+    assert b.metrics["success"] and a.metrics["success"]
+    la, lb = a.controller.reference_log(), b.controller.reference_log()
+    n = min(la["q_ref"].shape[0], lb["q_ref"].shape[0])
+    assert abs(la["q_ref"].shape[0] - lb["q_ref"].shape[0]) <= 2
+    np.testing.assert_allclose(lb["q_ref"][:n], la["q_ref"][:n], atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(speed_mps=0.0),
+        dict(xfrac=1.5),
+        dict(apex_phase=1.0),
+        dict(stance_kp=(1.0, 2.0, 3.0)),
+        dict(swing_kd=(-1.0, 1.0)),
+        dict(ik_method="nope"),
+        dict(controller="lqr"),
+        dict(startup_steps=-1),
+        dict(lean_min_rad=0.5, lean_max_rad=0.1),
+    ],
+)
+def test_walker_config_rejects_bad_values(bad: dict) -> None:
+    with pytest.raises(ValueError):
+        WalkerConfig(**bad)
