@@ -28,7 +28,12 @@ def damped_least_squares_step(
 
 
 class DampedLeastSquares(IKMethod):
-    """``dls``: eq. 6, no limits (``limits`` are optional and only used to check the start)."""
+    """``dls``: eq. 6, no limits (``limits`` are optional and only used to check the start).
+
+    With ``lm_damping=0`` the step is eq. 6 verbatim (constant λ). The default μ = 0.1 adds the fading
+    Levenberg–Marquardt term of every method (``λ_eff² = λ² + μ‖e‖²``): far from the target it keeps the
+    first steps from a straight knee bounded; at the target it vanishes, so the fixed point is unchanged.
+    """
 
     name = "dls"
     enforces_limits = False
