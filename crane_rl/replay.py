@@ -97,7 +97,8 @@ class RecordingWindow:
                 parts.append(command(node.animation))
         return (
             "<!DOCTYPE html>\n<html>\n<head><meta charset=utf-8>\n<title>CRANE walking replay</title>\n"
-            "<style>body {margin: 0;}\n#meshcat-pane {width: 100vw; height: 100vh; overflow: hidden;}</style>\n"
+            "<style>body {margin: 0;}\n"
+            "#meshcat-pane {width: 100vw; height: 100vh; overflow: hidden;}</style>\n"
             '</head>\n<body>\n<div id="meshcat-pane"></div>\n<script>\n' + script + "\n</script>\n<script>\n"
             'var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
             + "".join(parts)

@@ -95,6 +95,15 @@ class WalkerConfig:
         lean_min_rad: smallest torso lean [rad].
         lean_max_rad: largest torso lean [rad].
         stance_knee_rad: stance-knee flexion [rad].
+        step_down_knee_rad_per_m: extra stance-knee flexion per metre of step-down height [rad/m],
+            blended in over the step (phase 0 → 1): the hip lowers so the swing foot reaches the lower
+            foothold without the hip running far ahead of the midpoint (which would also let the robot
+            gain speed on every step down; the knee absorbs the step's potential energy instead). 12 rad/m
+            bends the knee by 0.36 rad for a 3 cm step down (the leg shortens by ≈ 2 cm).
+        step_down_knee_max_rad: cap of that extra flexion [rad].
+        step_down_knee_end_phase: phase by which the extra flexion is complete [-], in (0, 1].
+        step_down_knee_release: fraction of the extra flexion given back (knee re-extending, a push-off)
+            between ``step_down_knee_end_phase`` and touchdown [-], in [0, 1].
         clearance_m: swing apex above the highest terrain between lift-off and foothold [m].
         xfrac: phase at which the foot x reaches the foothold [-], in (0, 1].
         apex_phase: phase of the swing apex [-], in (0, 1).
@@ -152,6 +161,10 @@ class WalkerConfig:
     lean_min_rad: float = 0.0
     lean_max_rad: float = 0.5
     stance_knee_rad: float = 0.15
+    step_down_knee_rad_per_m: float = 12.0
+    step_down_knee_max_rad: float = 0.6
+    step_down_knee_end_phase: float = 0.6
+    step_down_knee_release: float = 0.3
     clearance_m: float = 0.06
     xfrac: float = 0.7
     apex_phase: float = 0.5
@@ -214,6 +227,13 @@ class WalkerConfig:
         for name in finite:
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"walker config: {name} must be finite, got {getattr(self, name)!r}")
+        if not 0.0 < self.step_down_knee_end_phase <= 1.0:
+            raise ValueError(
+                "walker config: step_down_knee_end_phase must be in (0, 1], "
+                f"got {self.step_down_knee_end_phase}"
+            )
+        if not 0.0 < self.max_reach_fraction <= 1.0 or not 0.0 < self.touchdown_leg_fraction <= 1.0:
+            raise ValueError("walker config: max_reach_fraction and touchdown_leg_fraction must be in (0, 1]")
         if not 0.0 < self.xfrac <= 1.0:
             raise ValueError(f"walker config: xfrac must be in (0, 1], got {self.xfrac}")
         if not 0.0 < self.apex_phase < 1.0:
@@ -314,14 +334,20 @@ class FootholdPlanner:
         index = min(max(index, 1), xs.size - 1)
         return float(xs[index] - xs[index - 1])
 
-    def next_foothold(self, stance_x_m: float) -> tuple[np.ndarray, bool]:
+    def next_foothold(
+        self, stance_x_m: float, previous_step_m: float | None = None
+    ) -> tuple[np.ndarray, bool]:
         """Next foothold ``(x, z)`` [m] from a stance foot at ``stance_x_m``, and whether it is a terrain
         (fixed) foothold rather than a free one.
 
         A fixed foothold less than a quarter of a spacing ahead of the stance foot is taken as already used
-        (the stance foot is on it). Before the first fixed foothold the free steps divide the remaining
-        distance evenly into as few steps as ``max_step_ratio`` allows; after the last one, free steps of
-        the last spacing follow (``flat_step_length_m`` on flat ground).
+        (the stance foot is on it). Before the first fixed foothold, the free platform steps ramp linearly
+        from ``previous_step_m`` (the step just taken) to the terrain's spacing ℓ and land exactly on the
+        first fixed foothold: ``n = max(1, round(2 d / (ℓ_prev + ℓ)))`` steps for the remaining distance
+        ``d``, lengths ``ℓ_prev + (ℓ − ℓ_prev) i / n`` scaled to sum to ``d`` (each step at most
+        ``max_step_ratio`` max(ℓ, ℓ_prev): more steps if needed). Without ``previous_step_m`` the steps are
+        even. After the last fixed foothold, free steps of the last spacing follow (``flat_step_length_m``
+        on flat ground).
         """
         xs = self.fixed_x_m
         cfg = self.config
@@ -332,10 +358,10 @@ class FootholdPlanner:
         if stance_x_m < xs[0] - 0.25 * first_spacing:
             # On the start platform: divide the way to the first fixed foothold into even steps.
             distance = float(xs[0] - stance_x_m)
-            n = max(1, math.ceil(distance / (cfg.max_step_ratio * first_spacing) - 1e-9))
-            if n == 1:
+            step = ramp_first_step(distance, first_spacing, previous_step_m, cfg.max_step_ratio)
+            if step >= distance - 1e-12:
                 return np.array([xs[0], self.terrain.height(float(xs[0]))]), True
-            x = stance_x_m + distance / n
+            x = stance_x_m + step
             return np.array([x, self.terrain.height(x)]), False
         ahead = np.flatnonzero(xs > stance_x_m + 0.25 * np.diff(xs, prepend=xs[0] - first_spacing))
         if ahead.size == 0:
@@ -343,6 +369,30 @@ class FootholdPlanner:
             return np.array([x, self.terrain.height(x)]), False
         k = int(ahead[0])
         return np.array([xs[k], self.terrain.height(float(xs[k]))]), True
+
+
+def ramp_first_step(
+    distance_m: float, spacing_m: float, previous_step_m: float | None, max_ratio: float
+) -> float:
+    """First step [m] of a ramp that covers ``distance_m`` with lengths going linearly from
+    ``previous_step_m`` to ``spacing_m`` (even steps when ``previous_step_m`` is None), none longer than
+    ``max_ratio`` times the longer of the two; the step count makes the scale to ``distance_m`` closest
+    to 1."""
+    start = spacing_m if previous_step_m is None or not previous_step_m > 0 else float(previous_step_m)
+    longest = max_ratio * max(spacing_m, start)
+    estimate = 2.0 * distance_m / (start + spacing_m)
+    best = None
+    for n in range(max(1, math.floor(estimate)), max(1, math.ceil(estimate)) + 50):
+        lengths = start + (spacing_m - start) * np.arange(1, n + 1) / n
+        scale = distance_m / lengths.sum()
+        lengths = lengths * scale
+        if lengths.max() > longest + 1e-12:
+            continue
+        if best is None or abs(scale - 1.0) < best[0]:
+            best = (abs(scale - 1.0), float(lengths[0]))
+        if n > estimate + 1:
+            break
+    return best[1] if best is not None else min(distance_m, longest)
 
 
 # -- swing-foot trajectory ------------------------------------------------------------------------------
@@ -571,9 +621,11 @@ class FootholdGait:
         self.log_phase: list[float] = []
         self.lean_rad = self.config.lean_ref_rad
         self.lean_bias_rad = 0.0
+        self._knee_extra = 0.0
         self._plan: SwingPlan | None = None
         self._last_td: tuple[float, float] | None = None  # (t, hip x) at the last touchdown
         self._speeds: list[float] = []
+        self._stance_xs: list[float] = []  # stance-foot x at the start and after every touchdown [m]
 
     # -- protocol ----------------------------------------------------------------------------------------
     def reset(self, state: HybridState, sim: HybridSimulator) -> None:
@@ -589,6 +641,7 @@ class FootholdGait:
                 self.config.ik_damping,
             )
         self._startup.reset(state, sim)
+        self._stance_xs.append(float(state.stance_foot_xz[0]))
         self._last_td = (state.t_s, float(sim.hip_xz(state)[0][0]))
         if self.config.startup_steps == 0:
             self._start_step(state, sim)
@@ -600,6 +653,7 @@ class FootholdGait:
         if self._last_td is not None and state.t_s > self._last_td[0]:
             self._speeds.append((hip_x - self._last_td[1]) / (state.t_s - self._last_td[0]))
         self._last_td = (state.t_s, hip_x)
+        self._stance_xs.append(float(state.stance_foot_xz[0]))
         if state.step_index < self.config.startup_steps:
             self._startup.on_touchdown(state, sim)
         else:
@@ -639,7 +693,9 @@ class FootholdGait:
     def _start_step(self, state: HybridState, sim: HybridSimulator) -> None:
         cfg = self.config
         stance_x = float(state.stance_foot_xz[0])
-        target, fixed = self.planner.next_foothold(stance_x)
+        history = self._stance_xs
+        previous_step = history[-1] - history[-2] if len(history) >= 2 else None
+        target, fixed = self.planner.next_foothold(stance_x, previous_step)
         length = float(target[0] - stance_x)
         v_des = self.desired_speed(length)
         previous = self.steps[-1] if self.steps else None
@@ -658,10 +714,13 @@ class FootholdGait:
             feedback = cfg.touchdown_speed_gain_s * (previous.desired_speed_mps - self._speeds[-1])
             offset += min(max(feedback, -cfg.touchdown_offset_max_m), cfg.touchdown_offset_max_m)
         lt, ls = sim._lt, sim._ls
-        stance_leg = math.sqrt(lt * lt + ls * ls + 2.0 * lt * ls * math.cos(cfg.stance_knee_rad))
-        swing_leg = cfg.touchdown_leg_fraction * (lt + ls)
         dz = float(target[1]) - float(state.stance_foot_xz[1])
-        shift = touchdown_hip_x(length, dz, stance_leg, swing_leg) - touchdown_hip_x(
+        self._knee_extra = min(cfg.step_down_knee_rad_per_m * max(-dz, 0.0), cfg.step_down_knee_max_rad)
+        knee_td = cfg.stance_knee_rad + self._knee_extra
+        stance_leg = math.sqrt(lt * lt + ls * ls + 2.0 * lt * ls * math.cos(cfg.stance_knee_rad))
+        stance_leg_td = math.sqrt(lt * lt + ls * ls + 2.0 * lt * ls * math.cos(knee_td))
+        swing_leg = cfg.touchdown_leg_fraction * (lt + ls)
+        shift = touchdown_hip_x(length, dz, stance_leg_td, swing_leg) - touchdown_hip_x(
             length, 0.0, stance_leg, swing_leg
         )
         hip_td = (
@@ -733,8 +792,20 @@ class FootholdGait:
         v_ref = np.empty(4)
         q_ref[hip_s] = joints[1 + hip_s] + (pitch - self.lean_rad)
         v_ref[hip_s] = rates[1 + hip_s] + pitch_rate
-        q_ref[knee_s] = cfg.stance_knee_rad
-        v_ref[knee_s] = 0.0
+        end = cfg.step_down_knee_end_phase
+        extra = self._knee_extra
+        if s < end or cfg.step_down_knee_release == 0.0:
+            blend = min(max(s / end, 0.0), 1.0)
+            knee_bend = extra * blend * blend * (3.0 - 2.0 * blend)
+            knee_rate = extra * 6.0 * blend * (1.0 - blend) * s_dot / end if 0.0 < s < end else 0.0
+        else:
+            span = max(1.0 - end, 1e-9)
+            blend = min((s - end) / span, 1.0)
+            drop = extra * cfg.step_down_knee_release
+            knee_bend = extra - drop * blend * blend * (3.0 - 2.0 * blend)
+            knee_rate = -drop * 6.0 * blend * (1.0 - blend) * s_dot / span if s < 1.0 else 0.0
+        q_ref[knee_s] = cfg.stance_knee_rad + knee_bend
+        v_ref[knee_s] = knee_rate
         q_ref[hip_w] = hip_rel
         v_ref[hip_w] = dphi - pitch_rate
         q_ref[knee_w] = knee

@@ -42,8 +42,9 @@ GAITS = ("foothold", "timed")
 
 #: x of the first stair riser [m]: the start-up (≈ 0.6 m) and two ramp steps come first.
 STAIRS_START_X_M = 1.0
-#: Centre of the first stone [m] (uniform and random stones).
-STONES_FIRST_X_M = 1.2
+#: Centre of the first stone [m] (uniform and random stones): the start-up (≈ 0.6 m) and a ramp of about
+#: three steps from the start-up step length to the stone spacing come first.
+STONES_FIRST_X_M = 1.5
 #: Stone width [m]: 10 cm (±5 cm around each centre), more than the largest foothold error of the
 #: uncorrected controllers (≈ 3.6 cm measured), so a misplaced foot (> 2 cm) is counted, not fatal.
 STONE_WIDTH_M = 0.10

@@ -136,11 +136,12 @@ def test_foothold_metrics_match_the_touchdowns(case, controller: str) -> None:
 
 def test_foothold_metrics_definition() -> None:
     terrain = uniform_stones(0.3, count=3, width_m=0.1, first_x_m=1.0)
+    # Stones span [0.95, 1.05], [1.25, 1.35]; the last one runs on into the run-out platform from 1.55.
     target = np.array([[1.0, 0.0], [1.3, 0.0], [1.6, 0.0], [1.9, 0.0]])
-    achieved = np.array([[1.01, 0.0], [1.33, 0.0], [1.66, 0.0], [np.nan, np.nan]])
+    achieved = np.array([[1.01, 0.0], [1.36, 0.0], [1.63, 0.0], [np.nan, np.nan]])
     m = foothold_metrics(terrain, target, achieved, tolerance_m=0.02)
-    np.testing.assert_allclose(m["foothold_errors_m"], [0.01, 0.03, 0.06], atol=1e-12)
-    assert m["misplaced_steps"] == 2 and m["off_support_steps"] == 1  # 1.66 is past the stone's edge 1.65
+    np.testing.assert_allclose(m["foothold_errors_m"], [0.01, 0.06, 0.03], atol=1e-12)
+    assert m["misplaced_steps"] == 2 and m["off_support_steps"] == 1  # 1.36 is past the stone's edge 1.35
     assert m["misplaced_fraction"] == pytest.approx(2 / 3)
     assert m["foothold_landed"] == 3 and m["foothold_planned"] == 4
 
@@ -182,9 +183,9 @@ def test_planner_ramps_to_the_first_stone_and_takes_stones_in_order() -> None:
     target, fixed = planner.next_foothold(1.6 - 0.03)
     assert fixed and target[0] == pytest.approx(2.0)
     # Stairs footholds are mid-tread.
-    sterrain = stairs(0.02, 0.3, 1, 1, 1, start_x_m=1.0)
+    sterrain = stairs(0.02, 0.3, 2, 1, 2, start_x_m=1.0)
     target, fixed = FootholdPlanner(sterrain, cfg).next_foothold(1.15)
-    assert fixed and target[0] == pytest.approx(1.45) and target[1] == pytest.approx(0.02)
+    assert fixed and target[0] == pytest.approx(1.45) and target[1] == pytest.approx(0.04)
 
 
 def test_swing_trajectory_shape() -> None:

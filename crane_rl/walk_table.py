@@ -1,0 +1,94 @@
+"""Every terrain of issue 4 × controller in one table (markdown on stdout).
+
+Usage::
+
+    python -m crane_rl.walk_table --steps 20 [--controllers pd,hf] [--seeds 0,1,2] [--jobs 2]
+
+Each row is one seeded ``crane walk`` run (:func:`crane_rl.walking.simulate_walk`, the CLI's terrain layouts):
+steps walked, fell? (the termination reason), mean |foothold error| [cm], misplaced fraction, SAME [deg].
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+from crane_rl.walking import WalkSpec, simulate_walk
+
+#: (terrain, height [m], step length [m]) of the issue's terrain list.
+TERRAIN_LIST = [
+    ("flat", None, None),
+    ("stairs", 0.01, None),
+    ("stairs", 0.02, None),
+    ("stairs", 0.03, None),
+    ("stones", None, 0.2),
+    ("stones", None, 0.23),
+    ("stones", None, 0.3),
+    ("stones", None, 0.4),
+    ("random-stones", None, None),
+]
+HEADER = [
+    "terrain",
+    "controller",
+    "steps",
+    "fell?",
+    "mean abs foothold error [cm]",
+    "misplaced (> 2 cm)",
+    "SAME [deg]",
+]
+
+
+def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:
+    return "-" if value is None else format(value * scale, spec)
+
+
+def _row(args: tuple) -> str:
+    (name, height, length), controller, seed, steps = args
+    spec = WalkSpec(
+        terrain=name, steps=steps, controller=controller, seed=seed, height_m=height, step_length_m=length
+    )
+    m = simulate_walk(spec).metrics
+    label = name + (f" {height} m" if height else "") + (f" {length} m" if length else "")
+    label += f" (seed {seed})" if name == "random-stones" else ""
+    fell = "no" if m["success"] else "yes (" + m["termination"] + ")"
+    cells = [
+        label,
+        controller,
+        f"{m['steps']}/{steps}",
+        fell,
+        _fmt(m.get("foothold_mean_abs_error_m"), ".1f", 100.0),
+        _fmt(m.get("misplaced_fraction"), ".0%"),
+        _fmt(m.get("same_deg"), ".2f"),
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m crane_rl.walk_table", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--controllers", default="pd,hf")
+    parser.add_argument("--seeds", default="0", help="seeds of random-stones (comma separated)")
+    parser.add_argument("--jobs", type=int, default=2)
+    args = parser.parse_args(argv)
+    if args.steps < 1 or args.jobs < 1:
+        parser.error("--steps and --jobs must be >= 1")
+    controllers = args.controllers.split(",")
+    seeds = [int(s) for s in args.seeds.split(",")]
+    jobs = []
+    for terrain in TERRAIN_LIST:
+        for controller in controllers:
+            for seed in seeds if terrain[0] == "random-stones" else [0]:
+                jobs.append((terrain, controller, seed, args.steps))
+    print("| " + " | ".join(HEADER) + " |")
+    print("|" + "---|" * len(HEADER))
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        for row in pool.map(_row, jobs):
+            print(row, flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
