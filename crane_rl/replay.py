@@ -7,8 +7,10 @@ as meshcat's zmq server does (``set_object`` / ``set_transform`` / ``set_propert
 as a base64 ``data:`` URL. No process is started, no socket opened, and the page needs no external URL to
 play (the only ``http://`` strings in it are XML namespace names inside three.js).
 
-The robot is drawn as boxes: torso, thighs and shanks (left legs darker), each a link frame at its proximal
-joint rotated about +y by its absolute angle (torso ``pitch``, thigh ``pitch + q_hip``, shank
+The camera looks at the robot from the side (−y); the whole scene (node ``scene``) is shifted by −x_hip so
+the robot stays in view while the terrain moves past. The robot is drawn as boxes: torso, thighs and
+shanks (left legs darker), each a link frame at its proximal joint rotated about +y by its absolute angle
+(torso ``pitch``, thigh ``pitch + q_hip``, shank
 ``pitch + q_hip + q_knee``), and the terrain's support segments as slabs. The animation samples the
 trajectory at ``fps`` frames per second of simulated time.
 """
@@ -162,14 +164,15 @@ def build_replay(
     vis = meshcat.Visualizer(window=RecordingWindow())
     width = 0.04
     lengths = {"torso": params.torso.length_m, "thigh": params.thigh.length_m, "shank": params.shank.length_m}
-    torso = vis["crane/torso"]
+    scene = vis["scene"]
+    torso = scene["crane/torso"]
     torso["geom"].set_object(
         g.Box([0.08, 0.12, lengths["torso"]]), g.MeshLambertMaterial(color=COLOURS["torso"])
     )
     torso["geom"].set_transform(_pose(0.0, 0.5 * lengths["torso"], 0.0))
     for side, y in (("left", 0.06), ("right", -0.06)):
         for link in ("thigh", "shank"):
-            node = vis[f"crane/{side}_{link}"]
+            node = scene[f"crane/{side}_{link}"]
             node["geom"].set_object(
                 g.Box([width, width, lengths[link]]), g.MeshLambertMaterial(color=COLOURS[side])
             )
@@ -184,14 +187,19 @@ def build_replay(
         h = terrain.height(0.5 * (a + b))
         if not math.isfinite(h):
             continue
-        slab = vis[f"terrain/segment_{i:03d}"]
+        slab = scene[f"terrain/segment_{i:03d}"]
         slab.set_object(g.Box([b - a, 0.4, depth]), g.MeshLambertMaterial(color=COLOURS["terrain"]))
         slab.set_transform(_pose(0.5 * (a + b), h - 0.5 * depth, 0.0))
     if footholds_xz is not None:
         for k, (fx, fz) in enumerate(np.asarray(footholds_xz, dtype=float).reshape(-1, 2)):
-            marker = vis[f"footholds/target_{k:03d}"]
+            marker = scene[f"footholds/target_{k:03d}"]
             marker.set_object(g.Sphere(0.012), g.MeshLambertMaterial(color=COLOURS["target"]))
             marker.set_transform(_pose(float(fx), float(fz), 0.0))
+    # Side view from −y (meshcat's camera frame is three.js's, y up: world −y is its +z), looking at the
+    # origin, where the scene shift keeps the hip; the grid would not move with the scene: hidden.
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [0.0, 0.35, 2.4])
+    vis["/Grid"].set_property("visible", False)
+    vis["/Axes"].set_property("visible", False)
     anim = Animation(default_framerate=fps)
     n_frames = int(math.floor((t[-1] - t[0]) * fps)) + 1
     for frame in range(n_frames):
@@ -200,7 +208,8 @@ def build_replay(
         with anim.at_frame(vis, frame) as f:
             for name in ("torso", "left_thigh", "left_shank", "right_thigh", "right_shank"):
                 x, z, angle = poses[name]
-                f[f"crane/{name}"].set_transform(_pose(x, z, angle))
+                f[f"scene/crane/{name}"].set_transform(_pose(x, z, angle))
+            f["scene"].set_transform(_pose(-float(q[max(idx, 0), 0]), -0.4, 0.0))
     vis.set_animation(anim, play=True, repetitions=1)
     return vis
 

@@ -4,17 +4,17 @@
 
 :class:`FootholdGait` implements :class:`crane_dynamics.simulator.GaitController`. Each step:
 
-1. **Foothold.** :class:`FootholdPlanner` lists the footholds of the run: the terrain's own footholds
-   (mid-tread on stairs, stone centres on stones), extended *backwards* over the start platform and
-   *forwards* over the run-out. On a free platform the planner chooses the steps so that they land exactly
-   on the first fixed foothold with lengths that ramp toward the terrain's spacing (at most
-   ``max_step_ratio`` times the spacing, as few steps as that allows), so the gait is already walking at
-   the stones' step length when it reaches the first stone. On flat ground the footholds are spaced
-   ``flat_step_length_m``.
+1. **Foothold.** :class:`FootholdPlanner` gives the next foothold: the terrain's own footholds (mid-tread
+   on stairs, stone centres on stones) in order; before the first of them, free steps on the start
+   platform whose lengths ramp linearly from the last step (the start-up's ≈ 0.3 m) to the terrain's
+   spacing and land exactly on the first fixed foothold, so the gait already walks at the stones' step
+   length when it reaches the first stone; after the last one, free steps of the last spacing. On flat
+   ground the footholds are spaced ``flat_step_length_m``.
 2. **Swing-foot trajectory.** The trajectory is parametrised by a monotonic phase, the hip's forward
    travel since lift-off, ``s = (x_hip − x_hip,0) / D`` with ``D = x_hip,td − x_hip,0`` and the planned
    touchdown hip position ``x_hip,td`` midway between the stance foot and the foothold (plus
-   ``touchdown_hip_offset_m``). The foot x follows a cubic blend ``b(u) = 3u² − 2u³`` from the lift-off
+   ``touchdown_hip_offset_m``; stepping down, plus the forward shift the leg geometry needs, see
+   ``touchdown_leg_fraction``). The foot x follows a cubic blend ``b(u) = 3u² − 2u³`` from the lift-off
    point to the foothold, reached at ``s = xfrac``; z rises (sine) to an apex ``clearance_m`` above the
    highest terrain between lift-off and foothold at ``s = apex_phase`` and descends (cubic) to the
    foothold height at ``s = 1``; past ``s = 1`` it continues downward at ``descent_m_per_phase`` so the
@@ -23,20 +23,30 @@
    the classic robust choice for point-foot walkers (HZD, RABBIT; DESIGN.md §5): the swing keeps step
    with the body whatever its speed.
 3. **IK.** The swing-foot point relative to the hip (world axes) is turned into the swing hip and knee
-   references by :data:`IK_METHODS`: ``"closed-form"`` (:class:`crane_ik.analytic.TwoLinkLeg`) or an
-   exact box QP through :class:`crane_ik.solve.IKSolver` (``"qp-daqp"``, any ``crane_ik`` method name),
-   which holds the URDF joint limits. The reference velocity is the foot-trajectory velocity mapped
-   through the damped inverse of the leg Jacobian (feedforward for the joint controller's D term).
+   references by :data:`IK_METHODS`: by default the exact box QP of the paper's constrained damped least
+   squares through :class:`crane_ik.solve.IKSolver` (``"qp-daqp"``: one persistent DAQP workspace per leg,
+   warm-started from the measured joints at lift-off and from the last solution after that; it holds the
+   URDF joint limits), or the closed form (``"closed-form"``, the same planar 2-link solve as
+   :class:`crane_ik.analytic.TwoLinkLeg`, on Python floats; ≈ 40 % faster runs). Both agree to 1e-7 rad on
+   reachable targets inside the limits (tested), and so do the walks they produce. The reference velocity
+   is the foot-trajectory velocity mapped through the damped inverse of the leg Jacobian (feedforward for
+   the joint controller's D term).
 4. **Stance leg.** The stance hip holds the torso pitch at a forward lean (``q_ref = q + (pitch −
-   lean)``, i.e. the error is the pitch error) and the stance knee at ``stance_knee_rad``.
+   lean)``, i.e. the error is the pitch error) and the stance knee at ``stance_knee_rad``; on a step
+   down the stance knee bends further during the step (``step_down_knee_*``: the hip lowers so the foot
+   reaches the lower foothold, and the knee absorbs the step's potential energy, which would otherwise
+   accelerate the robot on every step down), then partly re-extends before touchdown (a push-off that
+   keeps the trailing foot lifting off at the impact).
 5. **Joint controller** (PD or HF, any :class:`~crane_dynamics.controllers.base.JointController`) plus
-   gravity compensation of the actuated joints.
+   gravity compensation of the actuated joints. The gains are scheduled by support phase (stance leg and
+   swing leg gains; one controller instance per stance leg).
 
 Speed regulation: the stance ankle of a point foot is unactuated, so speed is set by the torso lean (the
 reaction of the torque that holds a forward-leaning torso pushes the stance leg forward). At each
-touchdown the lean gets a feedforward term for the next step's length and the step's measured speed
-error: ``lean = clip(lean + lean_gain (v_des − v), lean_min, lean_max)`` with ``v_des = ℓ_next /
-step_time_s`` (clipped to the speed range).
+touchdown the lean is a feedforward of the next step's length (longer steps lose more energy at impact
+and need more lean for the same speed) plus an integral of the speed error:
+``lean = clip(lean_ref + lean_per_step (ℓ_next − ℓ_ref) + b, lean_min, lean_max)``,
+``b ← b + lean_gain (v_des − v_last)``, with ``v_des = speed_mps`` (or ``ℓ / step_time_s``).
 
 Start-up: the walker starts from :func:`crane_dynamics.gait.standing_start` (both feet on the ground, at
 rest). The foothold chain does not start well from rest (the hip barely moves, the phase stalls), so the
@@ -138,7 +148,8 @@ class WalkerConfig:
             with, :func:`crane_dynamics.gait.default_walking_pd`).
         startup_kd: damping during the start-up steps [N m s/rad].
         gravity_compensation: add the actuated rows of the gravity vector to the torque.
-        ik_method: ``"closed-form"`` or a crane_ik method name (:data:`IK_METHODS`).
+        ik_method: ``"qp-daqp"`` (default, exact box QP through crane_ik), another crane_ik method name,
+            or ``"closed-form"`` (:data:`IK_METHODS`).
         ik_damping: λ of the QP / DLS methods [m/rad].
         jacobian_damping: damping of the velocity feedforward's pseudo-inverse [m²]; keeps the
             feedforward bounded near the straight knee (singular Jacobian).
@@ -185,7 +196,7 @@ class WalkerConfig:
     startup_kp: tuple[float, float, float, float] = (150.0, 60.0, 150.0, 60.0)
     startup_kd: tuple[float, float, float, float] = (8.0, 2.0, 8.0, 2.0)
     gravity_compensation: bool = True
-    ik_method: str = "closed-form"
+    ik_method: str = "qp-daqp"
     ik_damping: float = 1e-4
     jacobian_damping: float = 1e-3
     max_reach_fraction: float = 0.995

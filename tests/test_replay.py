@@ -61,12 +61,12 @@ def test_replay_html_is_self_contained(crane) -> None:
     assert "set_animation" in kinds
     paths = {c["path"] for c in commands if c["type"] == "set_object"}
     for link in ("torso", "left_thigh", "left_shank", "right_thigh", "right_shank"):
-        assert f"/meshcat/crane/{link}/geom" in paths
-    assert sum(p.startswith("/meshcat/terrain/") for p in paths) == 1 + 4  # start platform + 4 stones
+        assert f"/meshcat/scene/crane/{link}/geom" in paths
+    assert sum(p.startswith("/meshcat/scene/terrain/") for p in paths) == 1 + 4  # start platform + 4 stones
     anim = next(c for c in commands if c["type"] == "set_animation")
     clips = {a["path"]: a["clip"] for a in anim["animations"]}
-    assert "/meshcat/crane/torso" in clips
-    tracks = {tr["name"]: tr for tr in clips["/meshcat/crane/torso"]["tracks"]}
+    assert "/meshcat/scene/crane/torso" in clips
+    tracks = {tr["name"]: tr for tr in clips["/meshcat/scene/crane/torso"]["tracks"]}
     keys = tracks[".position"]["keys"]
     assert len(keys) == int(2.0 * 30) + 1  # 30 frames per simulated second over 2 s
     np.testing.assert_allclose(keys[-1]["value"], [q[-1, 0], 0.0, q[-1, 1]], atol=1e-12)

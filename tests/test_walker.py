@@ -18,6 +18,8 @@ import math
 import numpy as np
 import pytest
 
+from crane_dynamics.controllers.hf import HFController
+from crane_dynamics.controllers.pd import PDController
 from crane_dynamics.terrain import flat, stairs, uniform_stones
 from crane_rl.walk_metrics import foothold_metrics, joint_error_stats
 from crane_rl.walker import (
@@ -82,6 +84,11 @@ def test_walks_terrain_without_falling(case, controller: str) -> None:
     )
     assert m["success"] and not m["fell"]
     assert m["steps"] == case[4]
+    expected = HFController if controller == "hf" else PDController
+    assert all(isinstance(c, expected) for c in run.controller.joint_controllers)
+    assert isinstance(run.controller.startup_controller, expected)
+    # The foothold gait takes over after the timed start-up steps.
+    assert run.controller.foothold_table()["step_index"][0] == run.controller.config.startup_steps
     # Every foothold step landed; the planner's fixed footholds (treads, stones) were all on the support.
     assert m["foothold_landed"] == m["foothold_planned"] - 1  # the last one is in flight when the run stops
     assert m["off_support_steps"] == 0
