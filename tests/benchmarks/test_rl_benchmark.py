@@ -70,3 +70,20 @@ def test_training_run_1k_steps(benchmark) -> None:
     benchmark.group = "rl-training-run"
     config = TrainConfig(total_steps=1000)
     benchmark.pedantic(lambda: train(config, None, progress=False), rounds=1, iterations=1)
+
+
+def test_corrector_call(benchmark, tmp_path) -> None:
+    """One numpy corrector call for a single (hip, knee) deviation (the 1 kHz walking-loop budget)."""
+    import numpy as np
+
+    from crane_rl.checkpoint import save_atomic
+    from crane_rl.corrector import load_corrector
+    from crane_rl.training import TrainConfig, _policy_payload
+
+    benchmark.group = "rl-corrector"
+    config = TrainConfig()
+    agent = make_agent("cddpg", config.env, hidden=config.hidden)
+    save_atomic(_policy_payload(config, agent, 0), tmp_path / "policy.pt")
+    corrector = load_corrector(tmp_path / "policy.pt")
+    deviation = np.array([0.12, -0.05])
+    benchmark(corrector, deviation)
