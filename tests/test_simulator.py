@@ -309,12 +309,16 @@ def test_invalid_impact_is_reported(crane) -> None:
 # --- (5) time-step convergence of the 20-step walk ----------------------------------------------------
 @pytest.fixture(scope="module")
 def walk_1ms() -> tuple[SimResult, dict]:
-    return run_walk(WalkSpec(terrain="flat", steps=20, controller="pd", seed=0, control_dt_s=1e-3))
+    return run_walk(
+        WalkSpec(terrain="flat", steps=20, controller="pd", seed=0, control_dt_s=1e-3, gait="timed")
+    )
 
 
 @pytest.fixture(scope="module")
 def walk_05ms() -> tuple[SimResult, dict]:
-    return run_walk(WalkSpec(terrain="flat", steps=20, controller="pd", seed=0, control_dt_s=5e-4))
+    return run_walk(
+        WalkSpec(terrain="flat", steps=20, controller="pd", seed=0, control_dt_s=5e-4, gait="timed")
+    )
 
 
 def _last10(result: SimResult) -> np.ndarray:

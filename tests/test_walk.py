@@ -29,7 +29,20 @@ REQUIRED_METRICS = (
     "sim_time_s",
     "wall_time_s",
 )
-WALK_ARGS = ["walk", "--terrain", "flat", "--steps", "20", "--controller", "pd", "--seed", "0"]
+# The simulator issue's baseline walker (TimedGait); the paper's foothold chain is tested in test_walker.py.
+WALK_ARGS = [
+    "walk",
+    "--terrain",
+    "flat",
+    "--steps",
+    "20",
+    "--controller",
+    "pd",
+    "--seed",
+    "0",
+    "--gait",
+    "timed",
+]
 
 
 @pytest.fixture(scope="module")
