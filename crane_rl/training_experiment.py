@@ -18,6 +18,12 @@ so identical seeds give identical numbers whatever the executor.
 The default task binds the limits: the deviation box equals ±e_max, so initial states reach the limit
 (DESIGN.md §7 — with loose limits the two methods look the same).
 
+Measured on this 2-core machine (5 seeds, defaults, 5000 steps): CDDPG converges in 2280–2568 steps
+(mean per state) with 0 violations; the conventional DDPG reaches the criterion in only 4 of 20 runs
+(25–226 violations per run, all early in training) and plateaus lower (normalised return 0.52–0.92 vs
+0.94–0.96), so the ratio is a censored lower bound (2.1–2.35 at 5000 steps, 3.3–4.0 at 8000) rather
+than the paper's 1.5 / 2.5 / 2 / 2.
+
 Command line (prints the table; ``--out`` keeps per-run folders, and rerunning resumes / reuses them)::
 
     python -m crane_rl.training_experiment --steps 5000 --seeds 5 --workers 2 --out runs/fig7
@@ -88,6 +94,9 @@ class SerialExecutor:
 
 class LocalProcessExecutor:
     """A local pool of ``max_workers`` processes (``spawn`` start method: no inherited torch state).
+
+    As with any ``spawn`` pool, a script that calls it must guard its entry point with
+    ``if __name__ == "__main__":`` (notebooks and ``python -m`` need nothing).
 
     Args:
         max_workers: processes; default 2 (this machine's cores).
