@@ -51,6 +51,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (CraneError, ValueError, FileNotFoundError, NotADirectoryError, PermissionError) as err:
         print(f"crane {args.command}: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into e.g. `head`: not an error of the command
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print(f"crane {args.command}: interrupted; finished results are kept", file=sys.stderr)
         return 130

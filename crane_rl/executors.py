@@ -7,6 +7,7 @@ identical numbers whatever the executor.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -29,7 +30,11 @@ class SerialExecutor:
 
 
 class LocalProcessExecutor:
-    """A local process pool (``max_workers`` processes; default: the machine's cores)."""
+    """A local process pool (``max_workers`` processes; default: the machine's cores).
+
+    Uses the ``spawn`` start method (no inherited torch or Pinocchio state); as with any spawn pool, a
+    script that calls it must guard its entry point with ``if __name__ == "__main__":``.
+    """
 
     def __init__(self, max_workers: int | None = None) -> None:
         if max_workers is not None and max_workers < 1:
@@ -39,7 +44,8 @@ class LocalProcessExecutor:
     def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
         if self.max_workers == 1 or len(items) <= 1:
             return [fn(item) for item in items]
-        with ProcessPoolExecutor(max_workers=self.max_workers) as pool:
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=self.max_workers, mp_context=ctx) as pool:
             return list(pool.map(fn, items))
 
 

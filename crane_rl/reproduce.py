@@ -207,6 +207,199 @@ def report_walk_flat(r: dict) -> str:
     )
 
 
+# -- §4.2 CDDPG training (Fig. 7–9) ----------------------------------------------------------------------
+PAPER_RATIOS = {1: 1.5, 2: 2.5, 3: 2.0, 4: 2.0}
+
+
+def run_training(ctx: Context) -> dict:
+    from crane_rl.training_experiment import plot_ratios, plot_reward_curves, run_grid
+
+    seeds = ctx.seeds[:3] if ctx.quick else ctx.seeds
+    steps = 3000 if ctx.quick else 5000
+    grid = run_grid(seeds=seeds, total_steps=steps, out_dir=ctx.out / "training", executor=ctx.executor)
+    fig, axes = plt.subplots(1, 4, figsize=(16, 3.5), sharey=True)
+    for state, ax in zip((1, 2, 3, 4), axes, strict=True):
+        plot_reward_curves(ax, [r for r in grid.runs if r["summary"]["state"] == state], state)
+    curves = ctx.save_figure(fig, "fig7_rewards")
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    plot_ratios(ax, grid.aggregate)
+    ratios = ctx.save_figure(fig, "fig7_ratios")
+    return {
+        "seeds": list(seeds),
+        "env_steps_per_run": steps,
+        "convergence_definition": grid.runs[0]["summary"]["convergence_definition"],
+        "aggregate": {str(k): v for k, v in grid.aggregate.items()},
+        "figures": [curves, ratios],
+    }
+
+
+def report_training(r: dict) -> str:
+    rows = []
+    for state, row in sorted(r["aggregate"].items()):
+        c, d = row["cddpg_steps_to_converge"], row["ddpg_steps_to_converge"]
+        rows.append(
+            [
+                state,
+                PAPER_RATIOS[int(state)],
+                f"{row['ratio'][0]:.2f} ± {row['ratio'][1]:.2f}",
+                f"{c[0]:.0f} ± {c[1]:.0f}",
+                f"{d[0]:.0f} ± {d[1]:.0f} ({row['ddpg_censored']} never)",
+                f"{row['cddpg_max_reward'][0]:.2f} / {row['ddpg_max_reward'][0]:.2f}",
+                sum(row["cddpg_violations"]),
+                sum(row["ddpg_violations"]),
+            ]
+        )
+    return (
+        f"{len(r['seeds'])} seeds per state and method, {r['env_steps_per_run']} env steps per run. "
+        f"Converged: {r['convergence_definition']}. A run that never converges counts with its whole budget, "
+        "so the ratio is a lower bound whenever DDPG runs are censored.\n\n"
+        + md_table(
+            [
+                "state",
+                "paper ratio",
+                "ratio DDPG/CDDPG (mean ± SD)",
+                "CDDPG steps",
+                "DDPG steps",
+                "max reward C / D",
+                "violations C",
+                "violations D",
+            ],
+            rows,
+        )
+        + "".join(f"\n\n![training]({f})" for f in r["figures"])
+        + "\n"
+    )
+
+
+# -- §4.3 / §4.4 walking tables (HF vs HFCDDPG) -------------------------------------------------------------
+PAPER_SAME = {
+    "stairs": {
+        "hf": {0.01: 0.4412, 0.02: 0.8496, 0.03: 0.9078},
+        "hfcddpg": {0.01: 0.3580, 0.02: 0.6943, 0.03: 0.6751},
+    },
+    "stones": {
+        "hf": {0.2: 0.2393, 0.3: 0.3838, 0.4: 0.4438},
+        "hfcddpg": {0.2: 0.1514, 0.3: 0.1645, 0.4: 0.2681},
+    },
+}
+WALK_INIT_NOISE_RAD = 0.01
+
+
+def _walk_table(ctx: Context, terrain: str, values: list[float], key: str) -> dict:
+    from crane_rl.sweeps import run_walk_grid, walk_grid_specs
+    from crane_rl.walking import WalkSpec
+
+    seeds = ctx.seeds[:2] if ctx.quick else ctx.seeds
+    steps = 12 if ctx.quick else 20
+    base = WalkSpec(steps=steps, init_noise_rad=WALK_INIT_NOISE_RAD)
+    specs = walk_grid_specs(base, [(terrain, {key: v}) for v in values], ["hf", "hfcddpg"], seeds)
+    metrics = run_walk_grid(specs, ctx.executor)
+    cells: dict = {}
+    for spec, m in zip(specs, metrics, strict=True):
+        cell = cells.setdefault(f"{getattr(spec, key)}", {}).setdefault(spec.controller, [])
+        cell.append(
+            {
+                "seed": spec.seed,
+                "success": m["success"],
+                "steps": m["steps"],
+                "same_deg": m["same_deg"],
+                "same_rad": m["same_rad"],
+                "misplaced_fraction": m["misplaced_fraction"],
+                "foothold_mean_abs_error_m": m["foothold_mean_abs_error_m"],
+                "joint_error": m["joint_error"],
+            }
+        )
+    summary: dict = {}
+    for value, by_ctrl in cells.items():
+        for ctrl, runs in by_ctrl.items():
+            same = np.array([r["same_deg"] for r in runs])
+            summary.setdefault(value, {})[ctrl] = {
+                "n_runs": len(runs),
+                "all_walked": all(r["success"] for r in runs),
+                "same_deg": [float(same.mean()), float(same.std())],
+                "same_rad": float(np.mean([r["same_rad"] for r in runs])),
+                "misplaced_fraction": float(np.mean([r["misplaced_fraction"] for r in runs])),
+                "foothold_mean_abs_error_m": float(np.mean([r["foothold_mean_abs_error_m"] for r in runs])),
+                "joint_mean_deg": {
+                    j: [
+                        float(np.mean([r["joint_error"][j]["mean_deg"] for r in runs])),
+                        float(np.mean([r["joint_error"][j]["std_deg"] for r in runs])),
+                    ]
+                    for j in ("q1", "q2", "q3", "q4")
+                },
+            }
+    return {
+        "terrain": terrain,
+        "parameter": key,
+        "seeds": list(seeds),
+        "steps": steps,
+        "init_noise_rad": WALK_INIT_NOISE_RAD,
+        "runs": cells,
+        "summary": summary,
+    }
+
+
+def report_walk_table(r: dict, paper: dict, unit: str) -> str:
+    header = [
+        f"{unit}",
+        "controller",
+        "walked",
+        "q1 ME ± SD [deg]",
+        "q2",
+        "q3",
+        "q4",
+        "SAME [deg] (± over seeds)",
+        "SAME [rad]",
+        "paper SAME",
+        "foothold mean abs error [cm]",
+        "misplaced",
+        "paper misplaced",
+    ]
+    rows = []
+    for value, by_ctrl in r["summary"].items():
+        for ctrl in ("hf", "hfcddpg"):
+            c = by_ctrl[ctrl]
+            paper_same = paper[ctrl].get(float(value))
+            rows.append(
+                [
+                    value,
+                    ctrl.upper(),
+                    "all" if c["all_walked"] else "**no**",
+                    *[
+                        f"{c['joint_mean_deg'][j][0]:.2f} ± {c['joint_mean_deg'][j][1]:.2f}"
+                        for j in ("q1", "q2", "q3", "q4")
+                    ],
+                    f"{c['same_deg'][0]:.3f} ± {c['same_deg'][1]:.3f}",
+                    c["same_rad"],
+                    paper_same,
+                    f"{100 * c['foothold_mean_abs_error_m']:.2f}",
+                    f"{100 * c['misplaced_fraction']:.0f}%",
+                    ("≈ 30%" if ctrl == "hf" else "≈ 0%") if r["terrain"] == "stones" else "—",
+                ]
+            )
+    better = sum(
+        by_ctrl["hfcddpg"]["same_deg"][0] < by_ctrl["hf"]["same_deg"][0] for by_ctrl in r["summary"].values()
+    )
+    return (
+        f"{len(r['seeds'])} seeds × {r['steps']} steps per cell (seeded initial joint noise "
+        f"{r['init_noise_rad']} rad). ME ± SD: mean and SD of the tracking error q_ref − q over a run, "
+        "averaged over seeds; SAME = sum over joints of |ME|. The paper does not state its unit: our SAME "
+        "is given in degrees and radians; its numbers are printed as they are. Misplaced: foothold error "
+        f"above 2 cm or off the intended support. HFCDDPG has the lower SAME in {better} of "
+        f"{len(r['summary'])} cells.\n\n"
+        + md_table(header, rows)
+        + "\n"
+    )
+
+
+def run_stairs(ctx: Context) -> dict:
+    return _walk_table(ctx, "stairs", [0.01, 0.02, 0.03], "height_m")
+
+
+def run_stones(ctx: Context) -> dict:
+    return _walk_table(ctx, "stones", [0.2, 0.23, 0.3, 0.4], "step_length_m")
+
+
 EXPERIMENTS: list[Experiment] = [
     Experiment("walk_flat", "Baseline walking on flat ground", run_walk_flat, report_walk_flat),
     Experiment(
@@ -222,6 +415,19 @@ EXPERIMENTS: list[Experiment] = [
         report_ik_constraints,
     ),
     Experiment("ik_benchmark", "IK solver comparison", run_ik_benchmark, report_ik_benchmark),
+    Experiment("training", "§4.2 Constrained DDPG training (Fig. 7–9)", run_training, report_training),
+    Experiment(
+        "stairs",
+        "§4.3 Up and down stairs (Table 3)",
+        run_stairs,
+        lambda r: report_walk_table(r, PAPER_SAME["stairs"], "stair height [m]"),
+    ),
+    Experiment(
+        "stones",
+        "§4.4 Uniform stepping stones (Table 4)",
+        run_stones,
+        lambda r: report_walk_table(r, PAPER_SAME["stones"], "step length [m]"),
+    ),
 ]
 
 

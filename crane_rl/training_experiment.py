@@ -33,16 +33,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
 import warnings
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
+from crane_rl.executors import Executor, LocalProcessExecutor, SerialExecutor  # noqa: F401
 from crane_rl.training import TrainConfig, train
 
 #: The paper's convergence-rate ratios CDDPG : DDPG for states 1..4 (§4.2).
@@ -77,38 +76,6 @@ def run_one(spec: RunSpec) -> dict[str, Any]:
     )
     result = train(config, spec.out_dir, progress=False)
     return {"summary": result.summary, "curve": result.curve}
-
-
-class Executor(Protocol):
-    """Runs ``fn`` over ``items`` and returns the results in order."""
-
-    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]: ...
-
-
-class SerialExecutor:
-    """Runs everything in this process, one after the other."""
-
-    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
-        return [fn(item) for item in items]
-
-
-class LocalProcessExecutor:
-    """A local pool of ``max_workers`` processes (``spawn`` start method: no inherited torch state).
-
-    As with any ``spawn`` pool, a script that calls it must guard its entry point with
-    ``if __name__ == "__main__":`` (notebooks and ``python -m`` need nothing).
-
-    Args:
-        max_workers: processes; default 2 (this machine's cores).
-    """
-
-    def __init__(self, max_workers: int = 2) -> None:
-        self.max_workers = max_workers
-
-    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=self.max_workers, mp_context=ctx) as pool:
-            return list(pool.map(fn, items))
 
 
 @dataclass

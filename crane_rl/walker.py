@@ -60,6 +60,7 @@ Everything is configured by one :class:`WalkerConfig`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
@@ -606,6 +607,9 @@ class FootholdGait:
         startup_controller: the start-up steps' joint controller; ``config.controller`` with
             ``config.startup_kp/kd`` when None.
         startup_config: :class:`GaitConfig` of the timed start-up steps.
+        reference_correction: optional ``(q_ref, q, stance) -> q_ref'`` applied to the foothold steps'
+            joint references before the joint controller (HFCDDPG's deviation corrector,
+            :mod:`crane_rl.hfcddpg`). Joint errors are still measured against the planned ``q_ref``.
     """
 
     terrain: Terrain
@@ -613,6 +617,7 @@ class FootholdGait:
     joint_controllers: tuple[JointController, JointController] | None = None
     startup_controller: JointController | None = None
     startup_config: GaitConfig = field(default_factory=GaitConfig)
+    reference_correction: Callable[[np.ndarray, np.ndarray, int], np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         cfg = self.config
@@ -682,7 +687,10 @@ class FootholdGait:
         q_ref, v_ref, phase = self.reference(state, sim)
         joints = state.joint_positions()
         rates = state.joint_velocities()
-        tau = self.joint_controllers[state.stance].torque(joints[1:], rates[1:], q_ref, v_ref)
+        command = q_ref
+        if self.reference_correction is not None:
+            command = self.reference_correction(q_ref, joints[1:], state.stance)
+        tau = self.joint_controllers[state.stance].torque(joints[1:], rates[1:], command, v_ref)
         if self.config.gravity_compensation:
             g = pin.computeGeneralizedGravity(sim.pinned, sim.pinned_data, state.qp).copy()
             g[0] = 0.0

@@ -37,7 +37,7 @@ from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
 from crane_rl.walk_metrics import foothold_walk_metrics
 from crane_rl.walker import FootholdGait, WalkerConfig, make_joint_controller
 
-CONTROLLERS = ("pd", "hf")
+CONTROLLERS = ("pd", "hf", "hfcddpg")
 GAITS = ("foothold", "timed")
 
 #: x of the first stair riser [m]: the start-up (≈ 0.6 m) and two ramp steps come first.
@@ -70,6 +70,8 @@ class WalkSpec:
         integrator: ``rk4`` or ``semi-implicit-euler``.
         gait: ``foothold`` (the paper's chain) or ``timed`` (the time-based baseline).
         walker: walker configuration (None: :class:`WalkerConfig` defaults with ``controller``).
+        policy: HFCDDPG corrector (``hfcddpg`` only): a ``policy.pt`` or a folder of four (None: the
+            shipped defaults, see :mod:`crane_rl.hfcddpg`).
     """
 
     terrain: str = "flat"
@@ -83,6 +85,7 @@ class WalkSpec:
     integrator: str = "rk4"
     gait: str = "foothold"
     walker: WalkerConfig | None = field(default=None, repr=False)
+    policy: str | None = None
 
     def validate(self) -> None:
         if self.terrain not in TERRAINS:
@@ -101,6 +104,10 @@ class WalkSpec:
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         if not (math.isfinite(self.init_noise_rad) and self.init_noise_rad >= 0):
             raise ValueError(f"init_noise_rad must be >= 0, got {self.init_noise_rad!r}")
+        if self.controller == "hfcddpg" and self.gait != "foothold":
+            raise ValueError("controller hfcddpg corrects the foothold gait's references; use gait foothold")
+        if self.policy is not None and self.controller != "hfcddpg":
+            raise ValueError(f"a policy is used by controller hfcddpg only, not {self.controller!r}")
         if self.walker is not None and not isinstance(self.walker, WalkerConfig):
             raise ValueError(f"walker must be a WalkerConfig, got {type(self.walker).__name__}")
 
@@ -109,7 +116,9 @@ class WalkSpec:
         ``step_length_m`` sets the free step length."""
         from dataclasses import replace
 
-        cfg = replace(self.walker or WalkerConfig(), controller=self.controller)
+        # HFCDDPG = HF tracking the corrected references.
+        joint_controller = "hf" if self.controller == "hfcddpg" else self.controller
+        cfg = replace(self.walker or WalkerConfig(), controller=joint_controller)
         if self.terrain == "flat" and self.step_length_m is not None:
             cfg = replace(cfg, flat_step_length_m=self.step_length_m)
         return cfg
@@ -153,7 +162,19 @@ def build_controller(spec: WalkSpec, crane: CraneModel, terrain: Terrain | None 
         return TimedGait(
             joint_controller=make_joint_controller(spec.controller, cfg.startup_kp, cfg.startup_kd)
         )
-    return FootholdGait(terrain if terrain is not None else build_terrain(spec), spec.walker_config())
+    correction = None
+    if spec.controller == "hfcddpg":
+        from crane_rl.hfcddpg import SwingLegCorrection, load_quadrant_corrector
+
+        params = crane.params
+        correction = SwingLegCorrection(
+            load_quadrant_corrector(spec.policy), params.lower_limits_rad, params.upper_limits_rad
+        )
+    return FootholdGait(
+        terrain if terrain is not None else build_terrain(spec),
+        spec.walker_config(),
+        reference_correction=correction,
+    )
 
 
 @dataclass

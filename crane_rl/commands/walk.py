@@ -71,6 +71,11 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--steps", type=_positive_int, default=20, help="touchdowns to simulate")
     parser.add_argument("--controller", choices=list(CONTROLLERS), default="pd", help="joint controller")
     parser.add_argument(
+        "--policy",
+        default=None,
+        help="hfcddpg corrector: a policy.pt or a folder with state1..4/policy.pt (default: shipped)",
+    )
+    parser.add_argument(
         "--gait",
         choices=list(GAITS),
         default="foothold",
@@ -92,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
         terrain=args.terrain,
         steps=args.steps,
         controller=args.controller,
+        policy=args.policy,
         seed=args.seed,
         height_m=args.height,
         step_length_m=args.step_length,

@@ -1,0 +1,113 @@
+"""HFCDDPG: the trained CDDPG deviation corrector plugged into the HF walking loop (paper Fig. 2, §3.3).
+
+The paper trains one corrector per quadrant of the swing leg's (hip, knee) deviation (its four training
+states) offline, then combines them with the HF controller. Here:
+
+* :class:`QuadrantCorrector` picks, at each control tick, the corrector trained on the quadrant of the
+  current deviation ``d = q - q_r`` [rad] (actual minus reference, the training convention);
+* :class:`SwingLegCorrection` turns its increment ``Δ = corrector(d)`` — the step that moves the deviation
+  toward 0 in the training task, ``d' = d + Δ`` — into a corrected swing-leg reference
+  ``q_r' = q_r + Δ``, which HF then tracks. A joint lagging behind its reference (``d < 0``) gets its
+  reference pushed further ahead (``Δ > 0``). The same constraint layer as in training (eq. 16-17) bounds
+  ``|Δ| <= Δq_max`` and keeps ``q_r'`` inside the joint limits: the layer's box on ``d + Δ`` is
+  ``[q_min - q_r + d, q_max - q_r + d]``.
+
+The default correctors ship with the package (``crane_rl/data/corrector_state{1..4}.pt``, CDDPG, 5000 env
+steps, seed 0, |e_max| = (0.13, 0.19) rad measured as the largest swing-leg deviations of HF walking on
+stairs 0.03 m, stones 0.2/0.4 m and flat ground); ``crane walk --controller hfcddpg --policy PATH`` takes
+a ``policy.pt`` (used for every quadrant) or a folder holding ``state1..4/policy.pt`` instead.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from crane_dynamics.gait import LEG_JOINTS
+from crane_rl.checkpoint import CheckpointError
+from crane_rl.corrector import Corrector, load_corrector
+from crane_rl.deviation_env import QUADRANT_SIGNS
+
+DATA_DIR = Path(__file__).resolve().parent / "data"
+
+
+def quadrant_of(deviation: np.ndarray) -> int:
+    """Training state 1..4 of a (hip, knee) deviation (a zero component counts as positive)."""
+    signs = (1.0 if deviation[0] >= 0 else -1.0, 1.0 if deviation[1] >= 0 else -1.0)
+    for state, quadrant in QUADRANT_SIGNS.items():
+        if quadrant == signs:
+            return state
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+class QuadrantCorrector:
+    """One corrector per quadrant of the deviation (the paper's four training states)."""
+
+    def __init__(self, correctors: Mapping[int, Corrector]) -> None:
+        missing = sorted(set(QUADRANT_SIGNS) - set(correctors))
+        if missing:
+            raise ValueError(f"need a corrector for every training state 1..4; missing {missing}")
+        self.correctors = dict(correctors)
+
+    def __call__(self, deviation: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+        return self.correctors[quadrant_of(deviation)](deviation, low, high)
+
+
+def load_quadrant_corrector(path: str | Path | None = None) -> QuadrantCorrector:
+    """Load the four correctors.
+
+    Args:
+        path: None for the shipped defaults; a ``policy.pt`` (used for all quadrants); or a folder with
+            ``state1/policy.pt`` .. ``state4/policy.pt`` (the layout of ``crane train --out DIR/stateK``)
+            or ``corrector_state1.pt`` .. ``corrector_state4.pt``.
+
+    Raises:
+        CheckpointError: a file is missing, corrupt or foreign.
+    """
+    if path is not None and Path(path).is_file():
+        corrector = load_corrector(path)
+        return QuadrantCorrector({s: corrector for s in QUADRANT_SIGNS})
+    folder = DATA_DIR if path is None else Path(path)
+    if not folder.is_dir():
+        raise CheckpointError(f"{folder}: no such policy file or folder")
+    correctors = {}
+    for state in QUADRANT_SIGNS:
+        for candidate in (folder / f"state{state}" / "policy.pt", folder / f"corrector_state{state}.pt"):
+            if candidate.is_file():
+                correctors[state] = load_corrector(candidate)
+                break
+        else:
+            raise CheckpointError(
+                f"{folder}: no corrector for training state {state} (expected state{state}/policy.pt or "
+                f"corrector_state{state}.pt)"
+            )
+    return QuadrantCorrector(correctors)
+
+
+class SwingLegCorrection:
+    """``(q_ref, q, stance) -> q_ref'``: the corrected swing-leg reference (see module docstring).
+
+    Args:
+        corrector: ``(deviation, low, high) -> increment`` [rad], e.g. a :class:`QuadrantCorrector`.
+        lower_rad, upper_rad: joint limits q1..q4 [rad] that the corrected reference must respect.
+    """
+
+    def __init__(self, corrector, lower_rad: np.ndarray, upper_rad: np.ndarray) -> None:
+        self.corrector = corrector
+        self.lower_rad = np.asarray(lower_rad, dtype=float)
+        self.upper_rad = np.asarray(upper_rad, dtype=float)
+        self.last_increment_rad = np.zeros(2)
+
+    def __call__(self, q_ref: np.ndarray, q: np.ndarray, stance: int) -> np.ndarray:
+        idx = list(LEG_JOINTS[1 - stance])
+        ref = q_ref[idx]
+        deviation = q[idx] - ref
+        low = self.lower_rad[idx] - ref + deviation
+        high = self.upper_rad[idx] - ref + deviation
+        increment = self.corrector(deviation, low, high)
+        self.last_increment_rad = increment
+        out = np.array(q_ref, dtype=float)
+        out[idx] = ref + increment
+        return out
