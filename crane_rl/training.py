@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 import math
 import random
 import time
@@ -49,6 +50,9 @@ from crane_rl.checkpoint import (
     save_atomic,
 )
 from crane_rl.deviation_env import DeviationEnv, DeviationEnvConfig, oracle_return
+
+# TorchRL logs every storage initialisation at INFO; keep training output to the progress bar.
+logging.getLogger("torchrl").setLevel(logging.WARNING)
 
 CURVE_COLUMNS = (
     "env_step",
