@@ -40,20 +40,10 @@ from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS, JointLimits
 from crane_dynamics.model import default_crane
 from crane_ik.analytic import TwoLinkLeg
 from crane_ik.kinematics import FootKinematics, crane_swing_foot_from_hip
-from crane_ik.solve import SolveStatus, make_method, solve_ik
+from crane_ik.solve import COMPARED_METHODS, SolveStatus, make_method, solve_ik
 
 #: Methods of the table, in order (pink is added as the external peer).
-BENCHMARK_METHODS = (
-    "dls",
-    "dls-phi",
-    "dls-barrier",
-    "dls-clip",
-    "qp-daqp",
-    "qp-proxsuite",
-    "qp-osqp",
-    "qp-quadprog",
-    "qp-proxqp",
-)
+BENCHMARK_METHODS = COMPARED_METHODS
 #: Convergence threshold of every solve [m].
 TOLERANCE_M = 1e-9
 #: Most iterations of every solve.

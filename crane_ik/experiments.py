@@ -24,7 +24,7 @@ from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS, JointLimits
 from crane_ik.kinematics import FootKinematics, crane_swing_foot_from_hip
 from crane_ik.methods.base import IKMethod, StepStatus
 from crane_ik.methods.phi import PaperPhiDampedLeastSquares, paper_phi_diagonal
-from crane_ik.solve import check_target, make_method
+from crane_ik.solve import COMPARED_METHODS, check_target, make_method
 
 #: Control period of the experiments [s] (1 kHz).
 CONTROL_PERIOD_S = 1e-3
@@ -163,17 +163,8 @@ class ConstraintExperiment:
         return max(self.limits.violation_rad(q) for q in self.runs[name].q_rad)
 
 
-#: The methods of experiment (b), in plotting order.
-CONSTRAINT_METHODS = (
-    "dls",
-    "dls-phi",
-    "dls-barrier",
-    "dls-clip",
-    "qp-daqp",
-    "qp-proxsuite",
-    "qp-osqp",
-    "qp-quadprog",
-)
+#: The methods of experiment (b), in plotting order: every method of the comparison.
+CONSTRAINT_METHODS = COMPARED_METHODS
 
 
 def constraint_experiment(

@@ -58,6 +58,20 @@ MAX_DAMPING_FACTOR = 1e12
 START_LIMIT_TOLERANCE_RAD = 1e-12
 
 
+#: The methods compared in the paper's experiments and the benchmark, in table order.
+COMPARED_METHODS = (
+    "dls",
+    "dls-phi",
+    "dls-barrier",
+    "dls-clip",
+    "qp-daqp",
+    "qp-proxsuite",
+    "qp-osqp",
+    "qp-quadprog",
+    "qp-proxqp",
+)
+
+
 def method_names() -> list[str]:
     """Every name :func:`make_method` accepts on this machine (natives, then installed qpsolvers backends)."""
     import qpsolvers

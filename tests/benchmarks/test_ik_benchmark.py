@@ -9,19 +9,9 @@ import pytest
 from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS
 from crane_ik.analytic import TwoLinkLeg
 from crane_ik.kinematics import crane_swing_foot_from_hip
-from crane_ik.solve import make_method, solve_ik
+from crane_ik.solve import COMPARED_METHODS, make_method, solve_ik
 
-METHODS = [
-    "dls",
-    "dls-phi",
-    "dls-barrier",
-    "dls-clip",
-    "qp-daqp",
-    "qp-proxsuite",
-    "qp-osqp",
-    "qp-quadprog",
-    "qp-proxqp",
-]
+METHODS = list(COMPARED_METHODS)
 KIN = crane_swing_foot_from_hip()
 LEG = TwoLinkLeg(0.401, 0.300)
 Q_START = np.array([-0.3, 0.4])
