@@ -285,7 +285,7 @@ PAPER_SAME = {
 WALK_INIT_NOISE_RAD = 0.01
 
 
-def _walk_table(ctx: Context, terrain: str, values: list[float], key: str) -> dict:
+def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -> dict:
     from crane_rl.sweeps import run_walk_grid, walk_grid_specs
     from crane_rl.walking import WalkSpec
 
@@ -393,11 +393,11 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
 
 
 def run_stairs(ctx: Context) -> dict:
-    return _walk_table(ctx, "stairs", [0.01, 0.02, 0.03], "height_m")
+    return walk_comparison(ctx, "stairs", [0.01, 0.02, 0.03], "height_m")
 
 
 def run_stones(ctx: Context) -> dict:
-    return _walk_table(ctx, "stones", [0.2, 0.23, 0.3, 0.4], "step_length_m")
+    return walk_comparison(ctx, "stones", [0.2, 0.23, 0.3, 0.4], "step_length_m")
 
 
 EXPERIMENTS: list[Experiment] = [

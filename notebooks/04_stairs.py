@@ -4,7 +4,7 @@
 # CRANE walks 3 steps up, a 2-tread landing and 3 steps down (tread 0.3 m, one footstep per tread) with
 # riser heights 0.01 / 0.02 / 0.03 m, once with the HF joint controller alone and once with HFCDDPG (HF
 # tracking the swing-leg references corrected by the four shipped CDDPG quadrant correctors,
-# `crane_rl.hfcddpg`). The table is `crane reproduce`'s Table 3 section (`crane_rl.reproduce._walk_table`
+# `crane_rl.hfcddpg`). The table is `crane reproduce`'s Table 3 section (`crane_rl.reproduce.walk_comparison`
 # and `report_walk_table`); the plots show target vs achieved footholds of one seeded run per height and
 # controller.
 #
@@ -24,7 +24,7 @@ from IPython.display import Markdown, display
 
 from crane_rl.executors import LocalProcessExecutor
 from crane_rl.plots import plot_footholds
-from crane_rl.reproduce import PAPER_SAME, Context, _walk_table, report_walk_table
+from crane_rl.reproduce import PAPER_SAME, Context, report_walk_table, walk_comparison
 from crane_rl.walking import WalkSpec, simulate_walk
 
 QUICK = os.environ.get("CRANE_QUICK") == "1"
@@ -39,12 +39,12 @@ ctx = Context(
 
 # %% [markdown]
 # ## Table 3: joint tracking errors and SAME
-# Every (height, controller, seed) run is independent: `_walk_table` runs the grid on the executor and
+# Every (height, controller, seed) run is independent: `walk_comparison` runs the grid on the executor and
 # summarises it per cell (mean ± SD of `q_ref − q` per joint, averaged over seeds; SAME = Σ_j |ME_j|).
 
 # %%
 t0 = time.perf_counter()
-table = _walk_table(ctx, "stairs", HEIGHTS_M, "height_m")
+table = walk_comparison(ctx, "stairs", HEIGHTS_M, "height_m")
 print(
     f"{sum(len(runs) for c in table['runs'].values() for runs in c.values())} runs in {time.perf_counter() - t0:.1f} s"
 )

@@ -5,7 +5,7 @@
 # a start platform) spaced 0.2 / 0.23 / 0.3 / 0.4 m, once with the HF joint controller alone and once with
 # HFCDDPG (HF tracking the swing-leg references corrected by the four shipped CDDPG quadrant correctors,
 # `crane_rl.hfcddpg`); then stones with seeded random spacings (0.2–0.32 m) and heights (±0.02 m). The
-# table is `crane reproduce`'s Table 4 section (`crane_rl.reproduce._walk_table` and
+# table is `crane reproduce`'s Table 4 section (`crane_rl.reproduce.walk_comparison` and
 # `report_walk_table`); the plots show target vs achieved footholds of one seeded run per spacing and
 # controller. A foothold more than 2 cm from its target (or off its stone) counts as misplaced.
 #
@@ -25,7 +25,7 @@ from IPython.display import Markdown, display
 
 from crane_rl.executors import LocalProcessExecutor
 from crane_rl.plots import plot_footholds
-from crane_rl.reproduce import PAPER_SAME, Context, _walk_table, report_walk_table
+from crane_rl.reproduce import PAPER_SAME, Context, report_walk_table, walk_comparison
 from crane_rl.walking import WalkSpec, simulate_walk
 
 QUICK = os.environ.get("CRANE_QUICK") == "1"
@@ -40,12 +40,12 @@ ctx = Context(
 
 # %% [markdown]
 # ## Table 4: joint tracking errors and SAME
-# Every (spacing, controller, seed) run is independent: `_walk_table` runs the grid on the executor and
+# Every (spacing, controller, seed) run is independent: `walk_comparison` runs the grid on the executor and
 # summarises it per cell (mean ± SD of `q_ref − q` per joint, averaged over seeds; SAME = Σ_j |ME_j|).
 
 # %%
 t0 = time.perf_counter()
-table = _walk_table(ctx, "stones", SPACINGS_M, "step_length_m")
+table = walk_comparison(ctx, "stones", SPACINGS_M, "step_length_m")
 print(
     f"{sum(len(runs) for c in table['runs'].values() for runs in c.values())} runs in {time.perf_counter() - t0:.1f} s"
 )
