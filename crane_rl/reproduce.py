@@ -386,9 +386,7 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
         "averaged over seeds; SAME = sum over joints of |ME|. The paper does not state its unit: our SAME "
         "is given in degrees and radians; its numbers are printed as they are. Misplaced: foothold error "
         f"above 2 cm or off the intended support. HFCDDPG has the lower SAME in {better} of "
-        f"{len(r['summary'])} cells.\n\n"
-        + md_table(header, rows)
-        + "\n"
+        f"{len(r['summary'])} cells.\n\n" + md_table(header, rows) + "\n"
     )
 
 
