@@ -40,7 +40,7 @@ from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS, JointLimits
 from crane_dynamics.model import default_crane
 from crane_ik.analytic import TwoLinkLeg
 from crane_ik.kinematics import FootKinematics, crane_swing_foot_from_hip
-from crane_ik.solve import COMPARED_METHODS, SolveStatus, make_method, solve_ik
+from crane_ik.solve import COMPARED_METHODS, SolveStatus, available_compared_methods, make_method, solve_ik
 
 #: Methods of the table, in order (pink is added as the external peer).
 BENCHMARK_METHODS = COMPARED_METHODS
@@ -277,7 +277,7 @@ def benchmark_pink(robot: BenchmarkRobot, problems: Problems, repeats: int = 3) 
 def run_benchmark(
     seed: int = 0,
     n_targets: int = 200,
-    methods: Sequence[str] = BENCHMARK_METHODS,
+    methods: Sequence[str] | None = None,
     robots: Sequence[Callable[[], BenchmarkRobot]] = (crane_robot, bolt_robot),
     include_pink: bool = True,
     repeats: int = 3,
@@ -285,11 +285,12 @@ def run_benchmark(
     """The full table: one ``{"robot", "floor_fk_jacobian_us", "rows"}`` object per robot."""
     if n_targets < 1:
         raise ValueError(f"need at least 1 target, got {n_targets}")
+    chosen = list(methods) if methods is not None else available_compared_methods()
     report = []
     for make_robot in robots:
         robot = make_robot()
         problems = draw_problems(robot, n_targets, seed)
-        rows = [benchmark_method(robot, problems, name, repeats) for name in methods]
+        rows = [benchmark_method(robot, problems, name, repeats) for name in chosen]
         if include_pink:
             rows.append(benchmark_pink(robot, problems, repeats))
         report.append(

@@ -24,7 +24,7 @@ from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS, JointLimits
 from crane_ik.kinematics import FootKinematics, crane_swing_foot_from_hip
 from crane_ik.methods.base import IKMethod, StepStatus
 from crane_ik.methods.phi import PaperPhiDampedLeastSquares, paper_phi_diagonal
-from crane_ik.solve import COMPARED_METHODS, check_target, make_method
+from crane_ik.solve import COMPARED_METHODS, available_compared_methods, check_target, make_method
 
 #: Control period of the experiments [s] (1 kHz).
 CONTROL_PERIOD_S = 1e-3
@@ -163,12 +163,12 @@ class ConstraintExperiment:
         return max(self.limits.violation_rad(q) for q in self.runs[name].q_rad)
 
 
-#: The methods of experiment (b), in plotting order: every method of the comparison.
+#: The methods of experiment (b), in plotting order: every method of the comparison (those installed).
 CONSTRAINT_METHODS = COMPARED_METHODS
 
 
 def constraint_experiment(
-    methods: Sequence[str] = CONSTRAINT_METHODS,
+    methods: Sequence[str] | None = None,
     limits: JointLimits = PAPER_SWING_LEG_LIMITS,
     q_start_rad: Sequence[float] = (-0.5, 0.9),
     q_target_rad: Sequence[float] = (-0.6, np.deg2rad(115.0)),
@@ -181,7 +181,7 @@ def constraint_experiment(
     """Experiment (b): track a target that needs the knee (q4) beyond its 100° limit, for every method.
 
     Args:
-        methods: method names (see :func:`crane_ik.solve.make_method`).
+        methods: method names (see :func:`crane_ik.solve.make_method`); None: every compared method installed.
         limits: swing (hip, knee) limits [rad].
         q_start_rad: start (hip, knee) [rad].
         q_target_rad: (hip, knee) whose foot position is the final target; knee beyond ``limits`` [rad].
@@ -196,6 +196,7 @@ def constraint_experiment(
     end = check_target(kin.position(np.asarray(q_target_rad, dtype=float)))
     time, targets = linear_target_path(start, end, reach_time_s, duration_s)
     runs = {}
+    methods = list(methods) if methods is not None else available_compared_methods()
     for name in methods:
         method = make_method(name, limits=limits, damping=damping, **(options or {}).get(name, {}))
         runs[name] = track(kin, method, q_start_rad, time, targets, name)

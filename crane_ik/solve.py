@@ -72,6 +72,13 @@ COMPARED_METHODS = (
 )
 
 
+def available_compared_methods() -> list[str]:
+    """:data:`COMPARED_METHODS` whose solver is installed here (``qp-quadprog`` needs the GPL quadprog,
+    a test-only dependency)."""
+    names = set(method_names())
+    return [m for m in COMPARED_METHODS if m in names]
+
+
 def method_names() -> list[str]:
     """Every name :func:`make_method` accepts on this machine (natives, then installed qpsolvers backends)."""
     import qpsolvers
