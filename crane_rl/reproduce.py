@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from crane_dynamics.io import write_json  # noqa: E402
 from crane_rl.executors import Executor  # noqa: E402
 
-RESULT_VERSION = 1
+RESULT_VERSION = 2
 
 
 @dataclass
@@ -188,23 +188,49 @@ def report_ik_benchmark(r: dict) -> str:
 
 # -- baseline walking --------------------------------------------------------------------------------
 def run_walk_flat(ctx: Context) -> dict:
-    from crane_rl.walking import WalkSpec, run_walk, write_walk
+    from crane_rl.walking import WalkSpec, run_walk, simulate_walk, write_walk
 
-    spec = WalkSpec(terrain="flat", steps=20, controller="pd", seed=0)
+    # The simulator's periodic baseline (time-based references, PD).
+    spec = WalkSpec(terrain="flat", steps=20, controller="pd", seed=0, gait="timed")
     result, metrics = run_walk(spec)
     write_walk(ctx.out / "walk_flat_pd", result, metrics)
     keys = ("success", "steps", "distance_m", "mean_speed_mps", "step_length_m", "period_s", "convergence")
-    return {k: metrics[k] for k in keys} | {"folder": "walk_flat_pd"}
+    out = {k: metrics[k] for k in keys} | {"folder": "walk_flat_pd"}
+    # One 3-D replay per terrain kind, with the paper's chain (HF and HFCDDPG).
+    replays = []
+    for name, terrain, params, controller in (
+        ("replay_stairs_hf", "stairs", {"height_m": 0.03}, "hf"),
+        ("replay_stones_hfcddpg", "stones", {"step_length_m": 0.3}, "hfcddpg"),
+    ):
+        run = simulate_walk(WalkSpec(terrain=terrain, steps=12, controller=controller, seed=0, **params))
+        write_walk(ctx.out / name, run.result, run.metrics, run=run)
+        replays.append(
+            {
+                "name": name,
+                "success": run.metrics["success"],
+                "html": f"{name}/replay.html",
+                "footholds": f"{name}/footholds.png",
+            }
+        )
+    return out | {"replays": replays}
 
 
 def report_walk_flat(r: dict) -> str:
-    return (
-        f"Baseline PD gait from a standing start: success {r['success']}, {r['steps']} steps, "
-        f"{r['distance_m']:.2f} m at {r['mean_speed_mps']:.2f} m/s; last 10 steps: step "
+    periodic = r["convergence"]["last"] is not None and r["convergence"]["last"] < 1e-3
+    lines = (
+        f"Baseline PD gait (time-based references) from a standing start: success {r['success']}, "
+        f"{r['steps']} steps, {r['distance_m']:.2f} m at {r['mean_speed_mps']:.2f} m/s; last 10 steps: step "
         f"{r['step_length_m']['last10_mean']:.3f} ± {r['step_length_m']['last10_std']:.4f} m, period "
         f"{r['period_s']['last10_mean']:.3f} s; step-to-step change of the post-impact state at the last "
-        f"step {r['convergence']['last']:.1e} (a periodic gait). Files: `{r['folder']}/`.\n"
+        f"step {r['convergence']['last']:.1e} ({'a periodic gait' if periodic else 'not yet periodic'}). "
+        f"Files: `{r['folder']}/`.\n\nReplays (self-contained meshcat pages, open in any browser):\n"
     )
+    for rep in r.get("replays", []):
+        lines += (
+            f"\n- [{rep['name']}]({rep['html']}) (walked all steps: {rep['success']}), "
+            f"footholds: ![]({rep['footholds']})"
+        )
+    return lines + "\n"
 
 
 # -- §4.2 CDDPG training (Fig. 7–9) ----------------------------------------------------------------------

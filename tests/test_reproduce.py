@@ -1,0 +1,80 @@
+"""``crane reproduce``: report and results written, resume skips finished experiments, bad input exits 2."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+import crane_rl.reproduce as rep
+from crane_rl.cli import main
+from crane_rl.executors import SerialExecutor
+
+FAST = ["ik_singularity", "ik_constraints"]
+
+
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro") / "report"
+    rep.reproduce(out, quick=True, executor=SerialExecutor(), only=FAST, progress=False)
+    return out
+
+
+def test_report_and_results_written(report_dir):
+    report = (report_dir / "REPORT.md").read_text()
+    assert (
+        "§4.1 (1) IK near the singularity" in report and "§4.1 (2) IK with joint-angle constraints" in report
+    )
+    assert "| qp-daqp |" in report
+    results = json.loads((report_dir / "results.json").read_text())
+    assert set(results) == set(FAST)
+    # The numbers behind the tables: the QP holds the 100° limit, plain DLS does not.
+    assert results["ik_constraints"]["max_violation_rad"]["qp-daqp"] <= 1e-9
+    assert results["ik_constraints"]["max_violation_rad"]["dls"] > 0.1
+    for exp in FAST:
+        assert (report_dir / "results" / f"{exp}.json").is_file()
+    assert (report_dir / "figures" / "fig3_4_singularity.png").stat().st_size > 1000
+
+
+def test_resume_skips_finished_experiments(report_dir, monkeypatch):
+    def must_not_run(ctx):
+        raise AssertionError("a finished experiment was run again")
+
+    experiments = [
+        rep.Experiment(e.name, e.title, must_not_run, e.report) if e.name in FAST else e
+        for e in rep.EXPERIMENTS
+    ]
+    monkeypatch.setattr(rep, "EXPERIMENTS", experiments)
+    rep.reproduce(report_dir, quick=True, executor=SerialExecutor(), only=FAST, progress=False)
+    assert "IK near the singularity" in (report_dir / "REPORT.md").read_text()
+
+
+def test_corrupt_or_other_mode_result_is_recomputed(tmp_path):
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "results").mkdir()
+    (out / "results" / "ik_singularity.json").write_text("{ not json")
+    rep.reproduce(out, quick=True, executor=SerialExecutor(), only=["ik_singularity"], progress=False)
+    payload = json.loads((out / "results" / "ik_singularity.json").read_text())
+    assert payload["quick"] is True and payload["version"] == rep.RESULT_VERSION
+    # A full-mode request does not reuse the quick result.
+    assert rep._load(out / "results" / "ik_singularity.json", quick=False) is None
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["reproduce", "--out", "/nonexistent-parent/report"],
+        ["reproduce", "--out", "x", "--only", "nonsense"],
+        ["reproduce", "--out", "x", "--executor", "dask"],
+        ["reproduce", "--out", "x", "--workers", "0"],
+    ],
+)
+def test_bad_arguments_exit_2(args, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        code = main(args)
+        raise SystemExit(code)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "error" in err[0]
