@@ -39,6 +39,7 @@ import pinocchio as pin
 from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS, JointLimits
 from crane_dynamics.model import default_crane
 from crane_ik.analytic import TwoLinkLeg
+from crane_ik.exceptions import SolverFailedError
 from crane_ik.kinematics import FootKinematics, crane_swing_foot_from_hip
 from crane_ik.solve import COMPARED_METHODS, SolveStatus, available_compared_methods, make_method, solve_ik
 
@@ -181,7 +182,9 @@ def time_floor_us(robot: BenchmarkRobot, problems: Problems, repeats: int = 3) -
     return _median_us(samples)
 
 
-def _row(method: str, step_ns, solve_ns, finals, feet, verdict_ok, limits: JointLimits, oracle) -> dict:
+def _row(
+    method: str, step_ns, solve_ns, finals, feet, verdict_ok, limits: JointLimits, oracle, failures: int = 0
+) -> dict:
     return {
         "method": method,
         "median_step_us": _median_us(step_ns),
@@ -189,32 +192,52 @@ def _row(method: str, step_ns, solve_ns, finals, feet, verdict_ok, limits: Joint
         "max_limit_violation_rad": float(max(limits.violation_rad(q) for q in finals)),
         "max_error_m": float(np.max(np.hypot(*(np.asarray(feet) - oracle).T))),
         "converged_fraction": float(np.mean(verdict_ok)),
+        "solver_failures": int(failures),
     }
 
 
 def benchmark_method(robot: BenchmarkRobot, problems: Problems, name: str, repeats: int = 3) -> dict:
-    """One table row for IK method ``name``."""
+    """One table row for IK method ``name``.
+
+    A solver failure on a problem (e.g. ProxQP reaching its iteration limit) is counted in
+    ``solver_failures`` and that problem as not converged, at its start configuration; it does not stop
+    the benchmark.
+    """
     kin = robot.kinematics
     method = make_method(name, limits=robot.limits)
     step_ns, solve_ns, finals, feet, verdict_ok = [], [], [], [], []
+    failures = 0
     for _ in range(repeats):
         for q, target in zip(problems.starts_rad, problems.targets_m, strict=True):
             t0 = time.perf_counter_ns()
             foot, jac = kin.position_and_jacobian(q)
-            method.increment(q, jac, target - foot)
+            try:
+                method.increment(q, jac, target - foot)
+            except SolverFailedError:
+                failures += 1
             step_ns.append(time.perf_counter_ns() - t0)
     for q, target, oracle_foot, reachable in zip(
         problems.starts_rad, problems.targets_m, problems.oracle_feet_m, problems.reachable, strict=True
     ):
         t0 = time.perf_counter_ns()
-        result = solve_ik(kin, method, q, target, TOLERANCE_M, MAX_ITERATIONS)
+        try:
+            result = solve_ik(kin, method, q, target, TOLERANCE_M, MAX_ITERATIONS)
+        except SolverFailedError:
+            solve_ns.append(time.perf_counter_ns() - t0)
+            failures += 1
+            finals.append(np.asarray(q, dtype=float))
+            feet.append(kin.position(np.asarray(q, dtype=float)))
+            verdict_ok.append(False)
+            continue
         solve_ns.append(time.perf_counter_ns() - t0)
         finals.append(result.q_rad)
         feet.append(result.foot_xz_m)
         at_oracle = float(np.hypot(*(result.foot_xz_m - oracle_foot))) <= AGREEMENT_M
         expected = SolveStatus.CONVERGED if reachable else SolveStatus.UNREACHABLE
         verdict_ok.append(at_oracle and result.status is expected)
-    return _row(name, step_ns, solve_ns, finals, feet, verdict_ok, robot.limits, problems.oracle_feet_m)
+    return _row(
+        name, step_ns, solve_ns, finals, feet, verdict_ok, robot.limits, problems.oracle_feet_m, failures
+    )
 
 
 def benchmark_pink(robot: BenchmarkRobot, problems: Problems, repeats: int = 3) -> dict:

@@ -162,6 +162,7 @@ def report_ik_benchmark(r: dict) -> str:
                 row["max_limit_violation_rad"],
                 row["max_error_m"],
                 row["converged_fraction"],
+                row.get("solver_failures", 0),
             ]
             for row in robot["rows"]
         ]
@@ -176,6 +177,7 @@ def report_ik_benchmark(r: dict) -> str:
                     "max violation [rad]",
                     "max error vs oracle [m]",
                     "converged",
+                    "solver failures",
                 ],
                 rows,
             )

@@ -22,6 +22,7 @@ from crane_rl.cli import main
 
 ROW_KEYS = {
     "method",
+    "solver_failures",
     "median_step_us",
     "median_solve_us",
     "max_limit_violation_rad",
