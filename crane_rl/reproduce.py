@@ -337,21 +337,27 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
                 "joint_error": m["joint_error"],
             }
         )
+
+    def mean(values: list) -> float | None:
+        """Mean over the runs that have the value (a run that fell before its first foothold has none)."""
+        present = [v for v in values if v is not None]
+        return float(np.mean(present)) if present else None
+
     summary: dict = {}
     for value, by_ctrl in cells.items():
         for ctrl, runs in by_ctrl.items():
-            same = np.array([r["same_deg"] for r in runs])
+            same = np.array([r["same_deg"] for r in runs if r["same_deg"] is not None])
             summary.setdefault(value, {})[ctrl] = {
                 "n_runs": len(runs),
                 "all_walked": all(r["success"] for r in runs),
-                "same_deg": [float(same.mean()), float(same.std())],
-                "same_rad": float(np.mean([r["same_rad"] for r in runs])),
-                "misplaced_fraction": float(np.mean([r["misplaced_fraction"] for r in runs])),
-                "foothold_mean_abs_error_m": float(np.mean([r["foothold_mean_abs_error_m"] for r in runs])),
+                "same_deg": [float(same.mean()), float(same.std())] if same.size else [None, None],
+                "same_rad": mean([r["same_rad"] for r in runs]),
+                "misplaced_fraction": mean([r["misplaced_fraction"] for r in runs]),
+                "foothold_mean_abs_error_m": mean([r["foothold_mean_abs_error_m"] for r in runs]),
                 "joint_mean_deg": {
                     j: [
-                        float(np.mean([r["joint_error"][j]["mean_deg"] for r in runs])),
-                        float(np.mean([r["joint_error"][j]["std_deg"] for r in runs])),
+                        mean([r["joint_error"][j]["mean_deg"] for r in runs]),
+                        mean([r["joint_error"][j]["std_deg"] for r in runs]),
                     ]
                     for j in ("q1", "q2", "q3", "q4")
                 },
@@ -365,6 +371,11 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
         "runs": cells,
         "summary": summary,
     }
+
+
+def pct(value: float | None, fmt: str, suffix: str) -> str:
+    """``100 * value`` formatted, or a dash when the value is missing."""
+    return "—" if value is None else f"{100 * value:{fmt}}{suffix}"
 
 
 def report_walk_table(r: dict, paper: dict, unit: str) -> str:
@@ -394,19 +405,23 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
                     ctrl.upper(),
                     "all" if c["all_walked"] else "**no**",
                     *[
-                        f"{c['joint_mean_deg'][j][0]:.2f} ± {c['joint_mean_deg'][j][1]:.2f}"
+                        "—"
+                        if c["joint_mean_deg"][j][0] is None
+                        else f"{c['joint_mean_deg'][j][0]:.2f} ± {c['joint_mean_deg'][j][1]:.2f}"
                         for j in ("q1", "q2", "q3", "q4")
                     ],
-                    f"{c['same_deg'][0]:.3f} ± {c['same_deg'][1]:.3f}",
+                    "—" if c["same_deg"][0] is None else f"{c['same_deg'][0]:.3f} ± {c['same_deg'][1]:.3f}",
                     c["same_rad"],
                     paper_same,
-                    f"{100 * c['foothold_mean_abs_error_m']:.2f}",
-                    f"{100 * c['misplaced_fraction']:.0f}%",
+                    pct(c["foothold_mean_abs_error_m"], ".2f", ""),
+                    pct(c["misplaced_fraction"], ".0f", "%"),
                     ("≈ 30%" if ctrl == "hf" else "≈ 0%") if r["terrain"] == "stones" else "—",
                 ]
             )
     better = sum(
-        by_ctrl["hfcddpg"]["same_deg"][0] < by_ctrl["hf"]["same_deg"][0] for by_ctrl in r["summary"].values()
+        None not in (by_ctrl["hfcddpg"]["same_deg"][0], by_ctrl["hf"]["same_deg"][0])
+        and by_ctrl["hfcddpg"]["same_deg"][0] < by_ctrl["hf"]["same_deg"][0]
+        for by_ctrl in r["summary"].values()
     )
     return (
         f"{len(r['seeds'])} seeds × {r['steps']} steps per cell (seeded initial joint noise "
