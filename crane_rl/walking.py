@@ -65,7 +65,8 @@ class WalkSpec:
         seed: seeds the random terrain and the initial-state perturbation.
         height_m: stair riser height [m] (stairs) or stone height amplitude [m] (random stones).
         step_length_m: stone spacing / stair tread [m] (stones, stairs).
-        init_noise_rad: std of a seeded perturbation of the initial joint angles [rad].
+        init_noise_rad: std of a seeded perturbation of the standing start's torso lean and stance-knee
+            flexion [rad]; the start pose is re-solved, so both feet stay on the ground.
         control_dt_s: control period [s].
         integrator: ``rk4`` or ``semi-implicit-euler``.
         gait: ``foothold`` (the paper's chain) or ``timed`` (the time-based baseline).
@@ -200,10 +201,20 @@ def simulate_walk(spec: WalkSpec, crane: CraneModel | None = None, progress: boo
             control_dt_s=spec.control_dt_s, integrator=spec.integrator, max_time_s=2.0 * spec.steps + 5.0
         ),
     )
-    initial = standing_start(sim)
     if spec.init_noise_rad > 0:
-        rng = np.random.default_rng(spec.seed)
-        initial.qp = initial.qp + rng.normal(0.0, spec.init_noise_rad, size=5) * np.array([0, 1, 1, 1, 1])
+        # Perturb the pose's parameters, not its coordinates: a perturbed coordinate can push the rear
+        # foot into the ground (an immediate toe scuff); re-solving the pose keeps both feet on it.
+        import inspect
+
+        defaults = inspect.signature(standing_start).parameters
+        d_lean, d_knee = np.random.default_rng(spec.seed).normal(0.0, spec.init_noise_rad, size=2)
+        initial = standing_start(
+            sim,
+            torso_lean_rad=defaults["torso_lean_rad"].default + d_lean,
+            stance_knee_rad=defaults["stance_knee_rad"].default + d_knee,
+        )
+    else:
+        initial = standing_start(sim)
     if not np.all(np.isfinite(initial.qp)):
         raise StateError("initial state is not finite")
     controller = build_controller(spec, crane, terrain)
