@@ -83,7 +83,10 @@ def add_parser(subparsers) -> None:
     )
     parser.add_argument("--seed", type=int, default=0, help="seeds random stones and the initial noise")
     parser.add_argument(
-        "--init-noise", type=_non_negative_float, default=0.0, help="std of a seeded perturbation of the start pose (torso lean, stance knee) [rad]"
+        "--init-noise",
+        type=_non_negative_float,
+        default=0.0,
+        help="std of a seeded perturbation of the start pose (torso lean, stance knee) [rad]",
     )
     parser.add_argument("--dt", type=_positive_float, default=1e-3, help="control period [s]")
     parser.add_argument("--integrator", choices=["rk4", "semi-implicit-euler"], default="rk4")
