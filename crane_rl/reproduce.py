@@ -424,7 +424,7 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
         for by_ctrl in r["summary"].values()
     )
     return (
-        f"{len(r['seeds'])} seeds × {r['steps']} steps per cell (seeded initial joint noise "
+        f"{len(r['seeds'])} seeds × {r['steps']} steps per cell (seeded start-pose perturbation, std "
         f"{r['init_noise_rad']} rad). ME ± SD: mean and SD of the tracking error q_ref − q over a run, "
         "averaged over seeds; SAME = sum over joints of |ME|. The paper does not state its unit: our SAME "
         "is given in degrees and radians; its numbers are printed as they are. Misplaced: foothold error "
