@@ -172,10 +172,18 @@ class TimedGait:
         v = state.joint_velocities()[1:]
         tau = self.joint_controller.torque(q, v, q_ref, v_ref)
         if self.config.gravity_compensation:
-            g = pin.computeGeneralizedGravity(sim.pinned, sim.pinned_data, state.qp).copy()
-            g[0] = 0.0  # the point-foot pivot is unactuated
-            tau = tau + JOINT_FROM_PINNED_TORQUE[state.stance] @ g
+            tau = tau + gravity_compensation(state, sim)
         return tau
+
+
+def gravity_compensation(state: HybridState, sim: HybridSimulator) -> np.ndarray:
+    """Joint torques q1..q4 [N m] cancelling gravity on the actuated rows of the pinned chain.
+
+    The point-foot pivot is unactuated, so its row is dropped (gravity about the foot is not compensated).
+    """
+    g = pin.computeGeneralizedGravity(sim.pinned, sim.pinned_data, state.qp).copy()
+    g[0] = 0.0
+    return JOINT_FROM_PINNED_TORQUE[state.stance] @ g
 
 
 def standing_start(

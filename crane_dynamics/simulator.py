@@ -21,8 +21,6 @@ import numpy as np
 import pinocchio as pin
 
 from crane_dynamics.coordinates import (
-    JOINT_FROM_PINNED_TORQUE,
-    RELABEL,
     RELABEL_INV,
     TORQUE_MAP,
     floating_from_pinned,
@@ -520,11 +518,6 @@ class HybridSimulator:
         return None
 
 
-def joint_torques_from_pinned(tau_p: np.ndarray, stance: int) -> np.ndarray:
-    """Inverse of the torque relabelling (tau_p must have zero pivot torque)."""
-    return JOINT_FROM_PINNED_TORQUE[stance] @ tau_p
-
-
 __all__ = [
     "Event",
     "GaitController",
@@ -533,5 +526,4 @@ __all__ = [
     "ImpactRecord",
     "SimConfig",
     "SimResult",
-    "RELABEL",
 ]

@@ -64,12 +64,10 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
-import pinocchio as pin
 
 from crane_dynamics.controllers.base import JointController
 from crane_dynamics.controllers.pd import PDController
-from crane_dynamics.coordinates import JOINT_FROM_PINNED_TORQUE
-from crane_dynamics.gait import LEG_JOINTS, GaitConfig, TimedGait
+from crane_dynamics.gait import LEG_JOINTS, GaitConfig, TimedGait, gravity_compensation
 from crane_dynamics.simulator import HybridSimulator, HybridState
 from crane_dynamics.terrain import Terrain
 
@@ -692,9 +690,7 @@ class FootholdGait:
             command = self.reference_correction(q_ref, joints[1:], state.stance)
         tau = self.joint_controllers[state.stance].torque(joints[1:], rates[1:], command, v_ref)
         if self.config.gravity_compensation:
-            g = pin.computeGeneralizedGravity(sim.pinned, sim.pinned_data, state.qp).copy()
-            g[0] = 0.0
-            tau = tau + JOINT_FROM_PINNED_TORQUE[state.stance] @ g
+            tau = tau + gravity_compensation(state, sim)
         self._log(state, q_ref, phase)
         return tau
 
