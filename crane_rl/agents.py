@@ -35,7 +35,8 @@ class DeviationActorNet(nn.Module):
     """``raw increment [rad] = Δq_max · tanh(MLP(s / obs_scale))``.
 
     Args:
-        obs_scale_rad: per-joint input scale [rad], shape (2,).
+        obs_scale_rad: per-input scale, shape (n_obs,) (the deviation task: (2,) [rad]); sets the input
+            width.
         dq_max_rad: largest increment [rad], shape (2,).
         hidden: hidden layer widths.
         zero_init_last: zero the last layer, so the untrained actor outputs 0 (residual use).
@@ -47,7 +48,8 @@ class DeviationActorNet(nn.Module):
         super().__init__()
         self.register_buffer("obs_scale", torch.as_tensor(obs_scale_rad, dtype=torch.float32))
         self.register_buffer("dq_max", torch.as_tensor(dq_max_rad, dtype=torch.float32))
-        self.mlp = MLP(in_features=2, out_features=2, num_cells=list(hidden), activation_class=nn.ReLU)
+        n_obs = self.obs_scale.numel()  # 2 for the deviation task, more for the closed-loop residual
+        self.mlp = MLP(in_features=n_obs, out_features=2, num_cells=list(hidden), activation_class=nn.ReLU)
         if zero_init_last:
             last = [m for m in self.mlp.modules() if isinstance(m, nn.Linear)][-1]
             nn.init.zeros_(last.weight)
@@ -64,7 +66,8 @@ class DeviationCriticNet(nn.Module):
         super().__init__()
         self.register_buffer("obs_scale", torch.as_tensor(obs_scale_rad, dtype=torch.float32))
         self.register_buffer("dq_max", torch.as_tensor(dq_max_rad, dtype=torch.float32))
-        self.mlp = MLP(in_features=4, out_features=1, num_cells=list(hidden), activation_class=nn.ReLU)
+        n_in = self.obs_scale.numel() + self.dq_max.numel()
+        self.mlp = MLP(in_features=n_in, out_features=1, num_cells=list(hidden), activation_class=nn.ReLU)
 
     def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         return self.mlp(torch.cat([observation / self.obs_scale, action / self.dq_max], -1))

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from crane_dynamics.exceptions import CraneError
 
 #: Sub-command modules, in the order ``crane --help`` lists them.
-COMMAND_MODULES = ("walk", "ik_bench", "train", "sim_bench", "reproduce")
+COMMAND_MODULES = ("walk", "ik_bench", "train", "train_residual", "sim_bench", "reproduce")
 
 
 class UsageError(CraneError):

@@ -73,6 +73,11 @@ def load_corrector(path: str | os.PathLike) -> Corrector:
         CheckpointError: the file is missing, corrupt, foreign, or its weights do not form the actor.
     """
     payload = load_checked(path, POLICY_FORMAT)
+    if payload.get("kind") == "closed-loop-residual":  # crane_rl.residual.RESIDUAL_KIND
+        raise CheckpointError(
+            f"{path}: is a closed-loop residual policy, not an offline deviation corrector "
+            "(use it with --controller hfcddpg-cl)"
+        )
     try:
         sd = payload["actor_state_dict"]
         cfg = DeviationEnvConfig.from_dict(payload["env_config"])

@@ -100,7 +100,7 @@ class SwingLegCorrection:
         self.upper_rad = np.asarray(upper_rad, dtype=float)
         self.last_increment_rad = np.zeros(2)
 
-    def __call__(self, q_ref: np.ndarray, q: np.ndarray, stance: int) -> np.ndarray:
+    def __call__(self, q_ref: np.ndarray, q: np.ndarray, stance: int, context=None) -> np.ndarray:
         idx = list(LEG_JOINTS[1 - stance])
         ref = q_ref[idx]
         deviation = q[idx] - ref

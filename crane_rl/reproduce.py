@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from crane_dynamics.io import write_json  # noqa: E402
 from crane_rl.executors import Executor  # noqa: E402
 
-RESULT_VERSION = 2
+RESULT_VERSION = 3
 
 
 @dataclass
@@ -311,6 +311,8 @@ PAPER_SAME = {
     },
 }
 WALK_INIT_NOISE_RAD = 0.01
+#: Controllers of Tables 3 and 4: HF, HF + the paper's offline corrector, HF + the closed-loop residual.
+TABLE_CONTROLLERS = ("hf", "hfcddpg", "hfcddpg-cl")
 
 
 def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -> dict:
@@ -320,7 +322,7 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
     seeds = ctx.seeds[:2] if ctx.quick else ctx.seeds
     steps = 12 if ctx.quick else 20
     base = WalkSpec(steps=steps, init_noise_rad=WALK_INIT_NOISE_RAD)
-    specs = walk_grid_specs(base, [(terrain, {key: v}) for v in values], ["hf", "hfcddpg"], seeds)
+    specs = walk_grid_specs(base, [(terrain, {key: v}) for v in values], list(TABLE_CONTROLLERS), seeds)
     metrics = run_walk_grid(specs, ctx.executor)
     cells: dict = {}
     for spec, m in zip(specs, metrics, strict=True):
@@ -396,9 +398,9 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
     ]
     rows = []
     for value, by_ctrl in r["summary"].items():
-        for ctrl in ("hf", "hfcddpg"):
+        for ctrl in [c for c in TABLE_CONTROLLERS if c in by_ctrl]:
             c = by_ctrl[ctrl]
-            paper_same = paper[ctrl].get(float(value))
+            paper_same = paper[ctrl].get(float(value)) if ctrl in paper else None
             rows.append(
                 [
                     value,
@@ -415,21 +417,29 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
                     paper_same,
                     pct(c["foothold_mean_abs_error_m"], ".2f", ""),
                     pct(c["misplaced_fraction"], ".0f", "%"),
-                    ("≈ 30%" if ctrl == "hf" else "≈ 0%") if r["terrain"] == "stones" else "—",
+                    {"hf": "≈ 30%", "hfcddpg": "≈ 0%"}.get(ctrl, "—") if r["terrain"] == "stones" else "—",
                 ]
             )
-    better = sum(
-        None not in (by_ctrl["hfcddpg"]["same_deg"][0], by_ctrl["hf"]["same_deg"][0])
-        and by_ctrl["hfcddpg"]["same_deg"][0] < by_ctrl["hf"]["same_deg"][0]
-        for by_ctrl in r["summary"].values()
-    )
+
+    def lower_same(ctrl: str) -> str:
+        cells = [c for c in r["summary"].values() if ctrl in c]
+        better = sum(
+            None not in (c[ctrl]["same_deg"][0], c["hf"]["same_deg"][0])
+            and c[ctrl]["same_deg"][0] < c["hf"]["same_deg"][0]
+            for c in cells
+        )
+        walked = sum(c[ctrl]["all_walked"] for c in cells)
+        return f"{ctrl.upper()}: lower SAME than HF in {better} of {len(cells)} cells, walked {walked}"
+
+    verdicts = "; ".join(lower_same(c) for c in TABLE_CONTROLLERS[1:])
     return (
         f"{len(r['seeds'])} seeds × {r['steps']} steps per cell (seeded start-pose perturbation, std "
         f"{r['init_noise_rad']} rad). ME ± SD: mean and SD of the tracking error q_ref − q over a run, "
         "averaged over seeds; SAME = sum over joints of |ME|. The paper does not state its unit: our SAME "
         "is given in degrees and radians; its numbers are printed as they are. Misplaced: foothold error "
-        f"above 2 cm or off the intended support. HFCDDPG has the lower SAME in {better} of "
-        f"{len(r['summary'])} cells.\n\n" + md_table(header, rows) + "\n"
+        "above 2 cm or off the intended support. HFCDDPG: the paper's offline deviation corrector; "
+        "HFCDDPG-CL: the residual trained in the closed-loop walk (not in the paper). "
+        f"{verdicts}.\n\n" + md_table(header, rows) + "\n"
     )
 
 

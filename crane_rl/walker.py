@@ -567,6 +567,27 @@ def make_leg_ik(method: str, thigh_m: float, shank_m: float, damping: float = 1e
 
 
 # -- the walker ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CorrectionContext:
+    """What a reference correction may look at besides ``(q_ref, q, stance)`` at one control tick.
+
+    Attributes:
+        state: the simulator state.
+        sim: the simulator.
+        gait: the walker (its current step, lean, plan).
+        v_ref: planned joint velocities q1..q4 [rad/s].
+        v: measured joint velocities q1..q4 [rad/s].
+        phase: swing phase s [-].
+    """
+
+    state: HybridState
+    sim: HybridSimulator
+    gait: FootholdGait
+    v_ref: np.ndarray
+    v: np.ndarray
+    phase: float
+
+
 @dataclass
 class FootholdStep:
     """One foothold step of the walker: its plan and outcome.
@@ -605,9 +626,11 @@ class FootholdGait:
         startup_controller: the start-up steps' joint controller; ``config.controller`` with
             ``config.startup_kp/kd`` when None.
         startup_config: :class:`GaitConfig` of the timed start-up steps.
-        reference_correction: optional ``(q_ref, q, stance) -> q_ref'`` applied to the foothold steps'
-            joint references before the joint controller (HFCDDPG's deviation corrector,
-            :mod:`crane_rl.hfcddpg`). Joint errors are still measured against the planned ``q_ref``.
+        reference_correction: optional ``(q_ref, q, stance, context) -> q_ref'`` applied to the foothold
+            steps' joint references before the joint controller (HFCDDPG's deviation corrector,
+            :mod:`crane_rl.hfcddpg`; the closed-loop residual, :mod:`crane_rl.residual`); ``q`` [rad] is
+            q1..q4 and ``context`` a :class:`CorrectionContext` with the rest of the tick. Joint errors
+            are still measured against the planned ``q_ref``.
     """
 
     terrain: Terrain
@@ -615,7 +638,7 @@ class FootholdGait:
     joint_controllers: tuple[JointController, JointController] | None = None
     startup_controller: JointController | None = None
     startup_config: GaitConfig = field(default_factory=GaitConfig)
-    reference_correction: Callable[[np.ndarray, np.ndarray, int], np.ndarray] | None = None
+    reference_correction: Callable[..., np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         cfg = self.config
@@ -687,7 +710,8 @@ class FootholdGait:
         rates = state.joint_velocities()
         command = q_ref
         if self.reference_correction is not None:
-            command = self.reference_correction(q_ref, joints[1:], state.stance)
+            context = CorrectionContext(state, sim, self, v_ref, rates[1:], phase)
+            command = self.reference_correction(q_ref, joints[1:], state.stance, context)
         tau = self.joint_controllers[state.stance].torque(joints[1:], rates[1:], command, v_ref)
         if self.config.gravity_compensation:
             tau = tau + gravity_compensation(state, sim)
@@ -867,6 +891,7 @@ __all__ = [
     "IK_METHODS",
     "JOINT_CONTROLLERS",
     "ClosedFormLegIK",
+    "CorrectionContext",
     "CraneIKLegIK",
     "FootholdGait",
     "FootholdPlanner",

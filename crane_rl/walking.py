@@ -37,7 +37,9 @@ from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
 from crane_rl.walk_metrics import foothold_walk_metrics
 from crane_rl.walker import FootholdGait, WalkerConfig, make_joint_controller
 
-CONTROLLERS = ("pd", "hf", "hfcddpg")
+CONTROLLERS = ("pd", "hf", "hfcddpg", "hfcddpg-cl")
+#: Controllers that are HF tracking a learned correction of the swing-leg reference.
+CORRECTED_CONTROLLERS = ("hfcddpg", "hfcddpg-cl")
 GAITS = ("foothold", "timed")
 
 #: x of the first stair riser [m]: the start-up (≈ 0.6 m) and two ramp steps come first.
@@ -61,7 +63,8 @@ class WalkSpec:
     Attributes:
         terrain: terrain name (``flat``, ``stairs``, ``stones``, ``random-stones``).
         steps: touchdowns to simulate (start-up steps included).
-        controller: joint-level controller name (``pd`` or ``hf``).
+        controller: ``pd``, ``hf``, ``hfcddpg`` (HF + the paper's offline CDDPG corrector) or
+            ``hfcddpg-cl`` (HF + the residual trained in the closed-loop walk, :mod:`crane_rl.residual`).
         seed: seeds the random terrain and the initial-state perturbation.
         height_m: stair riser height [m] (stairs) or stone height amplitude [m] (random stones).
         step_length_m: stone spacing / stair tread [m] (stones, stairs).
@@ -71,8 +74,8 @@ class WalkSpec:
         integrator: ``rk4`` or ``semi-implicit-euler``.
         gait: ``foothold`` (the paper's chain) or ``timed`` (the time-based baseline).
         walker: walker configuration (None: :class:`WalkerConfig` defaults with ``controller``).
-        policy: HFCDDPG corrector (``hfcddpg`` only): a ``policy.pt`` or a folder of four (None: the
-            shipped defaults, see :mod:`crane_rl.hfcddpg`).
+        policy: the learned correction: for ``hfcddpg`` a ``policy.pt`` or a folder of four (see
+            :mod:`crane_rl.hfcddpg`), for ``hfcddpg-cl`` a residual ``policy.pt``; None: the shipped one.
     """
 
     terrain: str = "flat"
@@ -105,10 +108,15 @@ class WalkSpec:
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         if not (math.isfinite(self.init_noise_rad) and self.init_noise_rad >= 0):
             raise ValueError(f"init_noise_rad must be >= 0, got {self.init_noise_rad!r}")
-        if self.controller == "hfcddpg" and self.gait != "foothold":
-            raise ValueError("controller hfcddpg corrects the foothold gait's references; use gait foothold")
-        if self.policy is not None and self.controller != "hfcddpg":
-            raise ValueError(f"a policy is used by controller hfcddpg only, not {self.controller!r}")
+        if self.controller in CORRECTED_CONTROLLERS and self.gait != "foothold":
+            raise ValueError(
+                f"controller {self.controller} corrects the foothold gait's references; use gait foothold"
+            )
+        if self.policy is not None and self.controller not in CORRECTED_CONTROLLERS:
+            raise ValueError(
+                f"a policy is used by controllers {', '.join(CORRECTED_CONTROLLERS)} only, "
+                f"not {self.controller!r}"
+            )
         if self.walker is not None and not isinstance(self.walker, WalkerConfig):
             raise ValueError(f"walker must be a WalkerConfig, got {type(self.walker).__name__}")
 
@@ -118,7 +126,7 @@ class WalkSpec:
         from dataclasses import replace
 
         # HFCDDPG = HF tracking the corrected references.
-        joint_controller = "hf" if self.controller == "hfcddpg" else self.controller
+        joint_controller = "hf" if self.controller in CORRECTED_CONTROLLERS else self.controller
         cfg = replace(self.walker or WalkerConfig(), controller=joint_controller)
         if self.terrain == "flat" and self.step_length_m is not None:
             cfg = replace(cfg, flat_step_length_m=self.step_length_m)
@@ -156,20 +164,34 @@ def build_terrain(spec: WalkSpec) -> Terrain:
     return make_terrain(spec.terrain, **params)
 
 
-def build_controller(spec: WalkSpec, crane: CraneModel, terrain: Terrain | None = None):
-    """The walking controller of a run."""
+def build_controller(spec: WalkSpec, crane: CraneModel, terrain: Terrain | None = None, correction=None):
+    """The walking controller of a run.
+
+    Args:
+        spec: the run.
+        crane: the robot.
+        terrain: the run's terrain (None: built from ``spec``).
+        correction: a ``reference_correction`` to use instead of the one ``spec.controller`` names
+            (training a residual in the loop).
+    """
     if spec.gait == "timed":
         cfg = spec.walker_config()
         return TimedGait(
             joint_controller=make_joint_controller(spec.controller, cfg.startup_kp, cfg.startup_kd)
         )
-    correction = None
-    if spec.controller == "hfcddpg":
+    params = crane.params
+    if correction is None and spec.controller == "hfcddpg":
         from crane_rl.hfcddpg import SwingLegCorrection, load_quadrant_corrector
 
-        params = crane.params
         correction = SwingLegCorrection(
             load_quadrant_corrector(spec.policy), params.lower_limits_rad, params.upper_limits_rad
+        )
+    elif correction is None and spec.controller == "hfcddpg-cl":
+        from crane_rl.residual import ResidualCorrection, load_residual_policy
+
+        policy = load_residual_policy(spec.policy)
+        correction = ResidualCorrection(
+            policy, params.lower_limits_rad, params.upper_limits_rad, policy.config
         )
     return FootholdGait(
         terrain if terrain is not None else build_terrain(spec),
@@ -189,8 +211,10 @@ class WalkRun:
     controller: object
 
 
-def simulate_walk(spec: WalkSpec, crane: CraneModel | None = None, progress: bool = False) -> WalkRun:
-    """Simulate one run and compute all its metrics."""
+def simulate_walk(
+    spec: WalkSpec, crane: CraneModel | None = None, progress: bool = False, correction=None
+) -> WalkRun:
+    """Simulate one run and compute all its metrics (``correction``: see :func:`build_controller`)."""
     spec.validate()
     crane = crane or default_crane()
     terrain = build_terrain(spec)
@@ -217,7 +241,7 @@ def simulate_walk(spec: WalkSpec, crane: CraneModel | None = None, progress: boo
         initial = standing_start(sim)
     if not np.all(np.isfinite(initial.qp)):
         raise StateError("initial state is not finite")
-    controller = build_controller(spec, crane, terrain)
+    controller = build_controller(spec, crane, terrain, correction)
     result = sim.run(controller, initial, n_steps=spec.steps, progress=progress)
     if isinstance(controller, FootholdGait):
         metrics = foothold_walk_metrics(
@@ -317,6 +341,7 @@ def write_walk(
 
 __all__ = [
     "CONTROLLERS",
+    "CORRECTED_CONTROLLERS",
     "GAITS",
     "STAIRS_START_X_M",
     "STONES_FIRST_X_M",

@@ -4,7 +4,8 @@
 # CRANE walks 3 steps up, a 2-tread landing and 3 steps down (tread 0.3 m, one footstep per tread) with
 # riser heights 0.01 / 0.02 / 0.03 m, once with the HF joint controller alone and once with HFCDDPG (HF
 # tracking the swing-leg references corrected by the four shipped CDDPG quadrant correctors,
-# `crane_rl.hfcddpg`). The table is `crane reproduce`'s Table 3 section (`crane_rl.reproduce.walk_comparison`
+# `crane_rl.hfcddpg`); the table also has HFCDDPG-CL, HF with the residual trained in the closed-loop walk
+# (`crane_rl.residual`, not in the paper). The table is `crane reproduce`'s Table 3 section (`crane_rl.reproduce.walk_comparison`
 # and `report_walk_table`); the plots show target vs achieved footholds of one seeded run per height and
 # controller.
 #

@@ -4,7 +4,8 @@
 # CRANE crosses 14 stones 10 cm wide (the first at x = 1.5 m, after the start-up and a step-length ramp on
 # a start platform) spaced 0.2 / 0.23 / 0.3 / 0.4 m, once with the HF joint controller alone and once with
 # HFCDDPG (HF tracking the swing-leg references corrected by the four shipped CDDPG quadrant correctors,
-# `crane_rl.hfcddpg`); then stones with seeded random spacings (0.2–0.32 m) and heights (±0.02 m). The
+# `crane_rl.hfcddpg`) — the table also has HFCDDPG-CL, HF with the residual trained in the closed-loop
+# walk (`crane_rl.residual`, not in the paper); then stones with seeded random spacings (0.2–0.32 m) and heights (±0.02 m). The
 # table is `crane reproduce`'s Table 4 section (`crane_rl.reproduce.walk_comparison` and
 # `report_walk_table`); the plots show target vs achieved footholds of one seeded run per spacing and
 # controller. A foothold more than 2 cm from its target (or off its stone) counts as misplaced.

@@ -78,3 +78,35 @@ def test_bad_arguments_exit_2(args, capsys, tmp_path, monkeypatch):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "error" in err[0]
+
+
+def _cell(same: float, walked: bool = True) -> dict:
+    joints = {j: [0.1, 0.2] for j in ("q1", "q2", "q3", "q4")}
+    return {
+        "n_runs": 2,
+        "all_walked": walked,
+        "same_deg": [same, 0.01],
+        "same_rad": same / 57.3,
+        "misplaced_fraction": 0.25,
+        "foothold_mean_abs_error_m": 0.012,
+        "joint_mean_deg": joints,
+    }
+
+
+def test_walk_table_compares_all_three_controllers():
+    r = {
+        "terrain": "stones",
+        "seeds": [0, 1],
+        "steps": 12,
+        "init_noise_rad": 0.01,
+        "summary": {
+            "0.2": {"hf": _cell(1.0), "hfcddpg": _cell(0.8), "hfcddpg-cl": _cell(1.2, walked=False)},
+            "0.3": {"hf": _cell(1.0), "hfcddpg": _cell(1.1), "hfcddpg-cl": _cell(0.9)},
+        },
+    }
+    text = rep.report_walk_table(r, rep.PAPER_SAME["stones"], "step length [m]")
+    for ctrl in ("| HF |", "| HFCDDPG |", "| HFCDDPG-CL |"):
+        assert text.count(ctrl) == 2, ctrl
+    assert "HFCDDPG: lower SAME than HF in 1 of 2 cells, walked 2" in text
+    assert "HFCDDPG-CL: lower SAME than HF in 1 of 2 cells, walked 1" in text
+    assert "**no**" in text  # the cell HFCDDPG-CL did not walk

@@ -73,7 +73,8 @@ def add_parser(subparsers) -> None:
     parser.add_argument(
         "--policy",
         default=None,
-        help="hfcddpg corrector: a policy.pt or a folder with state1..4/policy.pt (default: shipped)",
+        help="hfcddpg: a corrector policy.pt or a folder with state1..4/policy.pt; hfcddpg-cl: a residual "
+        "policy.pt from `crane train-residual` (default: the shipped ones)",
     )
     parser.add_argument(
         "--gait",

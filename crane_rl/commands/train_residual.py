@@ -1,0 +1,61 @@
+"""``crane train-residual``: train the swing-leg residual in the closed-loop walking simulator (issue 5).
+
+Writes ``policy.pt``, ``checkpoint.pt``, ``curve.csv`` and ``summary.json`` to ``--out``; rerunning the
+same command resumes from ``checkpoint.pt`` (a larger ``--decisions`` continues a finished run). Use the
+policy with ``crane walk --controller hfcddpg-cl --policy OUT/policy.pt``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from crane_dynamics.exceptions import CraneError
+
+
+class TrainResidualUsageError(CraneError, ValueError):
+    """An argument of ``crane train-residual`` is invalid."""
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``crane train-residual``."""
+    parser = subparsers.add_parser(
+        "train-residual",
+        help="train the swing-leg residual (CDDPG layer) in the closed-loop walking simulator",
+        description=__doc__.splitlines()[0],
+    )
+    parser.add_argument("--seed", type=int, default=0, help="random seed (same seed -> same numbers)")
+    parser.add_argument(
+        "--decisions", type=int, default=30_000, help="policy decisions (100 Hz env steps) to train for"
+    )
+    parser.add_argument(
+        "--episode-steps", type=int, default=10, help="touchdowns per training walk (2 start-up steps)"
+    )
+    parser.add_argument("--out", type=Path, required=True, help="output folder (its parent must exist)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.set_defaults(run=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate the arguments, train, print the summary's key numbers."""
+    if args.decisions <= 0:
+        raise TrainResidualUsageError(f"--decisions must be > 0, got {args.decisions}")
+    if args.episode_steps < 3:
+        raise TrainResidualUsageError(f"--episode-steps must be >= 3, got {args.episode_steps}")
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise TrainResidualUsageError(f"--out {out}: parent folder {out.parent} does not exist")
+    if out.exists() and not out.is_dir():
+        raise TrainResidualUsageError(f"--out {out}: exists and is not a folder")
+    from crane_rl.residual_training import ResidualTrainConfig, train_residual
+
+    config = ResidualTrainConfig(
+        seed=args.seed, total_decisions=args.decisions, episode_steps=args.episode_steps
+    )
+    result = train_residual(config, out, progress=None if not args.quiet else False)
+    keys = ("seed", "decisions", "episodes", "falls_during_training", "first_fifth", "last_fifth")
+    print(json.dumps({k: result.summary[k] for k in keys}))
+    print(f"wrote {out}/policy.pt, curve.csv, summary.json")
+    return 0

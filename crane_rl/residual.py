@@ -1,0 +1,237 @@
+"""A swing-leg residual policy trained in the closed-loop walking simulator (issue 5, item 6).
+
+The paper's corrector (:mod:`crane_rl.hfcddpg`) is trained offline on a task that knows nothing of
+walking: move a 2-D deviation to 0. This module's policy instead sees the walking tick and is trained on
+the walk itself (:mod:`crane_rl.residual_training`):
+
+* **observation** (7,): swing-leg deviation ``d = q − q_r`` (hip, knee) [rad], its rate ``ḋ = v − v_r``
+  [rad/s], the swing phase ``s`` [-] (clipped to [0, 1.5]), the hip's speed error ``v_x − v_des``
+  [m/s] and the torso pitch error ``pitch − lean`` [rad]; each divided by :attr:`ResidualConfig.obs_scale`
+  before the network;
+* **action**: a swing-leg reference increment Δ (hip, knee) [rad], ``Δ = Δq_max tanh(MLP(obs))``, chosen
+  every ``decision_period_ticks`` control ticks and held in between;
+* **the same constraint layer** as the offline corrector (eq. 16–17,
+  :func:`crane_rl.constraint_layer.constrain_increment_np`) at every tick: ``|Δ| <= Δq_max`` and the
+  corrected reference ``q_r + Δ`` inside the joint limits; HF then tracks ``q_r + Δ``.
+
+:class:`ResidualCorrection` is the ``reference_correction`` hook of :class:`crane_rl.walker.FootholdGait`
+(``crane walk --controller hfcddpg-cl``). A trained policy ships as ``crane_rl/data/residual_policy.pt``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from crane_dynamics.gait import LEG_JOINTS
+from crane_rl.checkpoint import POLICY_FORMAT, CheckpointError, load_checked
+from crane_rl.constraint_layer import constrain_increment_np
+from crane_rl.corrector import Corrector
+
+DEFAULT_RESIDUAL_POLICY = Path(__file__).resolve().parent / "data" / "residual_policy.pt"
+#: ``kind`` of a residual policy file (the offline correctors have none).
+RESIDUAL_KIND = "closed-loop-residual"
+OBSERVATION_NAMES = (
+    "hip_deviation_rad",
+    "knee_deviation_rad",
+    "hip_deviation_rate_rad_s",
+    "knee_deviation_rate_rad_s",
+    "swing_phase",
+    "speed_error_mps",
+    "pitch_error_rad",
+)
+
+
+@dataclass(frozen=True)
+class ResidualConfig:
+    """The residual policy's interface (stored in every policy file).
+
+    Attributes:
+        dq_max_rad: largest increment Δq_max (hip, knee) [rad] (eq. 16), the offline corrector's.
+        decision_period_ticks: control ticks between two decisions (the action is held) [-]; 10 at
+            1 kHz = 100 Hz decisions.
+        obs_scale: divisors of the observation entries (:data:`OBSERVATION_NAMES`), in their units.
+        max_phase: the phase observation is clipped to [0, max_phase] [-].
+    """
+
+    dq_max_rad: tuple[float, float] = (0.05, 0.05)
+    decision_period_ticks: int = 10
+    obs_scale: tuple[float, ...] = (0.13, 0.19, 3.0, 3.0, 1.0, 0.3, 0.2)
+    max_phase: float = 1.5
+
+    def __post_init__(self) -> None:
+        if len(self.dq_max_rad) != 2 or not all(math.isfinite(v) and v > 0 for v in self.dq_max_rad):
+            raise ValueError(f"dq_max_rad must be two positive numbers, got {self.dq_max_rad!r}")
+        if not (isinstance(self.decision_period_ticks, int) and self.decision_period_ticks >= 1):
+            raise ValueError(
+                f"decision_period_ticks must be a positive integer, got {self.decision_period_ticks!r}"
+            )
+        if len(self.obs_scale) != len(OBSERVATION_NAMES) or not all(
+            math.isfinite(v) and v > 0 for v in self.obs_scale
+        ):
+            raise ValueError(
+                f"obs_scale must be {len(OBSERVATION_NAMES)} positive numbers "
+                f"({', '.join(OBSERVATION_NAMES)}), got {self.obs_scale!r}"
+            )
+
+    def to_dict(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ResidualConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"unknown residual config keys {unknown}; valid: {sorted(known)}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+
+
+def residual_observation(
+    q_ref: np.ndarray, q: np.ndarray, stance: int, context, max_phase: float
+) -> np.ndarray:
+    """The policy's observation (:data:`OBSERVATION_NAMES`, unscaled) at one tick.
+
+    Args:
+        q_ref: planned joint references q1..q4 [rad].
+        q: measured joints q1..q4 [rad].
+        stance: stance leg (0 left, 1 right).
+        context: the tick's :class:`crane_rl.walker.CorrectionContext`.
+        max_phase: upper clip of the phase [-].
+    """
+    idx = list(LEG_JOINTS[1 - stance])
+    gait, state = context.gait, context.state
+    deviation = q[idx] - q_ref[idx]
+    rate = context.v[idx] - context.v_ref[idx]
+    phase = min(max(context.phase, 0.0), max_phase)
+    v_des = gait.steps[-1].desired_speed_mps if gait.steps else 0.0
+    speed_error = context.sim.hip_velocity_x(state) - v_des
+    pitch_error = float(state.joint_positions()[0]) - gait.lean_rad
+    return np.array([deviation[0], deviation[1], rate[0], rate[1], phase, speed_error, pitch_error])
+
+
+class ResidualCorrection:
+    """``(q_ref, q, stance, context) -> q_ref'``: the residual policy in the walking loop.
+
+    Args:
+        policy: ``scaled observation (7,) -> raw increment (2,)`` [rad] (a :class:`ResidualPolicy`, or the
+            learner's exploring actor during training).
+        lower_rad, upper_rad: joint limits q1..q4 [rad] that the corrected reference must respect.
+        config: the interface (decision period, Δq_max, scales).
+        on_tick: optional ``(deviation (2,) [rad], stance, context)`` callback, called every tick before
+            the decision (training: rewards).
+    """
+
+    def __init__(
+        self,
+        policy: Callable[[np.ndarray], np.ndarray],
+        lower_rad: np.ndarray,
+        upper_rad: np.ndarray,
+        config: ResidualConfig | None = None,
+        on_tick: Callable[[np.ndarray, int, object], None] | None = None,
+    ) -> None:
+        self.policy = policy
+        self.lower_rad = np.asarray(lower_rad, dtype=float)
+        self.upper_rad = np.asarray(upper_rad, dtype=float)
+        self.config = config or ResidualConfig()
+        self.on_tick = on_tick
+        self._scale = np.asarray(self.config.obs_scale, dtype=float)
+        self._dq_max = np.asarray(self.config.dq_max_rad, dtype=float)
+        self.reset()
+
+    def reset(self) -> None:
+        self._ticks = 0
+        self._stance: int | None = None
+        self.raw_increment_rad = np.zeros(2)
+        self.last_increment_rad = np.zeros(2)
+
+    def __call__(self, q_ref: np.ndarray, q: np.ndarray, stance: int, context) -> np.ndarray:
+        idx = list(LEG_JOINTS[1 - stance])
+        ref = q_ref[idx]
+        deviation = q[idx] - ref
+        if self.on_tick is not None:
+            self.on_tick(deviation, stance, context)
+        # A new swing leg starts a new decision at once: the held action belonged to the other leg.
+        if stance != self._stance or self._ticks % self.config.decision_period_ticks == 0:
+            self._ticks = 0
+            self._stance = stance
+            observation = residual_observation(q_ref, q, stance, context, self.config.max_phase) / self._scale
+            self.raw_increment_rad = np.asarray(self.policy(observation), dtype=float)
+        self._ticks += 1
+        low = self.lower_rad[idx] - ref + deviation
+        high = self.upper_rad[idx] - ref + deviation
+        increment = constrain_increment_np(deviation, self.raw_increment_rad, self._dq_max, low, high)
+        self.last_increment_rad = increment
+        out = np.array(q_ref, dtype=float)
+        out[idx] = ref + increment
+        return out
+
+
+class ResidualPolicy:
+    """A trained residual actor as a numpy function ``scaled observation -> raw increment`` [rad].
+
+    Attributes:
+        config: the interface it was trained with.
+        metadata: training settings and counters stored with it.
+    """
+
+    def __init__(self, mlp: Corrector, config: ResidualConfig, metadata: dict | None = None) -> None:
+        self._mlp = mlp
+        self.config = config
+        self.metadata = metadata or {}
+
+    def __call__(self, scaled_observation: np.ndarray) -> np.ndarray:
+        # Corrector.raw divides by its obs_scale (ones here: the observation arrives scaled).
+        return self._mlp.raw(scaled_observation)
+
+
+def load_residual_policy(path: str | os.PathLike | None = None) -> ResidualPolicy:
+    """Load a residual ``policy.pt`` (written by :func:`crane_rl.residual_training.train_residual`).
+
+    Args:
+        path: the file; None for the shipped default.
+
+    Raises:
+        CheckpointError: missing, corrupt, foreign, an offline corrector, or malformed weights.
+    """
+    path = DEFAULT_RESIDUAL_POLICY if path is None else Path(path)
+    payload = load_checked(path, POLICY_FORMAT)
+    if payload.get("kind") != RESIDUAL_KIND:
+        raise CheckpointError(
+            f"{path}: is an offline deviation corrector, not a closed-loop residual policy "
+            "(use it with --controller hfcddpg; train a residual with `crane train-residual`)"
+        )
+    try:
+        config = ResidualConfig.from_dict(payload["residual_config"])
+        sd = payload["actor_state_dict"]
+        names = sorted(
+            {k.rsplit(".", 1)[0] for k in sd if k.startswith("mlp.") and k.endswith(".weight")},
+            key=lambda n: int(n.split(".")[-1]),
+        )
+        weights = [(sd[f"{n}.weight"].double().numpy(), sd[f"{n}.bias"].double().numpy()) for n in names]
+        n_obs = len(OBSERVATION_NAMES)
+        if not weights or weights[0][0].shape[1] != n_obs or weights[-1][0].shape[0] != 2:
+            raise ValueError(f"the network does not map {n_obs} inputs to 2 outputs")
+        dq_max = sd["dq_max"].double().numpy()
+    except (KeyError, ValueError, TypeError, AttributeError, IndexError) as err:
+        raise CheckpointError(f"{path}: residual policy file is incomplete or malformed: {err}") from err
+    ones = np.ones(len(OBSERVATION_NAMES))
+    mlp = Corrector(weights, ones, dq_max, -np.inf * np.ones(2), np.inf * np.ones(2))
+    meta = {k: v for k, v in payload.items() if k not in ("actor_state_dict", "format", "version")}
+    return ResidualPolicy(mlp, config, meta)
+
+
+__all__ = [
+    "DEFAULT_RESIDUAL_POLICY",
+    "OBSERVATION_NAMES",
+    "RESIDUAL_KIND",
+    "ResidualConfig",
+    "ResidualCorrection",
+    "ResidualPolicy",
+    "load_residual_policy",
+    "residual_observation",
+]

@@ -1,0 +1,103 @@
+"""Closed-loop residual training: determinism, files, resume, bad checkpoints, the command line.
+
+Tiny budgets (a few short walks); what the full run measures is in the README and the closing note.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from crane_rl.checkpoint import CheckpointError
+from crane_rl.cli import main
+from crane_rl.residual import load_residual_policy
+from crane_rl.residual_training import CURVE_COLUMNS, ResidualTrainConfig, train_residual
+
+TINY = ResidualTrainConfig(
+    total_decisions=120,
+    episode_steps=4,
+    cells=(("stones", "step_length_m", 0.3), ("flat", None, None)),
+    learning_starts=48,
+    batch_size=16,
+    hidden=(16, 16),
+)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("residual") / "run"
+    return train_residual(TINY, out, progress=False)
+
+
+def test_writes_policy_curve_summary(tiny_run) -> None:
+    out = tiny_run.out
+    for name in ("policy.pt", "checkpoint.pt", "curve.csv", "summary.json"):
+        assert (out / name).is_file(), name
+    rows = list(csv.DictReader((out / "curve.csv").open()))
+    assert tuple(rows[0]) == CURVE_COLUMNS
+    assert len(rows) == tiny_run.summary["episodes"] >= 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["decisions"] >= TINY.total_decisions
+    assert summary["gradient_updates"] > 0  # learning started within the budget
+    policy = load_residual_policy(out / "policy.pt")
+    assert policy.metadata["decisions"] == summary["decisions"]
+
+
+def test_same_seed_same_numbers(tiny_run, tmp_path) -> None:
+    again = train_residual(TINY, tmp_path / "again", progress=False)
+    assert again.curve == tiny_run.curve
+    obs = np.linspace(-1.0, 1.0, 7)
+    a = load_residual_policy(tiny_run.out / "policy.pt")(obs)
+    b = load_residual_policy(again.out / "policy.pt")(obs)
+    np.testing.assert_array_equal(a, b)
+    other = train_residual(replace(TINY, seed=1), tmp_path / "other", progress=False)
+    assert other.curve != tiny_run.curve
+
+
+def test_resume_continues_and_refuses_another_config(tiny_run, tmp_path) -> None:
+    import shutil
+
+    out = tmp_path / "resume"
+    shutil.copytree(tiny_run.out, out)
+    longer = train_residual(replace(TINY, total_decisions=240), out, progress=False)
+    assert longer.curve[: len(tiny_run.curve)] == tiny_run.curve
+    assert longer.summary["decisions"] >= 240 > tiny_run.summary["decisions"]
+    with pytest.raises(CheckpointError, match="different configuration.*gamma"):
+        train_residual(replace(TINY, gamma=0.9), out, progress=False)
+
+
+def test_corrupt_checkpoint_is_a_clear_error(tmp_path) -> None:
+    out = tmp_path / "bad"
+    out.mkdir()
+    (out / "checkpoint.pt").write_bytes(b"garbage")
+    with pytest.raises(CheckpointError, match="not a readable"):
+        train_residual(TINY, out, progress=False)
+    assert main(["train-residual", "--out", str(out), "--decisions", "10", "--quiet"]) == 2
+
+
+def test_config_validation() -> None:
+    with pytest.raises(ValueError, match="episode_steps"):
+        ResidualTrainConfig(episode_steps=2)
+    with pytest.raises(ValueError, match="gamma"):
+        ResidualTrainConfig(gamma=1.0)
+    assert ResidualTrainConfig.from_dict(TINY.to_dict()) == TINY
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--decisions", "0"], "--decisions must be > 0"),
+        (["--episode-steps", "2"], "--episode-steps must be >= 3"),
+        (["--out", "/nonexistent/dir/run"], "parent folder"),
+    ],
+)
+def test_cli_rejects_bad_arguments(argv, message, capsys, tmp_path) -> None:
+    if "--out" not in argv:
+        argv = [*argv, "--out", str(tmp_path / "x")]
+    assert main(["train-residual", *argv, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
