@@ -93,7 +93,8 @@ class WalkerConfig:
         min_speed_mps: lower clip of ``ℓ / step_time_s`` [m/s].
         max_speed_mps: upper clip of ``ℓ / step_time_s`` [m/s].
         flat_step_length_m: step length on free ground (flat terrain, run-out) [m].
-        max_step_ratio: longest platform step relative to the terrain's foothold spacing [-].
+        max_step_ratio: longest platform step relative to the terrain's foothold spacing (or the last
+            step, if longer) [-]; a platform step as long as ``flat_step_length_m`` is always allowed.
         lean_ref_rad: feedforward torso lean [rad] (forward positive) for a step of ``lean_ref_step_m``.
         lean_ref_step_m: step length of ``lean_ref_rad`` [m].
         lean_per_step_rad_per_m: feedforward lean slope with the step length [rad/m]: longer steps lose
@@ -358,7 +359,7 @@ class FootholdPlanner:
         from ``previous_step_m`` (the step just taken) to the terrain's spacing ℓ and land exactly on the
         first fixed foothold: ``n = max(1, round(2 d / (ℓ_prev + ℓ)))`` steps for the remaining distance
         ``d``, lengths ``ℓ_prev + (ℓ − ℓ_prev) i / n`` scaled to sum to ``d`` (each step at most
-        ``max_step_ratio`` max(ℓ, ℓ_prev): more steps if needed). Without ``previous_step_m`` the steps are
+        ``max(max_step_ratio · max(ℓ, ℓ_prev), flat_step_length_m)``: more steps if needed). Without ``previous_step_m`` the steps are
         even. After the last fixed foothold, free steps of the last spacing follow (``flat_step_length_m``
         on flat ground).
         """
@@ -371,7 +372,9 @@ class FootholdPlanner:
         if stance_x_m < xs[0] - 0.25 * first_spacing:
             # On the start platform: divide the way to the first fixed foothold into even steps.
             distance = float(xs[0] - stance_x_m)
-            step = ramp_first_step(distance, first_spacing, previous_step_m, cfg.max_step_ratio)
+            step = ramp_first_step(
+                distance, first_spacing, previous_step_m, cfg.max_step_ratio, cfg.flat_step_length_m
+            )
             if step >= distance - 1e-12:
                 return np.array([xs[0], self.terrain.height(float(xs[0]))]), True
             x = stance_x_m + step
@@ -385,14 +388,23 @@ class FootholdPlanner:
 
 
 def ramp_first_step(
-    distance_m: float, spacing_m: float, previous_step_m: float | None, max_ratio: float
+    distance_m: float,
+    spacing_m: float,
+    previous_step_m: float | None,
+    max_ratio: float,
+    always_allowed_m: float = 0.0,
 ) -> float:
     """First step [m] of a ramp that covers ``distance_m`` with lengths going linearly from
     ``previous_step_m`` to ``spacing_m`` (even steps when ``previous_step_m`` is None), none longer than
-    ``max_ratio`` times the longer of the two; the step count makes the scale to ``distance_m`` closest
-    to 1."""
+    ``max(max_ratio · max(spacing, previous), always_allowed_m)``; the step count makes the scale to
+    ``distance_m`` closest to 1.
+
+    ``always_allowed_m`` (the walker passes its free flat-ground step) keeps a short spacing's tight cap
+    from splitting one slightly long step into tiny ones: on 0.2 m stones the cap was 0.2244 m, and a
+    walker landing 1 mm short of it got two 0.11 m steps instead of one 0.225 m step, and fell.
+    """
     start = spacing_m if previous_step_m is None or not previous_step_m > 0 else float(previous_step_m)
-    longest = max_ratio * max(spacing_m, start)
+    longest = max(max_ratio * max(spacing_m, start), always_allowed_m)
     estimate = 2.0 * distance_m / (start + spacing_m)
     best = None
     for n in range(max(1, math.floor(estimate)), max(1, math.ceil(estimate)) + 50):

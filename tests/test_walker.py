@@ -284,3 +284,15 @@ def test_walking_with_qp_ik_matches_closed_form() -> None:
 def test_walker_config_rejects_bad_values(bad: dict) -> None:
     with pytest.raises(ValueError):
         WalkerConfig(**bad)
+
+
+def test_ramp_never_splits_a_slightly_long_step_into_tiny_ones() -> None:
+    """Landing 1 mm short of the cap used to turn one 0.225 m step into two 0.11 m steps (a fall)."""
+    from crane_rl.walker import ramp_first_step
+
+    assert ramp_first_step(0.224, 0.2, 0.204, 1.1, 0.34) == pytest.approx(0.224)
+    assert ramp_first_step(0.225, 0.2, 0.204, 1.1, 0.34) == pytest.approx(0.225)
+    assert ramp_first_step(0.225, 0.2, 0.204, 1.1) < 0.12  # without the allowance: the old split
+    # Long ways still ramp in several steps, each within the cap.
+    first = ramp_first_step(1.2, 0.3, 0.27, 1.1, 0.34)
+    assert 0.27 <= first <= 1.1 * 0.3
