@@ -364,9 +364,17 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
                     for j in ("q1", "q2", "q3", "q4")
                 },
             }
+    from crane_rl.residual import load_residual_policy
+
+    residual = load_residual_policy().metadata
     return {
         "terrain": terrain,
         "parameter": key,
+        "residual_policy": {
+            "seed": residual.get("seed"),
+            "total_decisions": (residual.get("train_config") or {}).get("total_decisions"),
+            "decisions": residual.get("decisions"),
+        },
         "seeds": list(seeds),
         "steps": steps,
         "init_noise_rad": WALK_INIT_NOISE_RAD,
@@ -432,13 +440,20 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
         return f"{ctrl.upper()}: lower SAME than HF in {better} of {len(cells)} cells, walked {walked}"
 
     verdicts = "; ".join(lower_same(c) for c in TABLE_CONTROLLERS[1:])
+    policy = r.get("residual_policy") or {}
+    provenance = (
+        f"the shipped `crane_rl/data/residual_policy.pt`, `crane train-residual --seed {policy.get('seed')} "
+        f"--decisions {policy.get('total_decisions')}`, trained on these cells' terrains with other "
+        "start seeds"
+    )
     return (
         f"{len(r['seeds'])} seeds × {r['steps']} steps per cell (seeded start-pose perturbation, std "
         f"{r['init_noise_rad']} rad). ME ± SD: mean and SD of the tracking error q_ref − q over a run, "
         "averaged over seeds; SAME = sum over joints of |ME|. The paper does not state its unit: our SAME "
         "is given in degrees and radians; its numbers are printed as they are. Misplaced: foothold error "
         "above 2 cm or off the intended support. HFCDDPG: the paper's offline deviation corrector; "
-        "HFCDDPG-CL: the residual trained in the closed-loop walk (not in the paper). "
+        "HFCDDPG-CL: the residual trained in the closed-loop walk (not in the paper; "
+        f"{provenance}). "
         f"{verdicts}.\n\n" + md_table(header, rows) + "\n"
     )
 

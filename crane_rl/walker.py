@@ -359,9 +359,9 @@ class FootholdPlanner:
         from ``previous_step_m`` (the step just taken) to the terrain's spacing ℓ and land exactly on the
         first fixed foothold: ``n = max(1, round(2 d / (ℓ_prev + ℓ)))`` steps for the remaining distance
         ``d``, lengths ``ℓ_prev + (ℓ − ℓ_prev) i / n`` scaled to sum to ``d`` (each step at most
-        ``max(max_step_ratio · max(ℓ, ℓ_prev), flat_step_length_m)``: more steps if needed). Without ``previous_step_m`` the steps are
-        even. After the last fixed foothold, free steps of the last spacing follow (``flat_step_length_m``
-        on flat ground).
+        ``max(max_step_ratio · max(ℓ, ℓ_prev), flat_step_length_m)``: more steps if needed). Without
+        ``previous_step_m`` the steps are even. After the last fixed foothold, free steps of the last
+        spacing follow (``flat_step_length_m`` on flat ground).
         """
         xs = self.fixed_x_m
         cfg = self.config
