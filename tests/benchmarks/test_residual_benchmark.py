@@ -1,0 +1,33 @@
+"""Cost of the closed-loop residual (pytest-benchmark; never a timed assert).
+
+Run with ``pytest tests/benchmarks/test_residual_benchmark.py --benchmark-enable``; in the normal test
+run (``--benchmark-disable``) each body runs once as a smoke test. Compare the ``walk`` group's rows: the
+same 6-step walk with plain HF, the paper's offline corrector (HFCDDPG) and the residual (HFCDDPG-CL).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crane_rl.residual import OBSERVATION_NAMES, load_residual_policy
+from crane_rl.walking import WalkSpec, run_walk
+
+
+def test_residual_policy_call(benchmark) -> None:
+    """One decision of the shipped policy (numpy MLP, 7 -> 64 -> 64 -> 2)."""
+    benchmark.group = "residual-policy"
+    policy = load_residual_policy()
+    obs = np.linspace(-1.0, 1.0, len(OBSERVATION_NAMES))
+    out = benchmark(policy, obs)
+    assert out.shape == (2,)
+
+
+@pytest.mark.parametrize("controller", ["hf", "hfcddpg", "hfcddpg-cl"])
+def test_walk_with_correction(benchmark, controller: str) -> None:
+    """A 6-touchdown walk on 0.3 m stones; the real-time factor is sim time / wall time."""
+    benchmark.group = "walk"
+    spec = WalkSpec(terrain="stones", step_length_m=0.3, steps=6, controller=controller)
+    _, metrics = benchmark.pedantic(run_walk, args=(spec,), rounds=1, iterations=1)
+    benchmark.extra_info["sim_time_s"] = metrics["sim_time_s"]
+    assert metrics["success"]
