@@ -216,10 +216,13 @@ def load_residual_policy(path: str | os.PathLike | None = None) -> ResidualPolic
         n_obs = len(OBSERVATION_NAMES)
         if not weights or weights[0][0].shape[1] != n_obs or weights[-1][0].shape[0] != 2:
             raise ValueError(f"the network does not map {n_obs} inputs to 2 outputs")
-        dq_max = sd["dq_max"].double().numpy()
+        if not np.allclose(sd["dq_max"].double().numpy(), config.dq_max_rad, rtol=1e-6, atol=0.0):
+            raise ValueError("the network's Δq_max does not match its residual_config")
     except (KeyError, ValueError, TypeError, AttributeError, IndexError) as err:
         raise CheckpointError(f"{path}: residual policy file is incomplete or malformed: {err}") from err
     ones = np.ones(len(OBSERVATION_NAMES))
+    # The config's float64 Δq_max (the network stores it in float32): the raw output is then <= Δq_max.
+    dq_max = np.asarray(config.dq_max_rad, dtype=float)
     mlp = Corrector(weights, ones, dq_max, -np.inf * np.ones(2), np.inf * np.ones(2))
     meta = {k: v for k, v in payload.items() if k not in ("actor_state_dict", "format", "version")}
     return ResidualPolicy(mlp, config, meta)
