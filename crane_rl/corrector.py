@@ -66,6 +66,17 @@ class Corrector:
         )
 
 
+def mlp_weights(state_dict: dict) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(W, b)`` float64 arrays of the ``mlp.<i>`` linear layers of an actor's state dict, in order."""
+    names = sorted(
+        {k.rsplit(".", 1)[0] for k in state_dict if k.startswith("mlp.") and k.endswith(".weight")},
+        key=lambda n: int(n.split(".")[-1]),
+    )
+    return [
+        (state_dict[f"{n}.weight"].double().numpy(), state_dict[f"{n}.bias"].double().numpy()) for n in names
+    ]
+
+
 def load_corrector(path: str | os.PathLike) -> Corrector:
     """Load ``policy.pt`` (written by :func:`crane_rl.training.train`) as a numpy :class:`Corrector`.
 
@@ -81,11 +92,7 @@ def load_corrector(path: str | os.PathLike) -> Corrector:
     try:
         sd = payload["actor_state_dict"]
         cfg = DeviationEnvConfig.from_dict(payload["env_config"])
-        names = sorted(
-            {k.rsplit(".", 1)[0] for k in sd if k.startswith("mlp.") and k.endswith(".weight")},
-            key=lambda n: int(n.split(".")[-1]),
-        )
-        weights = [(sd[f"{n}.weight"].double().numpy(), sd[f"{n}.bias"].double().numpy()) for n in names]
+        weights = mlp_weights(sd)
         if not weights or weights[0][0].shape[1] != 2 or weights[-1][0].shape[0] != 2:
             raise ValueError("the network does not map 2 inputs to 2 outputs")
         obs_scale = sd["obs_scale"].double().numpy()

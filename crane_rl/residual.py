@@ -31,7 +31,7 @@ import numpy as np
 from crane_dynamics.gait import LEG_JOINTS
 from crane_rl.checkpoint import POLICY_FORMAT, CheckpointError, load_checked
 from crane_rl.constraint_layer import constrain_increment_np
-from crane_rl.corrector import Corrector
+from crane_rl.corrector import Corrector, mlp_weights
 
 DEFAULT_RESIDUAL_POLICY = Path(__file__).resolve().parent / "data" / "residual_policy.pt"
 #: ``kind`` of a residual policy file (the offline correctors have none).
@@ -208,11 +208,7 @@ def load_residual_policy(path: str | os.PathLike | None = None) -> ResidualPolic
     try:
         config = ResidualConfig.from_dict(payload["residual_config"])
         sd = payload["actor_state_dict"]
-        names = sorted(
-            {k.rsplit(".", 1)[0] for k in sd if k.startswith("mlp.") and k.endswith(".weight")},
-            key=lambda n: int(n.split(".")[-1]),
-        )
-        weights = [(sd[f"{n}.weight"].double().numpy(), sd[f"{n}.bias"].double().numpy()) for n in names]
+        weights = mlp_weights(sd)
         n_obs = len(OBSERVATION_NAMES)
         if not weights or weights[0][0].shape[1] != n_obs or weights[-1][0].shape[0] != 2:
             raise ValueError(f"the network does not map {n_obs} inputs to 2 outputs")
