@@ -37,9 +37,7 @@ import numpy as np
 import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.modules import ValueOperator
-from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators, group_optimizers
 from tqdm.auto import tqdm
 
 from crane_dynamics.io import write_json
@@ -54,7 +52,7 @@ from crane_rl.checkpoint import (
     save_atomic,
 )
 from crane_rl.residual import OBSERVATION_NAMES, RESIDUAL_KIND, ResidualConfig, ResidualCorrection
-from crane_rl.training import seed_everything
+from crane_rl.training import ddpg_update, make_ddpg_learner, seed_everything
 
 logging.getLogger("torchrl").setLevel(logging.WARNING)
 
@@ -190,17 +188,15 @@ class _Learner:
         self.actor_net = DeviationActorNet(ones, dq, config.hidden, zero_init_last=True)
         actor = TensorDictModule(self.actor_net, in_keys=["observation"], out_keys=["action"])
         critic = ValueOperator(DeviationCriticNet(ones, dq, config.hidden), in_keys=["observation", "action"])
-        self.loss = DDPGLoss(actor_network=actor, value_network=critic, delay_actor=True, delay_value=True)
-        self.loss.make_value_estimator(ValueEstimators.TD0, gamma=config.gamma)
-        self.target = SoftUpdate(self.loss, tau=config.tau)
-        actor_params = [p for p in self.loss.actor_network_params.flatten_keys().values() if p.requires_grad]
-        critic_params = [p for p in self.loss.value_network_params.flatten_keys().values() if p.requires_grad]
-        self.optimizer = group_optimizers(
-            torch.optim.Adam(actor_params, lr=config.actor_lr),
-            torch.optim.Adam(critic_params, lr=config.critic_lr),
-        )
-        self.buffer = TensorDictReplayBuffer(
-            storage=LazyTensorStorage(config.buffer_size), batch_size=config.batch_size
+        self.loss, self.target, self.optimizer, self.buffer = make_ddpg_learner(
+            actor,
+            critic,
+            config.gamma,
+            config.tau,
+            config.actor_lr,
+            config.critic_lr,
+            config.buffer_size,
+            config.batch_size,
         )
         self.generator = generator
         self.noise_std = torch.as_tensor(self.dq_max * config.noise_std_fraction, dtype=torch.float32)
@@ -287,14 +283,8 @@ class _Learner:
         self._credit += cfg.updates_per_decision
         while self._credit >= 1.0:
             self._credit -= 1.0
-            losses = self.loss(self.buffer.sample())
-            self.optimizer.zero_grad(set_to_none=True)
-            loss = losses["loss_value"]
-            if len(self.buffer) >= cfg.actor_starts:
-                loss = loss + losses["loss_actor"]
-            loss.backward()
-            self.optimizer.step()
-            self.target.step()
+            update_actor = len(self.buffer) >= cfg.actor_starts
+            ddpg_update(self.loss, self.optimizer, self.target, self.buffer.sample(), update_actor)
             self.updates += 1
 
     # -- files ------------------------------------------------------------------------------------------

@@ -187,6 +187,41 @@ class TrainResult:
     resumed_from_step: int = 0
 
 
+def make_ddpg_learner(
+    actor,
+    critic,
+    gamma: float,
+    tau: float,
+    actor_lr: float,
+    critic_lr: float,
+    buffer_size: int,
+    batch_size: int,
+) -> tuple[DDPGLoss, SoftUpdate, torch.optim.Optimizer, TensorDictReplayBuffer]:
+    """TorchRL's DDPG pieces for ``actor`` / ``critic``: loss (TD(0), target networks), soft target
+    updater, grouped Adam optimizers (DESIGN §7) and a replay buffer."""
+    loss = DDPGLoss(actor_network=actor, value_network=critic, delay_actor=True, delay_value=True)
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=gamma)
+    target = SoftUpdate(loss, tau=tau)
+    actor_params = [p for p in loss.actor_network_params.flatten_keys().values() if p.requires_grad]
+    critic_params = [p for p in loss.value_network_params.flatten_keys().values() if p.requires_grad]
+    optimizer = group_optimizers(
+        torch.optim.Adam(actor_params, lr=actor_lr), torch.optim.Adam(critic_params, lr=critic_lr)
+    )
+    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(buffer_size), batch_size=batch_size)
+    return loss, target, optimizer, buffer
+
+
+def ddpg_update(loss, optimizer, target, batch, update_actor: bool = True) -> None:
+    """One gradient step on a sampled ``batch``: loss_value (+ loss_actor), one backward, then the soft
+    target update. ``update_actor=False``: a critic-only step (the actor's gradient is not computed)."""
+    losses = loss(batch)
+    optimizer.zero_grad(set_to_none=True)
+    total = losses["loss_value"] + losses["loss_actor"] if update_actor else losses["loss_value"]
+    total.backward()
+    optimizer.step()
+    target.step()
+
+
 def seed_everything(seed: int, num_threads: int = 1) -> None:
     """Seed python, numpy and torch, and fix torch's thread count (same seed -> same numbers)."""
     random.seed(seed)
@@ -285,19 +320,15 @@ def train(
     agent = make_agent(
         config.method, config.env, config.hidden, config.noise_std_fraction, config.zero_init_last
     )
-    loss_module = DDPGLoss(
-        actor_network=agent.actor, value_network=agent.critic, delay_actor=True, delay_value=True
-    )
-    loss_module.make_value_estimator(ValueEstimators.TD0, gamma=config.gamma)
-    target_updater = SoftUpdate(loss_module, tau=config.tau)
-    actor_params = [p for p in loss_module.actor_network_params.flatten_keys().values() if p.requires_grad]
-    critic_params = [p for p in loss_module.value_network_params.flatten_keys().values() if p.requires_grad]
-    optimizer = group_optimizers(
-        torch.optim.Adam(actor_params, lr=config.actor_lr),
-        torch.optim.Adam(critic_params, lr=config.critic_lr),
-    )
-    buffer = TensorDictReplayBuffer(
-        storage=LazyTensorStorage(config.buffer_size), batch_size=config.batch_size
+    loss_module, target_updater, optimizer, buffer = make_ddpg_learner(
+        agent.actor,
+        agent.critic,
+        config.gamma,
+        config.tau,
+        config.actor_lr,
+        config.critic_lr,
+        config.buffer_size,
+        config.batch_size,
     )
 
     # --- 3. resume from the last checkpoint, if any ----------------------------------------------------
@@ -404,11 +435,7 @@ def train(
                 update_credit += updates_per_batch
                 while update_credit >= 1.0:
                     update_credit -= 1.0
-                    losses = loss_module(buffer.sample())
-                    optimizer.zero_grad(set_to_none=True)
-                    (losses["loss_actor"] + losses["loss_value"]).backward()
-                    optimizer.step()
-                    target_updater.step()
+                    ddpg_update(loss_module, optimizer, target_updater, buffer.sample())
                     n_updates += 1
             agent.warmup.active = env_step < config.warmup_steps
             bar.update(data.numel())
@@ -518,6 +545,8 @@ __all__ = [
     "TrainConfig",
     "TrainResult",
     "evaluate",
+    "ddpg_update",
+    "make_ddpg_learner",
     "seed_everything",
     "steps_to_converge",
     "summarize",
