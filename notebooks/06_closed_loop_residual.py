@@ -1,0 +1,112 @@
+# %% [markdown]
+# # 06 — The corrector trained in the closed-loop walk (HFCDDPG-CL, beyond the paper)
+#
+# The paper's corrector (notebook 03) learns offline to move a 2-D deviation to 0 and is then plugged
+# into the HF loop. Here the same DDPG machinery (TorchRL `DDPGLoss`, `SoftUpdate`, replay buffer) trains
+# a swing-leg residual on the walk itself: every 10 ms the policy sees the swing leg's deviation and its
+# rate, the swing phase, the speed error and the torso-pitch error, and picks a reference increment that
+# passes the same constraint layer (eq. 16–17: |Δ| ≤ 0.05 rad, corrected reference inside the joint
+# limits) at every 1 kHz tick. `crane_rl.residual`, `crane_rl.residual_training`, `crane train-residual`.
+#
+# `CRANE_QUICK=1` (as in the tests): a 300-decision training (a smoke run, no learning to speak of) and
+# 8-step walks; otherwise 3000 decisions and 20-step walks. The shipped policy
+# (`crane_rl/data/residual_policy.pt`) is `crane train-residual --seed 0 --decisions 30000` (≈ 8 min).
+
+# %%
+import os
+import tempfile
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+from IPython.display import Markdown, display
+
+from crane_rl.plots import plot_footholds
+from crane_rl.residual import OBSERVATION_NAMES, load_residual_policy
+from crane_rl.residual_training import ResidualTrainConfig, train_residual
+from crane_rl.walking import WalkSpec, simulate_walk
+
+torch.set_num_threads(1)
+QUICK = os.environ.get("CRANE_QUICK", "1") != "0"
+DECISIONS = 300 if QUICK else 3000
+WALK_STEPS = 8 if QUICK else 20
+
+# %% [markdown]
+# ## The shipped policy
+# What it was trained with, and what it answers for a few observations (scaled as the network sees
+# them; the output is the raw increment before the constraint layer, in rad).
+
+# %%
+policy = load_residual_policy()
+train_cfg = policy.metadata["train_config"]
+print(
+    f"seed {policy.metadata['seed']}, {policy.metadata['decisions']} decisions, "
+    f"reward: foothold weight {train_cfg['foothold_weight']}, fall penalty {train_cfg['fall_penalty']}, "
+    f"actor updates after {train_cfg['actor_starts']} transitions"
+)
+rows = []
+for name in OBSERVATION_NAMES:
+    obs = np.zeros(len(OBSERVATION_NAMES))
+    obs[OBSERVATION_NAMES.index(name)] = 1.0
+    out = policy(obs)
+    rows.append(f"| {name} = 1 scale | {out[0]:+.4f} | {out[1]:+.4f} |")
+display(Markdown("| observation | Δ hip [rad] | Δ knee [rad] |\n|---|---|---|\n" + "\n".join(rows)))
+
+# %% [markdown]
+# ## A short training run
+# Seeded HF walks on the Table 3/4 terrains; the curve is one row per training walk. In quick mode this
+# only shows that the loop runs and writes its files.
+
+# %%
+out = Path(tempfile.mkdtemp(prefix="crane_nb06_")) / "run"
+cfg = ResidualTrainConfig(
+    total_decisions=DECISIONS,
+    episode_steps=6,
+    learning_starts=min(1000, DECISIONS // 3),
+    actor_starts=min(4000, DECISIONS // 2),
+)
+result = train_residual(cfg, out, progress=False)
+curve = result.curve
+print({k: result.summary[k] for k in ("decisions", "episodes", "gradient_updates", "falls_during_training")})
+fig, ax = plt.subplots(figsize=(8, 3), constrained_layout=True)
+ax.plot([r["decisions"] for r in curve], [r["mean_tracking_reward"] for r in curve], "o-")
+ax.set_xlabel("decisions")
+ax.set_ylabel("mean tracking reward per tick [-]")
+ax.set_title("closed-loop residual training (this notebook's short run)")
+plt.show()
+
+# %% [markdown]
+# ## HF vs HFCDDPG vs HFCDDPG-CL on 0.3 m stones
+# One seeded walk each with the shipped policies; foot placement target vs achieved.
+
+# %%
+fig, axes = plt.subplots(3, 1, figsize=(11, 8), constrained_layout=True)
+for ax, controller in zip(axes, ("hf", "hfcddpg", "hfcddpg-cl"), strict=True):
+    run = simulate_walk(
+        WalkSpec(
+            terrain="stones", step_length_m=0.3, steps=WALK_STEPS, controller=controller, init_noise_rad=0.01
+        )
+    )
+    table = run.controller.foothold_table()
+    m = run.metrics
+    plot_footholds(
+        ax,
+        run.terrain,
+        table["target_xz"],
+        table["achieved_xz"],
+        run.controller.config.foothold_tolerance_m,
+        title=(
+            f"{controller.upper()}: {'walked' if m['success'] else m['termination']}, SAME "
+            f"{m['same_deg']:.3f}°, foothold |err| {100 * m['foothold_mean_abs_error_m']:.2f} cm, "
+            f"misplaced {100 * m['misplaced_fraction']:.0f}%"
+        ),
+    )
+plt.show()
+
+# %% [markdown]
+# ## Reading the results
+# In the full reproduction (`crane reproduce`, 5 seeds × 20 steps per cell; numbers in the README) the
+# closed-loop residual puts the feet within 2 cm of the target in 98–100 % of the steps of every Table 3/4
+# cell (HF: 31–94 %) and lowers SAME in 5 of 7 cells; over three training seeds the foot-placement gain
+# holds and the SAME gain does not (mean SAME 0.89 / 0.70 / 1.09° against HF's 0.94°).
