@@ -11,6 +11,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from crane_dynamics.exceptions import CraneError
 
@@ -20,6 +21,21 @@ COMMAND_MODULES = ("walk", "ik_bench", "train", "train_residual", "sim_bench", "
 
 class UsageError(CraneError):
     """A command-line argument is invalid (exit code 2)."""
+
+
+def check_out_folder(out: str | Path) -> Path:
+    """``--out`` as a Path: its parent must be a folder, and it must be a folder if it exists.
+
+    Raises:
+        UsageError: naming the problem (exit code 2).
+    """
+    out = Path(out)
+    parent = out.resolve().parent
+    if not parent.is_dir():
+        raise UsageError(f"--out {out}: parent folder {parent} does not exist")
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a folder")
+    return out
 
 
 class OneLineParser(argparse.ArgumentParser):

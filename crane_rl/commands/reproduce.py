@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
+from crane_rl.cli import check_out_folder
 from crane_rl.executors import EXECUTORS, make_executor
 
 
@@ -31,9 +31,7 @@ def add_parser(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from crane_rl.reproduce import reproduce
 
-    out = Path(args.out)
-    if not out.resolve().parent.is_dir():
-        raise FileNotFoundError(f"--out {args.out}: parent folder {out.resolve().parent} does not exist")
+    out = check_out_folder(args.out)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     executor = make_executor(args.executor, workers=args.workers, address=args.address)

@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 from crane_dynamics.exceptions import CraneError
+from crane_rl.cli import check_out_folder
 
 
 class TrainUsageError(CraneError, ValueError):
@@ -57,11 +58,7 @@ def run(args: argparse.Namespace) -> int:
     """Validate the arguments, train, print the summary's key numbers."""
     if args.steps <= 0:
         raise TrainUsageError(f"--steps must be > 0, got {args.steps}")
-    out = Path(args.out)
-    if not out.parent.is_dir():
-        raise TrainUsageError(f"--out {out}: parent folder {out.parent} does not exist")
-    if out.exists() and not out.is_dir():
-        raise TrainUsageError(f"--out {out}: exists and is not a folder")
+    out = check_out_folder(args.out)
     from crane_rl.deviation_env import DeviationEnvConfig
     from crane_rl.training import TrainConfig, train
 

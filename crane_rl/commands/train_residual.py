@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 from crane_dynamics.exceptions import CraneError
+from crane_rl.cli import check_out_folder
 
 
 class TrainResidualUsageError(CraneError, ValueError):
@@ -44,11 +45,7 @@ def run(args: argparse.Namespace) -> int:
         raise TrainResidualUsageError(f"--decisions must be > 0, got {args.decisions}")
     if args.episode_steps < 3:
         raise TrainResidualUsageError(f"--episode-steps must be >= 3, got {args.episode_steps}")
-    out = Path(args.out)
-    if not out.parent.is_dir():
-        raise TrainResidualUsageError(f"--out {out}: parent folder {out.parent} does not exist")
-    if out.exists() and not out.is_dir():
-        raise TrainResidualUsageError(f"--out {out}: exists and is not a folder")
+    out = check_out_folder(args.out)
     from crane_rl.residual_training import ResidualTrainConfig, train_residual
 
     config = ResidualTrainConfig(

@@ -13,6 +13,7 @@ import math
 import sys
 
 from crane_dynamics.terrain import TERRAINS
+from crane_rl.cli import check_out_folder
 from crane_rl.walking import CONTROLLERS, GAITS, WalkSpec, simulate_walk, write_walk
 
 
@@ -112,13 +113,7 @@ def run(args: argparse.Namespace) -> int:
     )
     spec.validate()
     if args.out is not None:
-        from pathlib import Path
-
-        out = Path(args.out).resolve()
-        if not out.parent.is_dir():
-            raise FileNotFoundError(f"--out {args.out}: parent folder {out.parent} does not exist")
-        if out.exists() and not out.is_dir():
-            raise NotADirectoryError(f"--out {args.out} exists and is not a folder")
+        check_out_folder(args.out)
     walk = simulate_walk(spec, progress=sys.stderr.isatty())
     m = walk.metrics
     line = (
