@@ -52,7 +52,14 @@ from crane_rl.checkpoint import (
     save_atomic,
 )
 from crane_rl.residual import OBSERVATION_NAMES, RESIDUAL_KIND, ResidualConfig, ResidualCorrection
-from crane_rl.training import ddpg_update, make_ddpg_learner, seed_everything
+from crane_rl.training import (
+    config_mismatch,
+    ddpg_update,
+    learner_state,
+    make_ddpg_learner,
+    restore_learner,
+    seed_everything,
+)
 
 logging.getLogger("torchrl").setLevel(logging.WARNING)
 
@@ -200,15 +207,13 @@ class _Learner:
         )
         self.generator = generator
         self.noise_std = torch.as_tensor(self.dq_max * config.noise_std_fraction, dtype=torch.float32)
-        self.tolerance_m = 0.02
         self.decisions = 0
         self.updates = 0
         self._credit = 0.0
-        self.begin_episode(None)
+        self.begin_episode()
 
     # -- one walk -----------------------------------------------------------------------------------------
-    def begin_episode(self, gait) -> None:
-        self.gait = gait
+    def begin_episode(self) -> None:
         self._prev: tuple[np.ndarray, np.ndarray] | None = None
         self._reward = 0.0
         self._ticks = 0
@@ -368,20 +373,13 @@ def train_residual(
         ck = load_checked(ckpt_path, CHECKPOINT_FORMAT)
         if ck.get("kind") != RESIDUAL_KIND:
             raise CheckpointError(f"{ckpt_path}: not a residual training checkpoint; use another --out")
-        saved = {k: v for k, v in ck["config"].items() if k != "total_decisions"}
-        current = {k: v for k, v in config.to_dict().items() if k != "total_decisions"}
-        if saved != current:
-            changed = sorted(k for k in set(saved) | set(current) if saved.get(k) != current.get(k))
+        mismatch = config_mismatch(ck["config"], config.to_dict(), ("total_decisions",))
+        if mismatch:
             raise CheckpointError(
-                f"{ckpt_path}: written by a different configuration ({', '.join(changed)} differ; only "
-                "total_decisions may change on resume); use another --out"
+                f"{ckpt_path}: written by a different configuration ({mismatch}; only total_decisions "
+                "may change on resume); use another --out"
             )
-        try:
-            learner.loss.load_state_dict(ck["loss"])
-            learner.optimizer.load_state_dict(ck["optimizer"])
-            learner.buffer.load_state_dict(ck["replay"])
-        except (KeyError, RuntimeError, ValueError) as err:
-            raise CheckpointError(f"{ckpt_path}: training state does not fit this model: {err}") from err
+        restore_learner(ck, ckpt_path, learner.loss, learner.optimizer, learner.buffer)
         learner.decisions, learner.updates = int(ck["decisions"]), int(ck["updates"])
         curve = json.loads(ck["curve_json"])
         wall_prev = float(ck["wall_time_s"])
@@ -402,9 +400,7 @@ def train_residual(
                 "decisions": learner.decisions,
                 "updates": learner.updates,
                 "wall_time_s": wall,
-                "loss": learner.loss.state_dict(),
-                "optimizer": learner.optimizer.state_dict(),
-                "replay": learner.buffer.state_dict(),
+                **learner_state(learner.loss, learner.optimizer, learner.buffer),
                 "torch_rng": torch.get_rng_state(),
                 "generator": generator.get_state(),
                 "curve_json": json.dumps(curve),
@@ -442,7 +438,7 @@ def train_residual(
             correction = ResidualCorrection(
                 learner.act, lower, upper, config.residual, on_tick=learner.on_tick
             )
-            learner.begin_episode(None)
+            learner.begin_episode()
             before = learner.decisions
             run = simulate_walk(spec, crane, correction=correction)
             walked = bool(run.metrics["success"])

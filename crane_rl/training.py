@@ -280,13 +280,29 @@ def _policy_payload(config: TrainConfig, agent: Agent, env_step: int) -> dict:
     }
 
 
-def _config_mismatch(saved: dict, current: dict) -> str | None:
-    for key in current:
-        if key in ("total_steps", "checkpoint_every_steps"):
+def config_mismatch(saved: dict, current: dict, may_change: tuple[str, ...]) -> str | None:
+    """The first setting (other than ``may_change``) a checkpoint's config and this run's disagree on."""
+    for key in sorted(set(saved) | set(current)):
+        if key in may_change:
             continue
-        if saved.get(key) != current[key]:
-            return f"{key}: checkpoint has {saved.get(key)!r}, this run asks for {current[key]!r}"
+        if saved.get(key) != current.get(key):
+            return f"{key}: checkpoint has {saved.get(key)!r}, this run asks for {current.get(key)!r}"
     return None
+
+
+def learner_state(loss, optimizer, buffer) -> dict:
+    """The checkpoint entries of a DDPG learner (networks with targets, optimizer, replay buffer)."""
+    return {"loss": loss.state_dict(), "optimizer": optimizer.state_dict(), "replay": buffer.state_dict()}
+
+
+def restore_learner(checkpoint: dict, path: Path, loss, optimizer, buffer) -> None:
+    """Load :func:`learner_state` entries back; a state that does not fit raises CheckpointError."""
+    try:
+        loss.load_state_dict(checkpoint["loss"])
+        optimizer.load_state_dict(checkpoint["optimizer"])
+        buffer.load_state_dict(checkpoint["replay"])
+    except (KeyError, RuntimeError, ValueError) as err:
+        raise CheckpointError(f"{path}: training state does not fit this model: {err}") from err
 
 
 def train(
@@ -335,17 +351,12 @@ def train(
     env_step, n_updates, wall_prev, curve_rows = 0, 0, 0.0, []
     if ckpt_path is not None and ckpt_path.exists():
         ck = load_checked(ckpt_path, CHECKPOINT_FORMAT)
-        mismatch = _config_mismatch(ck["config"], config.to_dict())
+        mismatch = config_mismatch(ck["config"], config.to_dict(), ("total_steps", "checkpoint_every_steps"))
         if mismatch:
             raise CheckpointError(
                 f"{ckpt_path}: written by a different configuration ({mismatch}); use another --out"
             )
-        try:
-            loss_module.load_state_dict(ck["loss"])
-            optimizer.load_state_dict(ck["optimizer"])
-            buffer.load_state_dict(ck["replay"])
-        except (KeyError, RuntimeError, ValueError) as err:
-            raise CheckpointError(f"{ckpt_path}: training state does not fit this model: {err}") from err
+        restore_learner(ck, ckpt_path, loss_module, optimizer, buffer)
         env_step, n_updates, wall_prev = int(ck["env_step"]), int(ck["n_updates"]), float(ck["wall_time_s"])
         curve_rows = [list(map(float, r)) for r in ck["curve"].tolist()]
         torch.set_rng_state(ck["torch_rng"])
@@ -375,9 +386,7 @@ def train(
                 "env_step": env_step,
                 "n_updates": n_updates,
                 "wall_time_s": wall_prev + time.perf_counter() - t0,
-                "loss": loss_module.state_dict(),
-                "optimizer": optimizer.state_dict(),
-                "replay": buffer.state_dict(),
+                **learner_state(loss_module, optimizer, buffer),
                 "torch_rng": torch.get_rng_state(),
                 "env_rng": env.rng_state(),
                 "curve": torch.tensor(curve_rows, dtype=torch.float64).reshape(-1, len(CURVE_COLUMNS)),
@@ -545,7 +554,10 @@ __all__ = [
     "TrainConfig",
     "TrainResult",
     "evaluate",
+    "config_mismatch",
     "ddpg_update",
+    "learner_state",
+    "restore_learner",
     "make_ddpg_learner",
     "seed_everything",
     "steps_to_converge",
