@@ -685,6 +685,9 @@ class FootholdGait:
         for controller in self.joint_controllers:
             controller.reset()
         self.startup_controller.reset()
+        reset_correction = getattr(self.reference_correction, "reset", None)
+        if reset_correction is not None:  # a stateful correction (the residual's held decision)
+            reset_correction()
         if self._ik is None:
             self._ik = make_leg_ik(
                 self.config.ik_method,

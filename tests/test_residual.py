@@ -107,6 +107,27 @@ def test_decisions_are_held_and_restart_at_a_new_swing_leg(limits) -> None:
     assert len(seen) == 4
 
 
+def test_a_reused_walker_resets_the_residual() -> None:
+    """Running the same controller twice gives the same walk (the held decision is reset)."""
+    from crane_dynamics.gait import standing_start
+    from crane_dynamics.model import default_crane
+    from crane_dynamics.simulator import HybridSimulator
+    from crane_rl.walking import build_controller, build_terrain
+
+    spec = WalkSpec(terrain="stones", step_length_m=0.3, steps=4, controller="hfcddpg-cl")
+    crane = default_crane()
+    terrain = build_terrain(spec)
+    sim = HybridSimulator(crane, terrain)
+    controller = build_controller(spec, crane, terrain)
+    first = sim.run(controller, standing_start(sim), n_steps=4)
+    # As a finished run could leave it: mid-decision, on the leg the next run's first foothold step
+    # swings (after the 2 start-up touchdowns the stance is the initial one again).
+    controller.reference_correction._ticks = 7
+    controller.reference_correction._stance = standing_start(sim).stance
+    second = sim.run(controller, standing_start(sim), n_steps=4)
+    np.testing.assert_array_equal(first.qp, second.qp)
+
+
 def test_observation_entries(limits) -> None:
     lower, upper = limits
     got: list[np.ndarray] = []
