@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import matplotlib
@@ -28,12 +28,14 @@ RESULT_VERSION = 3
 
 @dataclass
 class Context:
-    """What an experiment gets: output folder, mode, executor, seeds."""
+    """What an experiment gets: output folder, mode, executor, seeds, and the HFCDDPG-CL policy file
+    (None: the shipped one)."""
 
     out: Path
     quick: bool
     executor: Executor
     seeds: list[int] = field(default_factory=lambda: [0, 1, 2, 3, 4])
+    residual_policy: str | None = None
 
     @property
     def figures(self) -> Path:
@@ -322,7 +324,12 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
     seeds = ctx.seeds[:2] if ctx.quick else ctx.seeds
     steps = 12 if ctx.quick else 20
     base = WalkSpec(steps=steps, init_noise_rad=WALK_INIT_NOISE_RAD)
-    specs = walk_grid_specs(base, [(terrain, {key: v}) for v in values], list(TABLE_CONTROLLERS), seeds)
+    specs = [
+        replace(spec, policy=ctx.residual_policy) if spec.controller == "hfcddpg-cl" else spec
+        for spec in walk_grid_specs(
+            base, [(terrain, {key: v}) for v in values], list(TABLE_CONTROLLERS), seeds
+        )
+    ]
     metrics = run_walk_grid(specs, ctx.executor)
     cells: dict = {}
     for spec, m in zip(specs, metrics, strict=True):
@@ -366,11 +373,12 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
             }
     from crane_rl.residual import load_residual_policy
 
-    residual = load_residual_policy().metadata
+    residual = load_residual_policy(ctx.residual_policy).metadata
     return {
         "terrain": terrain,
         "parameter": key,
         "residual_policy": {
+            "path": ctx.residual_policy,
             "seed": residual.get("seed"),
             "total_decisions": (residual.get("train_config") or {}).get("total_decisions"),
             "decisions": residual.get("decisions"),
@@ -441,8 +449,9 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
 
     verdicts = "; ".join(lower_same(c) for c in TABLE_CONTROLLERS[1:])
     policy = r.get("residual_policy") or {}
+    where = f"`{policy['path']}`" if policy.get("path") else "the shipped `crane_rl/data/residual_policy.pt`"
     provenance = (
-        f"the shipped `crane_rl/data/residual_policy.pt`, `crane train-residual --seed {policy.get('seed')} "
+        f"{where}, `crane train-residual --seed {policy.get('seed')} "
         f"--decisions {policy.get('total_decisions')}`, trained on these cells' terrains with other "
         "start seeds"
     )
@@ -497,39 +506,55 @@ EXPERIMENTS: list[Experiment] = [
 ]
 
 
-def _load(path: Path, quick: bool) -> dict | None:
+#: Experiments whose results depend on the HFCDDPG-CL policy (recomputed when it changes).
+POLICY_EXPERIMENTS = ("stairs", "stones")
+
+
+def _load(path: Path, quick: bool, residual_policy: str | None = None) -> dict | None:
     try:
         payload = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
     if payload.get("version") != RESULT_VERSION or payload.get("quick") != quick:
         return None
+    if payload.get("residual_policy") != residual_policy:
+        return None
     return payload
 
 
 def reproduce(
-    out: Path, quick: bool, executor: Executor, only: list[str] | None = None, progress: bool = True
+    out: Path,
+    quick: bool,
+    executor: Executor,
+    only: list[str] | None = None,
+    progress: bool = True,
+    residual_policy: str | None = None,
 ) -> dict:
-    """Run (or resume) every experiment and write REPORT.md and results.json."""
+    """Run (or resume) every experiment and write REPORT.md and results.json.
+
+    ``residual_policy``: the HFCDDPG-CL policy of the walking tables (None: the shipped one).
+    """
     from tqdm.auto import tqdm
 
     out.mkdir(exist_ok=True)
     results_dir = out / "results"
     results_dir.mkdir(exist_ok=True)
-    ctx = Context(out=out, quick=quick, executor=executor)
+    ctx = Context(out=out, quick=quick, executor=executor, residual_policy=residual_policy)
     chosen = [e for e in EXPERIMENTS if only is None or e.name in only]
     collected: dict[str, dict] = {}
     bar = tqdm(chosen, desc="experiments", unit="exp", disable=None if progress else True)
     for exp in bar:
         bar.set_postfix_str(exp.name)
         path = results_dir / f"{exp.name}.json"
-        payload = _load(path, quick)
+        policy = residual_policy if exp.name in POLICY_EXPERIMENTS else None
+        payload = _load(path, quick, policy)
         if payload is None:
             t0 = time.perf_counter()
             results = exp.run(ctx)
             payload = {
                 "version": RESULT_VERSION,
                 "quick": quick,
+                "residual_policy": policy,
                 "name": exp.name,
                 "wall_time_s": time.perf_counter() - t0,
                 "results": results,

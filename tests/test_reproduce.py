@@ -110,3 +110,20 @@ def test_walk_table_compares_all_three_controllers():
     assert "HFCDDPG: lower SAME than HF in 1 of 2 cells, walked 2" in text
     assert "HFCDDPG-CL: lower SAME than HF in 1 of 2 cells, walked 1" in text
     assert "**no**" in text  # the cell HFCDDPG-CL did not walk
+
+
+def test_a_walking_table_is_recomputed_for_another_policy(tmp_path):
+    path = tmp_path / "stairs.json"
+    payload = {"version": rep.RESULT_VERSION, "quick": True, "residual_policy": "a/policy.pt", "results": {}}
+    path.write_text(json.dumps(payload))
+    assert rep._load(path, True, "a/policy.pt") is not None
+    assert rep._load(path, True, "b/policy.pt") is None
+    assert rep._load(path, True, None) is None
+
+
+def test_reproduce_rejects_a_bad_policy_before_running(tmp_path, capsys):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"junk")
+    assert main(["reproduce", "--out", str(tmp_path / "r"), "--policy", str(bad)]) == 2
+    assert "not a readable" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()

@@ -25,6 +25,11 @@ def add_parser(subparsers) -> None:
         default=None,
         help="run only these experiments",
     )
+    parser.add_argument(
+        "--policy",
+        default=None,
+        help="HFCDDPG-CL policy.pt for the walking tables (from `crane train-residual`; default: shipped)",
+    )
     parser.set_defaults(run=run)
 
 
@@ -34,7 +39,11 @@ def run(args: argparse.Namespace) -> int:
     out = check_out_folder(args.out)
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.policy is not None:
+        from crane_rl.residual import load_residual_policy
+
+        load_residual_policy(args.policy)  # a bad file is a one-line error now, not after an hour
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
-    reproduce(out, args.quick, executor, args.only, progress=sys.stderr.isatty())
+    reproduce(out, args.quick, executor, args.only, progress=sys.stderr.isatty(), residual_policy=args.policy)
     print(f"wrote {out / 'REPORT.md'} and {out / 'results.json'}")
     return 0
