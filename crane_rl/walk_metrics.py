@@ -163,6 +163,11 @@ def foothold_walk_metrics(
         metrics.update(
             foothold_metrics(terrain, footholds["target_xz"], footholds["achieved_xz"], tolerance_m)
         )
+        # Per foothold step, for diagnosing a gait that speeds up or stalls (null: never landed).
+        metrics["foothold_step_speed_mps"] = [
+            None if not np.isfinite(v) else float(v) for v in footholds.get("speed_mps", [])
+        ]
+        metrics["foothold_step_lean_rad"] = [float(v) for v in footholds.get("lean_rad", [])]
     metrics["impact_height_error_max_m"] = impact_height_error_m(result, terrain)
     metrics["joint_limit_violations"] = joint_limit_report(result)
     return metrics

@@ -613,6 +613,7 @@ class FootholdStep:
         lean_rad: torso lean used during the step [rad].
         desired_speed_mps: v_des of the step [m/s].
         achieved_xz: touchdown point [m] (None until it lands).
+        speed_mps: the hip's mean forward speed over the step [m/s] (None until it lands).
     """
 
     step_index: int
@@ -623,6 +624,7 @@ class FootholdStep:
     lean_rad: float
     desired_speed_mps: float
     achieved_xz: np.ndarray | None = None
+    speed_mps: float | None = None
 
 
 @dataclass
@@ -703,10 +705,13 @@ class FootholdGait:
 
     def on_touchdown(self, state: HybridState, sim: HybridSimulator) -> None:
         hip_x = float(sim.hip_xz(state)[0][0])
-        if self.steps and self.steps[-1].achieved_xz is None:
-            self.steps[-1].achieved_xz = state.stance_foot_xz.copy()
+        landed = self.steps[-1] if self.steps and self.steps[-1].achieved_xz is None else None
+        if landed is not None:
+            landed.achieved_xz = state.stance_foot_xz.copy()
         if self._last_td is not None and state.t_s > self._last_td[0]:
             self._speeds.append((hip_x - self._last_td[1]) / (state.t_s - self._last_td[0]))
+            if landed is not None:
+                landed.speed_mps = self._speeds[-1]
         self._last_td = (state.t_s, hip_x)
         self._stance_xs.append(float(state.stance_foot_xz[0]))
         if state.step_index < self.config.startup_steps:
@@ -885,7 +890,7 @@ class FootholdGait:
 
     def foothold_table(self) -> dict[str, np.ndarray]:
         """Per foothold step: target and achieved (x, z) [m] (NaN if it never landed), stance x [m],
-        fixed flag, lean [rad], desired speed [m/s]."""
+        fixed flag, lean [rad], desired and achieved hip speed [m/s] (NaN if it never landed)."""
         n = len(self.steps)
         achieved = np.full((n, 2), np.nan)
         for i, st in enumerate(self.steps):
@@ -899,6 +904,9 @@ class FootholdGait:
             "fixed": np.array([st.fixed for st in self.steps], dtype=bool),
             "lean_rad": np.array([st.lean_rad for st in self.steps], dtype=float),
             "desired_speed_mps": np.array([st.desired_speed_mps for st in self.steps], dtype=float),
+            "speed_mps": np.array(
+                [np.nan if st.speed_mps is None else st.speed_mps for st in self.steps], dtype=float
+            ),
         }
 
 

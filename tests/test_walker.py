@@ -139,6 +139,17 @@ def test_foothold_metrics_match_the_touchdowns(case, controller: str) -> None:
     assert m["same_rad"] == pytest.approx(sum(abs(v) for v in means))
     assert m["same_deg"] == pytest.approx(math.degrees(m["same_rad"]))
     assert len(m["peak_torque_nm"]) == 4 and max(m["peak_torque_nm"]) <= 50.0 + 1e-9
+    # Per-step speed: the hip's travel between the step's lift-off and touchdown over its duration.
+    speeds = np.array([np.nan if v is None else v for v in m["foothold_step_speed_mps"]])
+    assert np.array_equal(np.isfinite(speeds), landed)
+    q_floating, _ = run.result.floating()
+    td = [(imp.t_s, q_floating[imp.sample_index, 0]) for imp in run.result.impacts]
+    expected_speeds = [
+        (td[startup + i][1] - td[startup + i - 1][1]) / (td[startup + i][0] - td[startup + i - 1][0])
+        for i in range(int(landed.sum()))
+    ]
+    np.testing.assert_allclose(speeds[landed], expected_speeds, rtol=1e-9)
+    assert m["foothold_step_lean_rad"] == pytest.approx(list(table["lean_rad"]))
 
 
 def test_foothold_metrics_definition() -> None:
