@@ -109,4 +109,4 @@ plt.show()
 # In the full reproduction (`crane reproduce`, 5 seeds × 20 steps per cell; numbers in the README) the
 # closed-loop residual puts the feet within 2 cm of the target in 98–100 % of the steps of every Table 3/4
 # cell (HF: 31–94 %) and lowers SAME in 5 of 7 cells; over three training seeds the foot-placement gain
-# holds and the SAME gain does not (mean SAME 0.89 / 0.70 / 1.09° against HF's 0.94°).
+# holds and the SAME gain does not (mean SAME 0.90 / 0.70 / 1.08° against HF's 0.95°).
