@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from crane_dynamics.gait import TimedGait, standing_start
+from crane_dynamics.gait import TimedGait, timed_gait_start
 from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
@@ -54,7 +54,7 @@ class LoopTiming:
 
 def _make(integrator: str, sim_time_s: float):
     sim = HybridSimulator(default_crane(), flat(), SimConfig(integrator=integrator, max_time_s=sim_time_s))
-    return sim, standing_start(sim), TimedGait()
+    return sim, timed_gait_start(sim), TimedGait()
 
 
 def measure_closed_loop(sim_time_s: float = 5.0, integrator: str = "rk4") -> LoopTiming:

@@ -186,6 +186,18 @@ def gravity_compensation(state: HybridState, sim: HybridSimulator) -> np.ndarray
     return JOINT_FROM_PINNED_TORQUE[state.stance] @ g
 
 
+#: Standing pose the timed gait starts from: with the stance knee at 0.3 rad and the hip above the stance
+#: foot, the first torques neither launch the body (the default pose's 0.5 rad knee extending to the
+#: gait's 0.15 rad pushed with 275 N, then the foot unloaded to 2 N and slipped at 45 ms) nor pull: on flat
+#: ground its 20 steps keep f_z >= 55 N and inside the friction cone at every sample (tested).
+TIMED_START_POSE = {"stance_knee_rad": 0.3, "hip_ahead_m": 0.0}
+
+
+def timed_gait_start(sim: HybridSimulator) -> HybridState:
+    """:func:`standing_start` in :data:`TIMED_START_POSE`, the start of the timed baseline gait."""
+    return standing_start(sim, **TIMED_START_POSE)
+
+
 def standing_start(
     sim: HybridSimulator,
     stance: int = LEFT,

@@ -39,12 +39,72 @@ def step_to_step_convergence(result: SimResult) -> np.ndarray:
     return np.linalg.norm(np.diff(post, axis=0), axis=1)
 
 
+#: A torque reversal: a joint's torque change over one control period reverses the sign of the previous
+#: period's change and is larger than this [N m] (500 Hz chatter at 1 kHz control).
+TORQUE_REVERSAL_NM = 20.0
+
+
+def torque_reversal_share(result: SimResult, threshold_nm: float = TORQUE_REVERSAL_NM) -> float:
+    """Share of control periods in which some joint's torque reverses by more than ``threshold_nm``.
+
+    With ``d_k = tau_k - tau_(k-1)`` over consecutive control periods of one single-support phase (the
+    zero-length post-impact samples and the change across an impact are left out), a period ``k`` counts
+    when ``d_k d_(k-1) < 0`` and ``|d_k| > threshold_nm`` for some joint.
+    """
+    t = result.t
+    if t.size < 4:
+        return 0.0
+    # Samples that end a control period of positive length, labelled by the support phase they are in.
+    ends = np.flatnonzero(np.diff(t) > 0) + 1
+    phase = np.searchsorted(result.impact_index, ends, side="right")
+    tau = result.tau[ends]
+    d = np.diff(tau, axis=0)
+    same = (phase[2:] == phase[1:-1]) & (phase[1:-1] == phase[:-2])
+    flips = ((d[1:] * d[:-1] < 0) & (np.abs(d[1:]) > threshold_nm)).any(axis=1) & same
+    return float(flips.sum() / max(int(same.sum()), 1))
+
+
+def physics_metrics(result: SimResult) -> dict:
+    """Ground-force, joint-speed and torque-smoothness figures of a rollout (README, "Ground force").
+
+    Keys: ``min_normal_force_n`` (smallest f_z over the samples [N]), ``max_friction_ratio`` (largest
+    |f_x| / f_z over the samples with f_z > 0 [-]), ``lift_off_samples`` (f_z < 0), ``slip_samples``
+    (f_z >= 0 and |f_x| > mu f_z), ``max_joint_speed_rad_s``, ``joint_speed_samples`` (a joint over its
+    URDF velocity limit), ``torque_reversal_share`` (:func:`torque_reversal_share`), ``physical`` (no
+    lift-off, slip or over-speed sample).
+    """
+    from crane_dynamics.coordinates import RELABEL_INV
+
+    friction_mu = result.friction_mu
+    grf = result.grf[np.all(np.isfinite(result.grf), axis=1)] if result.grf.size else np.zeros((0, 2))
+    fx, fz = grf[:, 0], grf[:, 1]
+    pushing = fz > 0
+    ratio = np.abs(fx[pushing]) / fz[pushing]
+    lift = int(np.sum(fz < 0))
+    slip = int(np.sum((fz >= 0) & (np.abs(fx) > friction_mu * fz)))
+    limits = np.asarray(result.crane.params.velocity_limits_radps, dtype=float)
+    rates = np.abs(np.einsum("nij,nj->ni", np.asarray(RELABEL_INV)[result.stance], result.vp)[:, 1:])
+    over = int(np.sum(np.any(rates > limits, axis=1)))
+    return {
+        "min_normal_force_n": float(fz.min()) if fz.size else None,
+        "max_friction_ratio": float(ratio.max()) if ratio.size else None,
+        "lift_off_samples": lift,
+        "slip_samples": slip,
+        "force_samples": int(fz.size),
+        "max_joint_speed_rad_s": float(rates.max()) if rates.size else 0.0,
+        "joint_speed_samples": over,
+        "torque_reversal_share": torque_reversal_share(result),
+        "physical": lift == 0 and slip == 0 and over == 0,
+    }
+
+
 def walk_metrics(result: SimResult, requested_steps: int | None = None) -> dict:
     """The metrics of ``metrics.json`` (simulator issue fields).
 
     Keys: ``success``, ``fell``, ``termination``, ``steps``, ``distance_m``, ``mean_speed_mps``,
     ``impacts``, ``invalid_impacts``, ``max_joint_limit_violation_rad``, ``sim_time_s``, ``wall_time_s``,
-    ``realtime_factor``, ``step_length_m`` / ``period_s`` (mean, std, last), ``convergence``, ``events``.
+    ``realtime_factor``, ``step_length_m`` / ``period_s`` (mean, std, last), ``convergence``, ``events``,
+    and the :func:`physics_metrics` keys.
     """
     q, _ = result.floating()
     params = result.crane.params
@@ -94,9 +154,11 @@ def walk_metrics(result: SimResult, requested_steps: int | None = None) -> dict:
         },
         "events": [
             {"kind": e.kind, "t_s": e.t_s, "x_m": e.x_m, "detail": e.detail}
+            | ({"force_xz_n": list(e.force_xz_n)} if e.force_xz_n is not None else {})
             for e in result.events
             if e.kind != "touchdown"
         ],
+        **physics_metrics(result),
     }
 
 
@@ -108,6 +170,7 @@ def trajectory_arrays(result: SimResult) -> dict[str, np.ndarray]:
         "q": q,
         "v": v,
         "tau": result.tau,
+        "grf": result.grf,
         "stance": result.stance.astype(np.int8),
         "impact_index": result.impact_index,
     }

@@ -7,7 +7,11 @@ past it. At touchdown the floating model takes the rigid impact (:mod:`crane_dyn
 swap roles, and integration continues on the pinned chain rooted at the new stance foot.
 
 Failures (falls, missed stones, toe scuffs, stair-riser or stone-edge hits, invalid impacts) end the
-rollout and are reported in :class:`SimResult`; they are never raised.
+rollout and are reported in :class:`SimResult`; they are never raised. So do the violations of what the
+pinned pivot cannot see by itself (:mod:`crane_dynamics.contact`): at every control period the ground force
+on the stance foot is computed at both ends of the period (the state at its start and at its end, under the
+torque held over it); a foot that would pull on the ground is a ``lift_off``, one outside the friction
+cone a ``slip``, and a joint faster than its URDF velocity limit a ``joint_speed`` event.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from typing import Protocol
 import numpy as np
 import pinocchio as pin
 
+from crane_dynamics.contact import contact_violation, stance_force
 from crane_dynamics.coordinates import (
     RELABEL_INV,
     TORQUE_MAP,
@@ -34,6 +39,8 @@ from crane_dynamics.model import CraneModel
 from crane_dynamics.terrain import Terrain
 
 INTEGRATORS = ("rk4", "semi-implicit-euler")
+#: What the simulator does when the stance foot would pull or slip or a joint overspeeds.
+PHYSICS_CHECKS = ("stop", "record")
 
 
 @dataclass
@@ -53,6 +60,13 @@ class SimConfig:
         scuff_depth_m: penetration of a not-yet-lifted swing foot that counts as a toe scuff [m].
         stop_on_invalid_impact: end the rollout on slip / pulling impulse / no lift-off.
         enforce_torque_limits: clip commanded torques to the URDF effort limits.
+        physics_checks: ``"stop"`` (default) ends the rollout with a ``lift_off`` or ``slip`` event when
+            the stance foot's ground force leaves ``f_z >= min_normal_force_n``, ``|f_x| <= friction_mu
+            f_z`` (checked at both ends of every control period), and with a ``joint_speed`` event when
+            a joint is faster than its URDF velocity limit (every sample, impacts included).
+            ``"record"`` computes and records the same force (``SimResult.grf``) without stopping: the
+            pinned foot then acts as a glued pivot, and the metrics count the violating samples.
+        min_normal_force_n: smallest normal force the stance foot may carry [N] (0: it may not pull).
     """
 
     control_dt_s: float = 1e-3
@@ -67,6 +81,8 @@ class SimConfig:
     scuff_depth_m: float = 1e-4
     stop_on_invalid_impact: bool = True
     enforce_torque_limits: bool = True
+    physics_checks: str = "stop"
+    min_normal_force_n: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.control_dt_s) and self.control_dt_s > 0):
@@ -75,6 +91,18 @@ class SimConfig:
             raise ValueError(f"substeps must be >= 1, got {self.substeps}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"unknown integrator {self.integrator!r}; valid: {', '.join(INTEGRATORS)}")
+        if self.physics_checks not in PHYSICS_CHECKS:
+            raise ValueError(
+                f"unknown physics_checks {self.physics_checks!r}; valid: {', '.join(PHYSICS_CHECKS)}"
+            )
+        if not (math.isfinite(self.friction_mu) and self.friction_mu >= 0):
+            raise ValueError(f"friction_mu must be a finite number >= 0, got {self.friction_mu}")
+        if not (math.isfinite(self.min_normal_force_n) and self.min_normal_force_n >= 0):
+            raise ValueError(
+                f"min_normal_force_n must be a finite number >= 0 [N], got {self.min_normal_force_n}"
+            )
+        if not (math.isfinite(self.max_time_s) and self.max_time_s > 0):
+            raise ValueError(f"max_time_s must be a finite number > 0 [s], got {self.max_time_s}")
 
 
 @dataclass
@@ -138,12 +166,14 @@ class GaitController(Protocol):
 @dataclass
 class Event:
     """Something that happened: ``touchdown``, ``fall``, ``missed_stone``, ``toe_scuff``,
-    ``riser_hit``, ``invalid_impact``, ``non_finite``, ``time_limit``."""
+    ``riser_hit``, ``edge_hit``, ``invalid_impact``, ``lift_off``, ``slip``, ``joint_speed``,
+    ``non_finite``, ``time_limit``. Contact events carry the force in ``force_xz_n`` [N]."""
 
     kind: str
     t_s: float
     x_m: float
     detail: str = ""
+    force_xz_n: tuple[float, float] | None = None
 
 
 @dataclass
@@ -164,6 +194,11 @@ class SimResult:
 
     Samples are taken after every control period; at an impact two samples share the same time, the
     pre-impact one and the post-impact one (``ImpactRecord.sample_index``).
+
+    ``tau[i]`` is the joint torque held over the control period ending at ``t[i]``, ``(t[i-1], t[i]]``;
+    sample 0 and post-impact samples end no period and carry zeros. ``grf[i]`` is the ground force
+    ``(f_x, f_z)`` [N] on the stance foot at sample ``i`` under the torque applied from ``t[i]`` on
+    (``tau[i+1]``); for a pre-impact sample and the last sample, under ``tau[i]``.
     """
 
     t: np.ndarray
@@ -172,11 +207,13 @@ class SimResult:
     stance: np.ndarray
     stance_foot_xz: np.ndarray
     tau: np.ndarray
+    grf: np.ndarray
     impacts: list[ImpactRecord]
     events: list[Event]
     termination: str
     wall_time_s: float
     crane: CraneModel = field(repr=False)
+    friction_mu: float = 0.8
 
     @property
     def fell(self) -> bool:
@@ -218,6 +255,13 @@ class HybridSimulator:
         self._ls, self._lt = self.params.shank.length_m, self.params.thigh.length_m
         self._tau_max = self.torque_limits_nm
         self._tau_min = -self.torque_limits_nm
+        self._speed_limits = np.asarray(self.params.velocity_limits_radps, dtype=float)
+        self._mass_kg = float(self.params.total_mass_kg)
+        self.contact_data = crane.pinned.createData()
+
+    def stance_force(self, qp: np.ndarray, vp: np.ndarray, tau: np.ndarray, stance: int) -> np.ndarray:
+        """Ground force ``(f_x, f_z)`` [N] on the stance foot under joint torques ``tau`` (q1..q4) [N m]."""
+        return stance_force(self.pinned, self.contact_data, qp, vp, TORQUE_MAP[stance] @ tau, self._mass_kg)
 
     # -- continuous dynamics --------------------------------------------------------------------
     def acceleration(self, qp: np.ndarray, vp: np.ndarray, tau_p: np.ndarray) -> np.ndarray:
@@ -351,7 +395,7 @@ class HybridSimulator:
             from tqdm.auto import tqdm
 
             bar = tqdm(total=n_steps, desc="steps", unit="step", disable=None)
-        ts, qps, vps, stances, feet, taus = [], [], [], [], [], []
+        ts, qps, vps, stances, feet, taus, grfs = [], [], [], [], [], [], []
         impacts: list[ImpactRecord] = []
         events: list[Event] = []
         tau_zero = np.zeros(4)
@@ -363,17 +407,71 @@ class HybridSimulator:
             stances.append(st.stance)
             feet.append(st.stance_foot_xz)
             taus.append(tau)
+            grfs.append(nan_force)
+
+        nan_force = np.full(2, np.nan)
+        mu, f_min = cfg.friction_mu, cfg.min_normal_force_n
+        stop_on_physics = cfg.physics_checks == "stop"
+
+        def contact_event(t_s: float, force: np.ndarray, where: str) -> Event | None:
+            kind = contact_violation(force, mu, f_min) if stop_on_physics else None
+            if kind is None:
+                return None
+            text = (
+                f"stance foot would pull on the ground: f_z = {force[1]:.2f} N < {f_min:g} N"
+                if kind == "lift_off"
+                else f"stance foot outside the friction cone: |f_x| = {abs(force[0]):.2f} N > "
+                f"mu f_z = {mu * force[1]:.2f} N"
+            )
+            return Event(
+                kind,
+                t_s,
+                float(state.stance_foot_xz[0]),
+                f"{text} ({where})",
+                (float(force[0]), float(force[1])),
+            )
+
+        def record_force(t_s: float, qp, vp, tau_p, where: str) -> Event | None:
+            """Ground force of the last sample (stored in ``grfs``) and its contact event, if any."""
+            force = stance_force(self.pinned, self.contact_data, qp, vp, tau_p, self._mass_kg)
+            grfs[-1] = force
+            return contact_event(t_s, force, where)
+
+        def speed_event(st: HybridState) -> Event | None:
+            if not stop_on_physics:
+                return None
+            rates = np.abs((RELABEL_INV[st.stance] @ st.vp)[1:])
+            over = rates > self._speed_limits
+            if not over.any():
+                return None
+            j = int(np.argmax(rates - self._speed_limits))
+            return Event(
+                "joint_speed",
+                st.t_s,
+                float(st.stance_foot_xz[0]),
+                f"joint q{j + 1} at {rates[j]:.2f} rad/s, over its limit {self._speed_limits[j]:g} rad/s",
+            )
 
         record(state, tau_zero)
         armed = False
         termination = "time_limit"
         wall0 = time.perf_counter()
         lowest = self.terrain.lowest_support_m
-        while state.t_s < cfg.max_time_s - 1e-12:
+        failure = speed_event(state)
+        if failure is not None:
+            events.append(failure)
+            termination = failure.kind
+        while failure is None and state.t_s < cfg.max_time_s - 1e-12:
             tau = np.asarray(controller.torque(state, self), dtype=float)
             if cfg.enforce_torque_limits:
                 tau = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)
             tau_p = TORQUE_MAP[state.stance] @ tau
+            # Ground force at the start of the period, under the torque about to be held over it.
+            failure = record_force(state.t_s, state.qp, state.vp, tau_p, "start of a control period")
+            if failure is not None:
+                events.append(failure)
+                termination = failure.kind
+                break
             qp, vp = self.integrate(state.qp, state.vp, tau_p, dt)
             if not math.isfinite(vp.sum() + qp.sum()):
                 events.append(Event("non_finite", state.t_s, float("nan"), "state became NaN/inf"))
@@ -417,6 +515,11 @@ class HybridSimulator:
                     state.step_index,
                 )
                 record(state, tau)
+                failure = record_force(state.t_s, qp, vp, tau_p, "end of a control period, at touchdown")
+                if failure is not None:
+                    events.append(failure)
+                    termination = failure.kind
+                    break
                 if abs(swing[1] - ground) > 1e-6:
                     kind = "riser_hit" if self.terrain.name == "stairs" else "edge_hit"
                     events.append(
@@ -452,6 +555,7 @@ class HybridSimulator:
                 )
                 record(state, tau_zero)
                 impacts.append(ImpactRecord(state.t_s, len(ts) - 1, swing.copy(), ground, new_stance, imp))
+                failure = speed_event(state)
                 events.append(
                     Event(
                         "touchdown",
@@ -466,6 +570,10 @@ class HybridSimulator:
                     events.append(Event("invalid_impact", state.t_s, float(swing[0]), ",".join(imp.problems)))
                     termination = "invalid_impact"
                     break
+                if failure is not None:
+                    events.append(failure)
+                    termination = failure.kind
+                    break
                 controller.on_touchdown(state, self)
                 armed = False
                 if n_steps is not None and state.step_index >= n_steps:
@@ -475,7 +583,12 @@ class HybridSimulator:
             # In place: the recorded arrays are fresh from integrate(), so earlier samples stay intact.
             state.qp, state.vp, state.t_s = qp, vp, state.t_s + dt
             record(state, tau)
-            failure = self._check_failure(state, swing, lowest)
+            # Ground force at the end of the period, under the torque held over it.
+            failure = (
+                record_force(state.t_s, qp, vp, tau_p, "end of a control period")
+                or speed_event(state)
+                or self._check_failure(state, swing, lowest)
+            )
             if failure is not None:
                 events.append(failure)
                 termination = failure.kind
@@ -491,11 +604,13 @@ class HybridSimulator:
             stance=np.array(stances, dtype=np.int8),
             stance_foot_xz=np.array(feet),
             tau=np.array(taus),
+            grf=np.array(grfs).reshape(-1, 2),
             impacts=impacts,
             events=events,
             termination=termination,
             wall_time_s=time.perf_counter() - wall0,
             crane=self.crane,
+            friction_mu=cfg.friction_mu,
         )
 
     def _check_failure(self, state: HybridState, swing: np.ndarray, lowest: float) -> Event | None:
@@ -524,6 +639,7 @@ __all__ = [
     "HybridSimulator",
     "HybridState",
     "ImpactRecord",
+    "PHYSICS_CHECKS",
     "SimConfig",
     "SimResult",
 ]

@@ -66,6 +66,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from crane_dynamics.controllers.base import JointController
+from crane_dynamics.controllers.contact_filter import ContactFilterConfig, ContactTorqueFilter
 from crane_dynamics.controllers.pd import PDController
 from crane_dynamics.gait import LEG_JOINTS, GaitConfig, TimedGait, gravity_compensation
 from crane_dynamics.simulator import HybridSimulator, HybridState
@@ -156,10 +157,38 @@ class WalkerConfig:
         ik_damping: λ of the QP / DLS methods [m/rad].
         jacobian_damping: damping of the velocity feedforward's pseudo-inverse [m²]; keeps the
             feedforward bounded near the straight knee (singular Jacobian).
+        feedforward_filter_s: time constant of the first-order low-pass filter on the hip velocity used in
+            the swing leg's reference velocity (phase rate and foot velocity relative to the hip) [s]; 0
+            uses the measured velocity. The feedforward passes the hip velocity through the inverse leg
+            Jacobian into the swing joints' damping term; unfiltered, that is a velocity feedback of up
+            to 140 N m s/rad (swing hip) and 18 N m s/rad (swing knee) on the body's motion, and with
+            the 1 kHz zero-order hold the closed loop's velocity map had eigenvalues down to −1.28:
+            torque reversing sign every tick (500 Hz chatter). A filter alone does not remove it: the
+            walker's damping is also past the zero-order hold's limit (``dt kd`` times the joint's
+            mobility, up to 600 rad/s² per N m at the light swing knee, must stay below 1; kd 30 / 2.5 at
+            the hips / swing knee gives 2.3 / 1.5). 20 ms with kd (8, 5) stance and (8, 0.8) swing
+            lowers the ticks with a > 20 N m torque reversal from 34 % to 0.3 % (README, "Ground
+            force"). Default 0 (off) until the walker is re-tuned as a whole for unilateral contact.
         max_reach_fraction: the swing-foot point is pulled toward the hip to at most this fraction of the
             leg length (thigh + shank) before the IK, so the reference never asks for a straight,
             singular knee [-].
         foothold_tolerance_m: a foothold error above this is counted as misplaced [m].
+        transition_time_s: duration of the post-impact transition [s] (0: none). At the first tick of a
+            foothold step the joints' offset from the reference, position δ and rate ε, is recorded and
+            the reference is shifted by a cubic Hermite offset that starts at (δ, ε) and reaches (0, 0)
+            at this time. The joint controller then starts each step with zero error instead of the
+            impact's error step (which, with the stance-knee and swing-hip torques saturating, pulled
+            the stance foot down with up to 10x body weight). Post-impact corrections of this kind are
+            standard in phase-based walking control (HZD, Westervelt et al. 2007). Default 0 (off), as
+            ``feedforward_filter_s``.
+        contact_filter: pass the torque (joint controller + gravity compensation) through the
+            contact-consistent torque filter (:mod:`crane_dynamics.controllers.contact_filter`): the
+            closest torque that keeps the stance foot pushing, inside the friction cone, and the joints
+            under their velocity limits. Default off: with today's references the filter must change the
+            command in ≈ 25 % of the ticks and the walks then fail (README, "Ground force").
+        contact_min_normal_force_n: the filter's normal-force floor [N].
+        contact_friction_mu: the filter's friction coefficient [-] (below the simulator's 0.8).
+        contact_speed_fraction: fraction of the URDF velocity limits the filter allows [-].
     """
 
     speed_mps: float | None = 0.7
@@ -202,8 +231,14 @@ class WalkerConfig:
     ik_method: str = "qp-daqp"
     ik_damping: float = 1e-4
     jacobian_damping: float = 1e-3
+    feedforward_filter_s: float = 0.0
     max_reach_fraction: float = 0.995
     foothold_tolerance_m: float = 0.02
+    transition_time_s: float = 0.0
+    contact_filter: bool = False
+    contact_min_normal_force_n: float = 8.0
+    contact_friction_mu: float = 0.6
+    contact_speed_fraction: float = 0.9
 
     def __post_init__(self) -> None:
         positive = (
@@ -237,6 +272,7 @@ class WalkerConfig:
             "descent_m_per_phase",
             "touchdown_hip_offset_m",
             "jacobian_damping",
+            "transition_time_s",
         )
         for name in finite:
             if not math.isfinite(getattr(self, name)):
@@ -256,6 +292,10 @@ class WalkerConfig:
             raise ValueError(f"walker config: lift_phase must be in [0, 1), got {self.lift_phase}")
         if self.min_speed_mps > self.max_speed_mps or self.lean_min_rad > self.lean_max_rad:
             raise ValueError("walker config: need min_speed <= max_speed and lean_min <= lean_max")
+        if not (math.isfinite(self.feedforward_filter_s) and self.feedforward_filter_s >= 0):
+            raise ValueError(
+                f"walker config: feedforward_filter_s must be >= 0 [s], got {self.feedforward_filter_s!r}"
+            )
         if self.clearance_m < 0 or self.descent_m_per_phase <= 0 or self.jacobian_damping < 0:
             raise ValueError("walker config: need clearance >= 0, descent > 0, jacobian_damping >= 0")
         if not isinstance(self.startup_steps, int) or self.startup_steps < 0:
@@ -280,6 +320,9 @@ class WalkerConfig:
                 raise ValueError(
                     f"walker config: {name} must be {size} finite gains >= 0, got {getattr(self, name)!r}"
                 )
+        ContactFilterConfig(  # validates the filter's margins even while the filter is off
+            self.contact_min_normal_force_n, self.contact_friction_mu, self.contact_speed_fraction
+        )
         if self.ik_method not in IK_METHODS:
             raise ValueError(
                 f"walker config: unknown ik_method {self.ik_method!r}; valid: {', '.join(IK_METHODS)}"
@@ -663,6 +706,15 @@ class FootholdGait:
         if self.startup_controller is None:
             self.startup_controller = make_joint_controller(cfg.controller, cfg.startup_kp, cfg.startup_kd)
         self.planner = FootholdPlanner(self.terrain, cfg)
+        self.contact_filter = (
+            ContactTorqueFilter(
+                ContactFilterConfig(
+                    cfg.contact_min_normal_force_n, cfg.contact_friction_mu, cfg.contact_speed_fraction
+                )
+            )
+            if cfg.contact_filter
+            else None
+        )
         self._startup = TimedGait(self.startup_config, self.startup_controller)
         self._ik = None
         self._clear()
@@ -676,6 +728,8 @@ class FootholdGait:
         self.lean_rad = self.config.lean_ref_rad
         self.lean_bias_rad = 0.0
         self._knee_extra = 0.0
+        self._hip_velocity_lp: tuple[float, float] | None = None  # low-passed hip velocity [m/s]
+        self._offset: tuple[np.ndarray, np.ndarray] | None = None  # post-impact (δ, ε) [rad, rad/s]
         self._plan: SwingPlan | None = None
         self._last_td: tuple[float, float] | None = None  # (t, hip x) at the last touchdown
         self._speeds: list[float] = []
@@ -698,6 +752,8 @@ class FootholdGait:
                 self.config.ik_damping,
             )
         self._startup.reset(state, sim)
+        if self.contact_filter is not None:
+            self.contact_filter.reset()
         self._stance_xs.append(float(state.stance_foot_xz[0]))
         self._last_td = (state.t_s, float(sim.hip_xz(state)[0][0]))
         if self.config.startup_steps == 0:
@@ -724,10 +780,11 @@ class FootholdGait:
             tau = self._startup.torque(state, sim)
             q_ref = self._startup.last_reference[0]
             self._log(state, q_ref, float("nan"))
-            return tau
+            return tau if self.contact_filter is None else self.contact_filter(state, sim, tau)
         q_ref, v_ref, phase = self.reference(state, sim)
         joints = state.joint_positions()
         rates = state.joint_velocities()
+        q_ref, v_ref = self._transition(state, joints[1:], rates[1:], q_ref, v_ref)
         command = q_ref
         if self.reference_correction is not None:
             context = CorrectionContext(state, sim, self, v_ref, rates[1:], phase)
@@ -736,7 +793,7 @@ class FootholdGait:
         if self.config.gravity_compensation:
             tau = tau + gravity_compensation(state, sim)
         self._log(state, q_ref, phase)
-        return tau
+        return tau if self.contact_filter is None else self.contact_filter(state, sim, tau)
 
     # -- internals -----------------------------------------------------------------------------------------
     def _log(self, state: HybridState, q_ref: np.ndarray, phase: float) -> None:
@@ -798,6 +855,8 @@ class FootholdGait:
             + cfg.clearance_m
         )
         self._plan = SwingPlan(swing, target, top, hip_x, travel)
+        self._hip_velocity_lp = None
+        self._offset = None
         self.steps.append(
             FootholdStep(state.step_index, state.t_s, stance_x, target.copy(), fixed, self.lean_rad, v_des)
         )
@@ -814,7 +873,8 @@ class FootholdGait:
         pitch, pitch_rate = float(joints[0]), float(rates[0])
         hip_s, knee_s = LEG_JOINTS[state.stance]
         hip_w, knee_w = LEG_JOINTS[1 - state.stance]
-        (hx, hz), (vx, vz) = sim.hip_xz(state)
+        (hx, hz), (vx_measured, vz_measured) = sim.hip_xz(state)
+        vx, vz = self._filtered_hip_velocity(float(vx_measured), float(vz_measured), sim)
         s = (hx - plan.hip_x0_m) / plan.hip_travel_m
         s_dot = vx / plan.hip_travel_m
         t_in = state.time_in_step_s
@@ -873,6 +933,37 @@ class FootholdGait:
         q_ref[knee_w] = knee
         v_ref[knee_w] = dknee
         return q_ref, v_ref, s
+
+    def _transition(
+        self, state: HybridState, q: np.ndarray, v: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The reference plus the post-impact offset (``transition_time_s``)."""
+        duration = self.config.transition_time_s
+        if duration <= 0.0:
+            return q_ref, v_ref
+        if self._offset is None:
+            self._offset = (q - q_ref, v - v_ref)
+        u = state.time_in_step_s / duration
+        if u >= 1.0:
+            return q_ref, v_ref
+        delta, eps = self._offset
+        u2, u3 = u * u, u * u * u
+        h00, h10 = 2.0 * u3 - 3.0 * u2 + 1.0, (u3 - 2.0 * u2 + u) * duration
+        d00, d10 = (6.0 * u2 - 6.0 * u) / duration, 3.0 * u2 - 4.0 * u + 1.0
+        return q_ref + h00 * delta + h10 * eps, v_ref + d00 * delta + d10 * eps
+
+    def _filtered_hip_velocity(self, vx: float, vz: float, sim: HybridSimulator) -> tuple[float, float]:
+        """The hip velocity [m/s] low-passed with ``feedforward_filter_s`` (reset at each step start)."""
+        tau_s = self.config.feedforward_filter_s
+        previous = self._hip_velocity_lp
+        if tau_s == 0.0 or previous is None:
+            self._hip_velocity_lp = (vx, vz)
+            return vx, vz
+        alpha = min(sim.config.control_dt_s / tau_s, 1.0)
+        fx = previous[0] + alpha * (vx - previous[0])
+        fz = previous[1] + alpha * (vz - previous[1])
+        self._hip_velocity_lp = (fx, fz)
+        return fx, fz
 
     def _ik_lengths(self, sim: HybridSimulator) -> tuple[float, float]:
         return sim._lt, sim._ls

@@ -28,11 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from crane_dynamics.exceptions import StateError
-from crane_dynamics.gait import TimedGait, standing_start
+from crane_dynamics.gait import TIMED_START_POSE, TimedGait, standing_start
 from crane_dynamics.io import write_json, write_npz
 from crane_dynamics.metrics import trajectory_arrays, walk_metrics
 from crane_dynamics.model import CraneModel, default_crane
-from crane_dynamics.simulator import HybridSimulator, SimConfig, SimResult
+from crane_dynamics.simulator import PHYSICS_CHECKS, HybridSimulator, SimConfig, SimResult
 from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
 from crane_rl.walk_metrics import foothold_walk_metrics
 from crane_rl.walker import FootholdGait, WalkerConfig, make_joint_controller
@@ -76,6 +76,11 @@ class WalkSpec:
         walker: walker configuration (None: :class:`WalkerConfig` defaults with ``controller``).
         policy: the learned correction: for ``hfcddpg`` a ``policy.pt`` or a folder of four (see
             :mod:`crane_rl.hfcddpg`), for ``hfcddpg-cl`` a residual ``policy.pt``; None: the shipped one.
+        physics_checks: ``"record"`` (default for now) records the stance foot's ground force and counts
+            the samples where it pulls, slips or a joint overspeeds (``metrics.json``: ``physical``);
+            ``"stop"`` ends the run at the first such event, as a fall. The foothold walks still pull on
+            the ground (README, "Ground force"), so they are recorded, not stopped, until the walker is
+            re-tuned.
     """
 
     terrain: str = "flat"
@@ -90,6 +95,7 @@ class WalkSpec:
     gait: str = "foothold"
     walker: WalkerConfig | None = field(default=None, repr=False)
     policy: str | None = None
+    physics_checks: str = "record"
 
     def validate(self) -> None:
         if self.terrain not in TERRAINS:
@@ -97,6 +103,10 @@ class WalkSpec:
         if self.controller not in CONTROLLERS:
             raise ValueError(
                 f"unknown controller {self.controller!r}; valid controllers: {', '.join(CONTROLLERS)}"
+            )
+        if self.physics_checks not in PHYSICS_CHECKS:
+            raise ValueError(
+                f"unknown physics_checks {self.physics_checks!r}; valid: {', '.join(PHYSICS_CHECKS)}"
             )
         if self.gait not in GAITS:
             raise ValueError(f"unknown gait {self.gait!r}; valid gaits: {', '.join(GAITS)}")
@@ -222,23 +232,24 @@ def simulate_walk(
         crane,
         terrain,
         SimConfig(
-            control_dt_s=spec.control_dt_s, integrator=spec.integrator, max_time_s=2.0 * spec.steps + 5.0
+            control_dt_s=spec.control_dt_s,
+            integrator=spec.integrator,
+            max_time_s=2.0 * spec.steps + 5.0,
+            physics_checks=spec.physics_checks,
         ),
     )
+    import inspect
+
+    pose = {k: p.default for k, p in inspect.signature(standing_start).parameters.items() if k != "sim"}
+    if spec.gait == "timed":
+        pose.update(TIMED_START_POSE)
     if spec.init_noise_rad > 0:
         # Perturb the pose's parameters, not its coordinates: a perturbed coordinate can push the rear
         # foot into the ground (an immediate toe scuff); re-solving the pose keeps both feet on it.
-        import inspect
-
-        defaults = inspect.signature(standing_start).parameters
         d_lean, d_knee = np.random.default_rng(spec.seed).normal(0.0, spec.init_noise_rad, size=2)
-        initial = standing_start(
-            sim,
-            torso_lean_rad=defaults["torso_lean_rad"].default + d_lean,
-            stance_knee_rad=defaults["stance_knee_rad"].default + d_knee,
-        )
-    else:
-        initial = standing_start(sim)
+        pose["torso_lean_rad"] += d_lean
+        pose["stance_knee_rad"] += d_knee
+    initial = standing_start(sim, **pose)
     if not np.all(np.isfinite(initial.qp)):
         raise StateError("initial state is not finite")
     controller = build_controller(spec, crane, terrain, correction)

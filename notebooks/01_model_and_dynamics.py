@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pinocchio as pin
 
-from crane_dynamics.gait import TimedGait, standing_start
+from crane_dynamics.gait import TimedGait, standing_start, timed_gait_start
 from crane_dynamics.metrics import step_to_step_convergence, walk_metrics
 from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
@@ -43,7 +43,9 @@ def energy_drift(dt: float, duration: float = 0.3) -> float:
     start = standing_start(HybridSimulator(crane, flat()))
     # A terrain 5 m below the feet: nothing to touch down on, nothing to fall onto in 0.3 s.
     pit = Terrain("pit", [], [-5.0])
-    sim = HybridSimulator(crane, pit, SimConfig(control_dt_s=dt, max_time_s=duration, min_hip_height_m=-10))
+    # The contact checks are off: the limp robot's pinned foot would pull; only the ODE is under test here.
+    config = SimConfig(control_dt_s=dt, max_time_s=duration, min_hip_height_m=-10, physics_checks="record")
+    sim = HybridSimulator(crane, pit, config)
     state = start.copy()
     e0 = sim.mechanical_energy(state)
     result = sim.run(ZeroTorque(), state)
@@ -69,7 +71,7 @@ print("observed order:", np.round(np.log2(np.array(drifts[:-1]) / np.array(drift
 # %%
 steps = 12 if QUICK else 30
 sim = HybridSimulator(crane, flat(), SimConfig(max_time_s=40))
-result = sim.run(TimedGait(), standing_start(sim), n_steps=steps)
+result = sim.run(TimedGait(), timed_gait_start(sim), n_steps=steps)
 m = walk_metrics(result, steps)
 print({k: m[k] for k in ("success", "steps", "distance_m", "mean_speed_mps", "realtime_factor")})
 conv = step_to_step_convergence(result)

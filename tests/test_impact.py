@@ -1,6 +1,6 @@
 """Rigid plastic impact at touchdown (DESIGN.md section 5, check 3 and "Impact validity"; issue 2, item 6).
 
-Pre-impact states come from the default gait walking 3 steps on flat ground from ``standing_start``
+Pre-impact states come from the default gait walking 3 steps on flat ground from ``timed_gait_start``
 (the sample recorded just before each located touchdown), plus random states built in pinned
 coordinates. The checks use quantities computed independently of :func:`rigid_impact`: Pinocchio's
 centroidal momentum, a sum over the bodies of the hand-written reference chain, and a numpy KKT solve
@@ -19,7 +19,7 @@ import pinocchio as pin
 import pytest
 
 from crane_dynamics.coordinates import floating_from_pinned
-from crane_dynamics.gait import TimedGait, standing_start
+from crane_dynamics.gait import TimedGait, timed_gait_start
 from crane_dynamics.impact import foot_jacobian_xz, rigid_impact
 from crane_dynamics.model import FOOT_FRAMES, default_crane
 from crane_dynamics.simulator import HybridSimulator
@@ -46,7 +46,7 @@ def crane():
 def walk(crane):
     """3 steps of the default gait on flat ground: (result, floating q, floating v)."""
     sim = HybridSimulator(crane, flat())
-    result = sim.run(TimedGait(), standing_start(sim), n_steps=3)
+    result = sim.run(TimedGait(), timed_gait_start(sim), n_steps=3)
     assert result.termination == "steps_done", result.events
     q, v = result.floating()
     return result, q, v

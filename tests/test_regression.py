@@ -35,13 +35,13 @@ ATOL = 1e-8
 def rollout() -> dict[str, np.ndarray]:
     """The seeded rollout, subsampled: the arrays stored in the golden file."""
     # The simulator's own baseline gait (not the CLI's walker, which may evolve): a stable reference.
-    from crane_dynamics.gait import TimedGait, standing_start
+    from crane_dynamics.gait import TimedGait, timed_gait_start
     from crane_dynamics.model import default_crane
     from crane_dynamics.simulator import HybridSimulator, SimConfig
     from crane_dynamics.terrain import flat
 
     sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=2.0 * STEPS + 5.0))
-    result = sim.run(TimedGait(), standing_start(sim), n_steps=STEPS)
+    result = sim.run(TimedGait(), timed_gait_start(sim), n_steps=STEPS)
     assert result.termination == "steps_done", result.termination
     q, v = result.floating()
     idx = np.arange(0, len(result.t), STRIDE)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from crane_dynamics.gait import TimedGait, standing_start
+from crane_dynamics.gait import TimedGait, timed_gait_start
 from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
@@ -60,7 +60,7 @@ def colour_mask(image: np.ndarray, rgb_hex: int, tol: float = 0.08) -> np.ndarra
 @pytest.fixture(scope="module")
 def replay_page(tmp_path_factory) -> Path:
     sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=3.0))
-    result = sim.run(TimedGait(), standing_start(sim), n_steps=3)
+    result = sim.run(TimedGait(), timed_gait_start(sim), n_steps=3)
     q, _ = result.floating()
     path = tmp_path_factory.mktemp("replay") / "replay.html"
     write_replay(path, result.t, q, default_crane().params, flat())

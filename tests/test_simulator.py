@@ -15,7 +15,7 @@ import pinocchio as pin
 import pytest
 
 from crane_dynamics.exceptions import StateError
-from crane_dynamics.gait import TimedGait, standing_start
+from crane_dynamics.gait import TimedGait, standing_start, timed_gait_start
 from crane_dynamics.metrics import step_table
 from crane_dynamics.model import FOOT_FRAMES, default_crane
 from crane_dynamics.simulator import HybridSimulator, HybridState, SimConfig, SimResult
@@ -60,13 +60,15 @@ def crane():
 
 
 def _free_flight_config(dt: float, integrator: str = "rk4") -> SimConfig:
-    """No failure checks (the robot collapses freely): only the dynamics are under test."""
+    """No failure checks (the robot collapses freely, the pinned foot glued to the ground): only the
+    dynamics of the pinned chain are under test."""
     return SimConfig(
         control_dt_s=dt,
         integrator=integrator,
         max_time_s=T_END,
         max_pitch_rad=math.inf,
         min_hip_height_m=-math.inf,
+        physics_checks="record",
     )
 
 
@@ -170,7 +172,7 @@ def test_power_balance_through_impacts_converges(crane) -> None:
 # --- (3) event location -------------------------------------------------------------------------------------
 def _gait_run(crane, terrain: Terrain, n_steps: int, **config) -> SimResult:
     sim = HybridSimulator(crane, terrain, SimConfig(**config))
-    return sim.run(TimedGait(), standing_start(sim), n_steps=n_steps)
+    return sim.run(TimedGait(), timed_gait_start(sim), n_steps=n_steps)
 
 
 def _foot_from_q(crane, q: np.ndarray, leg: int) -> np.ndarray:
@@ -217,7 +219,7 @@ def test_touchdown_not_armed_at_start(crane) -> None:
     only after that foot has swung: later than 0.1 s, in front of the stance foot, and after the foot has
     risen above the arming height."""
     sim = HybridSimulator(crane, flat())
-    start = standing_start(sim)
+    start = timed_gait_start(sim)
     assert abs(sim.swing_foot_xz(start)[1]) < 1e-12
     result = sim.run(TimedGait(), start, n_steps=1)
     assert result.impacts, f"no touchdown: {result.events}"
@@ -252,8 +254,9 @@ def test_impacts_of_the_20_step_walk_on_flat_ground(walk_1ms) -> None:
 
 # --- (4) failures are reported, never raised ---------------------------------------------------------
 def test_zero_torque_single_support_falls(crane) -> None:
-    """Standing on the left leg with the swing leg tucked up, no torque: the robot collapses ("fall")."""
-    sim = HybridSimulator(crane, flat())
+    """Standing on the left leg with the swing leg tucked up, no torque: the robot collapses ("fall"; the
+    contact checks are off here, the collapse would first lift the foot off)."""
+    sim = HybridSimulator(crane, flat(), SimConfig(physics_checks="record"))
     q = np.array([0.0, 0.7, 0.2, -0.2, 0.6, -1.3, 2.2])
     tmp = sim.state_from_floating(q, np.zeros(7), 0)
     start = HybridState(tmp.qp, tmp.vp, 0, np.zeros(2))  # stance foot on the ground at the origin
@@ -297,8 +300,9 @@ def test_riser_hit_is_reported(crane) -> None:
 
 def test_invalid_impact_is_reported(crane) -> None:
     """No torque, swing leg behind: the foot lands with the impulse outside the friction cone and the old
-    stance foot not lifting off -> "invalid_impact", the touchdown event naming the problems."""
-    sim = HybridSimulator(crane, flat())
+    stance foot not lifting off -> "invalid_impact", the touchdown event naming the problems (joint
+    speeds unchecked: the limp leg swings faster than the URDF's limit)."""
+    sim = HybridSimulator(crane, flat(), SimConfig(physics_checks="record"))
     start = HybridState(np.array([0.05, 0.0, -0.3, 0.6, 1.2]), np.zeros(5), 0, np.zeros(2))
     result = sim.run(ZeroTorque(), start, n_steps=3)
     assert result.termination == "invalid_impact"

@@ -4,6 +4,11 @@ Writes into ``--out``: ``metrics.json`` (success, steps, speed, joint tracking e
 radians, SAME, foothold errors, misplaced fraction, peak torques, joint-limit violations, ...),
 ``trajectory.npz``, ``footholds.png``, ``joint_errors.png`` and ``replay.html`` (a self-contained meshcat
 replay). Exit code 0 when the robot walked all ``--steps``, 1 when it fell, 2 on bad input.
+
+Every run computes the ground force on the stance foot at both ends of every control period. With
+``--physics-checks record`` (the default for now) a walk whose foot pulls on the ground, slips or whose
+joints overspeed still runs to its end, and the output says it is not physical; with ``stop`` the first such
+sample ends the run as a fall (``lift_off``, ``slip``, ``joint_speed``).
 """
 
 from __future__ import annotations
@@ -12,6 +17,7 @@ import argparse
 import math
 import sys
 
+from crane_dynamics.simulator import PHYSICS_CHECKS
 from crane_dynamics.terrain import TERRAINS
 from crane_rl.cli import check_out_folder
 from crane_rl.walking import CONTROLLERS, GAITS, WalkSpec, simulate_walk, write_walk
@@ -92,6 +98,13 @@ def add_parser(subparsers) -> None:
     )
     parser.add_argument("--dt", type=_positive_float, default=1e-3, help="control period [s]")
     parser.add_argument("--integrator", choices=["rk4", "semi-implicit-euler"], default="rk4")
+    parser.add_argument(
+        "--physics-checks",
+        choices=list(PHYSICS_CHECKS),
+        default="record",
+        help="stop: end the run when the stance foot would pull or slip or a joint overspeeds; record: "
+        "count those samples and keep walking (default: record)",
+    )
     parser.add_argument("--no-replay", action="store_true", help="skip replay.html")
     parser.add_argument("--out", default=None, help="output folder (its parent must exist)")
     parser.set_defaults(run=run)
@@ -110,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
         control_dt_s=args.dt,
         integrator=args.integrator,
         gait=args.gait,
+        physics_checks=args.physics_checks,
     )
     spec.validate()
     if args.out is not None:
@@ -133,6 +147,15 @@ def run(args: argparse.Namespace) -> int:
             else ""
         )
     print(line)
+    if not m["physical"]:
+        n = m["force_samples"]
+        print(
+            f"warning: not a physical walk: the stance foot pulled on the ground in {m['lift_off_samples']} "
+            f"of {n} samples (min f_z {m['min_normal_force_n']:.0f} N), slipped in {m['slip_samples']}, "
+            f"a joint exceeded its velocity limit in {m['joint_speed_samples']} "
+            f"(max {m['max_joint_speed_rad_s']:.1f} rad/s); torque reversals in "
+            f"{m['torque_reversal_share']:.1%} of the control periods"
+        )
     if args.out is not None:
         paths = write_walk(args.out, walk.result, m, walk, replay=not args.no_replay)
         print("wrote " + ", ".join(str(p) for p in paths.values()))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from crane_dynamics.benchmark import format_timing, measure_closed_loop
-from crane_dynamics.gait import TimedGait, standing_start
+from crane_dynamics.gait import TimedGait, timed_gait_start
 from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
@@ -19,7 +19,7 @@ from crane_dynamics.terrain import flat
 @pytest.fixture(scope="module")
 def sim_and_state():
     sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=1.0))
-    return sim, standing_start(sim)
+    return sim, timed_gait_start(sim)
 
 
 @pytest.mark.parametrize("integrator", ["rk4", "semi-implicit-euler"])
@@ -27,7 +27,7 @@ def test_closed_loop_one_second(benchmark, integrator):
     """One simulated second of 1 kHz PD walking on flat ground."""
     benchmark.group = "closed loop, 1 s simulated"
     sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=1.0, integrator=integrator))
-    initial = standing_start(sim)
+    initial = timed_gait_start(sim)
     result = benchmark(lambda: sim.run(TimedGait(), initial))
     # Touchdowns are located off the 1 ms grid, so the last sample lies within one period past 1 s.
     assert 1.0 - 1e-9 <= result.t[-1] < 1.0 + 1e-3
