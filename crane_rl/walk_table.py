@@ -3,9 +3,11 @@
 Usage::
 
     python -m crane_rl.walk_table --steps 20 [--controllers pd,hf] [--seeds 0,1,2] [--jobs 2]
+        [--preset default|contact] [--physics-checks record|stop]
 
 Each row is one seeded ``crane walk`` run (:func:`crane_rl.walking.simulate_walk`, the CLI's terrain layouts):
-steps walked, fell? (the termination reason), mean |foothold error| [cm], misplaced fraction, SAME [deg].
+steps walked, fell? (the termination reason), mean |foothold error| [cm], misplaced fraction, SAME [deg],
+and the ground-force figures (physical?, samples pulling, min f_z [N], max |f_x|/f_z, max joint speed).
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import argparse
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
+from crane_dynamics.simulator import PHYSICS_CHECKS
+from crane_rl.walker import WALKER_PRESETS
 from crane_rl.walking import WalkSpec, simulate_walk
 
 #: (terrain, height [m], step length [m]) of the issue's terrain list.
@@ -36,6 +40,11 @@ HEADER = [
     "mean abs foothold error [cm]",
     "misplaced (> 2 cm)",
     "SAME [deg]",
+    "physical?",
+    "f_z < 0 samples",
+    "min f_z [N]",
+    "max abs(f_x)/f_z",
+    "max joint speed [rad/s]",
 ]
 
 
@@ -44,9 +53,16 @@ def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:
 
 
 def _row(args: tuple) -> str:
-    (name, height, length), controller, seed, steps = args
+    (name, height, length), controller, seed, steps, preset, checks = args
     spec = WalkSpec(
-        terrain=name, steps=steps, controller=controller, seed=seed, height_m=height, step_length_m=length
+        terrain=name,
+        steps=steps,
+        controller=controller,
+        seed=seed,
+        height_m=height,
+        step_length_m=length,
+        preset=preset,
+        physics_checks=checks,
     )
     m = simulate_walk(spec).metrics
     label = name + (f" {height} m" if height else "") + (f" {length} m" if length else "")
@@ -60,6 +76,11 @@ def _row(args: tuple) -> str:
         _fmt(m.get("foothold_mean_abs_error_m"), ".1f", 100.0),
         _fmt(m.get("misplaced_fraction"), ".0%"),
         _fmt(m.get("same_deg"), ".2f"),
+        "yes" if m["physical"] else "no",
+        str(m["lift_off_samples"]),
+        _fmt(m["min_normal_force_n"], ".0f"),
+        _fmt(m["max_friction_ratio"], ".2f"),
+        _fmt(m["max_joint_speed_rad_s"], ".1f"),
     ]
     return "| " + " | ".join(cells) + " |"
 
@@ -72,6 +93,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--controllers", default="pd,hf")
     parser.add_argument("--seeds", default="0", help="seeds of random-stones (comma separated)")
     parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--preset", choices=list(WALKER_PRESETS), default="default", help="walker preset")
+    parser.add_argument(
+        "--physics-checks",
+        choices=list(PHYSICS_CHECKS),
+        default="record",
+        help="stop: a pull, slip or over-speed ends the run; record: count them (default: record)",
+    )
     args = parser.parse_args(argv)
     if args.steps < 1 or args.jobs < 1:
         parser.error("--steps and --jobs must be >= 1")
@@ -81,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     for terrain in TERRAIN_LIST:
         for controller in controllers:
             for seed in seeds if terrain[0] == "random-stones" else [0]:
-                jobs.append((terrain, controller, seed, args.steps))
+                jobs.append((terrain, controller, seed, args.steps, args.preset, args.physics_checks))
     print("| " + " | ".join(HEADER) + " |")
     print("|" + "---|" * len(HEADER))
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:

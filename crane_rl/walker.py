@@ -168,7 +168,12 @@ class WalkerConfig:
             mobility, up to 600 rad/s² per N m at the light swing knee, must stay below 1; kd 30 / 2.5 at
             the hips / swing knee gives 2.3 / 1.5). 20 ms with kd (8, 5) stance and (8, 0.8) swing
             lowers the ticks with a > 20 N m torque reversal from 34 % to 0.3 % (README, "Ground
-            force"). Default 0 (off) until the walker is re-tuned as a whole for unilateral contact.
+            force"). Default 0 (off: the defaults are those every table was measured with); 0.02 in
+            :func:`contact_walker_config`.
+        smooth_swing: swing-foot path from rest: x by a minimum-jerk blend, z rising as ``(1 − cos πw)/2``
+            (zero velocity at lift-off) and descending by a Hermite curve that ends with the slope of the
+            descent past s = 1 (a continuous reference velocity into touchdown). Off: the cubic x blend,
+            the sine rise (full speed at lift-off) and a cubic descent whose slope jumps at s = 1.
         max_reach_fraction: the swing-foot point is pulled toward the hip to at most this fraction of the
             leg length (thigh + shank) before the IK, so the reference never asks for a straight,
             singular knee [-].
@@ -179,16 +184,19 @@ class WalkerConfig:
             at this time. The joint controller then starts each step with zero error instead of the
             impact's error step (which, with the stance-knee and swing-hip torques saturating, pulled
             the stance foot down with up to 10x body weight). Post-impact corrections of this kind are
-            standard in phase-based walking control (HZD, Westervelt et al. 2007). Default 0 (off), as
-            ``feedforward_filter_s``.
+            standard in phase-based walking control (HZD, Westervelt et al. 2007). Default 0 (off);
+            0.12 s in :func:`contact_walker_config`.
         contact_filter: pass the torque (joint controller + gravity compensation) through the
             contact-consistent torque filter (:mod:`crane_dynamics.controllers.contact_filter`): the
             closest torque that keeps the stance foot pushing, inside the friction cone, and the joints
-            under their velocity limits. Default off: with today's references the filter must change the
-            command in ≈ 25 % of the ticks and the walks then fail (README, "Ground force").
+            under their velocity limits. Default off; on in :func:`contact_walker_config`. With the
+            default references it must change the command in ≈ 25 % of the ticks and the walks then fail;
+            with the contact preset's in ≈ 5–8 % (README, "Ground force").
         contact_min_normal_force_n: the filter's normal-force floor [N].
         contact_friction_mu: the filter's friction coefficient [-] (below the simulator's 0.8).
         contact_speed_fraction: fraction of the URDF velocity limits the filter allows [-].
+        contact_acceleration_weighted: the filter keeps the joint accelerations of the command as far as
+            it can (objective ‖q̈(τ) − q̈(τ_c)‖²) instead of the torques (‖τ − τ_c‖²).
     """
 
     speed_mps: float | None = 0.7
@@ -235,10 +243,12 @@ class WalkerConfig:
     max_reach_fraction: float = 0.995
     foothold_tolerance_m: float = 0.02
     transition_time_s: float = 0.0
+    smooth_swing: bool = False
     contact_filter: bool = False
     contact_min_normal_force_n: float = 8.0
     contact_friction_mu: float = 0.6
     contact_speed_fraction: float = 0.9
+    contact_acceleration_weighted: bool = False
 
     def __post_init__(self) -> None:
         positive = (
@@ -336,6 +346,44 @@ class WalkerConfig:
 def default_walker_config(**overrides) -> WalkerConfig:
     """The default :class:`WalkerConfig` with keyword overrides."""
     return replace(WalkerConfig(), **overrides)
+
+
+def contact_walker_config(**overrides) -> WalkerConfig:
+    """The walker re-tuned for a foot that may only push (README, "Ground force on the stance foot").
+
+    Changes against the defaults, each for a measured reason: damping inside the 1 kHz zero-order hold's
+    stability limit (stance kd (10, 12), swing kd (8, 0.8): no 500 Hz chatter) and a softer stance knee
+    (kp 150: the stiff knee bounced the body after each impact, f_z 234 N then 13 N); the hip velocity
+    low-passed in the feedforward (20 ms); a 120 ms post-impact transition; a swing-foot path that starts
+    from rest and runs into the final descent with a continuous velocity (``smooth_swing``: the old path's
+    velocity step 3 ms before touchdown pulled with −260 N) and reaches the foothold's x at 85 % of the phase
+    instead of 70 % (the foot moved forward at up to 3 m/s and the swing knee ran into its speed limit; it
+    also halves the misplaced footholds); and the acceleration-weighted contact filter
+    (f_z ≥ 5 N, |f_x| ≤ 0.7 f_z, joints under 90 % of their speed limit) for what remains. The walks on
+    this preset start from :data:`crane_dynamics.gait.TIMED_START_POSE`.
+    """
+    tuned = replace(
+        WalkerConfig(),
+        stance_kp=(300.0, 150.0),
+        stance_kd=(10.0, 12.0),
+        swing_kd=(8.0, 0.8),
+        feedforward_filter_s=0.02,
+        transition_time_s=0.12,
+        smooth_swing=True,
+        xfrac=0.85,
+        contact_filter=True,
+        contact_acceleration_weighted=True,
+        contact_friction_mu=0.7,
+        contact_min_normal_force_n=5.0,
+    )
+    return replace(tuned, **overrides)
+
+
+#: Named walker configurations: the defaults every table was measured with, and the contact re-tune.
+WALKER_PRESETS: dict[str, Callable[..., WalkerConfig]] = {
+    "default": default_walker_config,
+    "contact": contact_walker_config,
+}
 
 
 def make_joint_controller(name: str, kp, kd) -> JointController:
@@ -498,14 +546,31 @@ def swing_point(
     xt, zt = float(plan.target_xz[0]), float(plan.target_xz[1])
     xf = config.xfrac
     u = min(max(s / xf, 0.0), 1.0)
-    x = x0 + (xt - x0) * u * u * (3.0 - 2.0 * u)
-    dx = (xt - x0) * 6.0 * u * (1.0 - u) / xf if 0.0 < s < xf else 0.0
+    smooth = config.smooth_swing
+    if smooth:  # minimum jerk: zero velocity and acceleration at both ends
+        x = x0 + (xt - x0) * u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+        dx = (xt - x0) * 30.0 * u * u * (1.0 - u) ** 2 / xf if 0.0 < s < xf else 0.0
+    else:
+        x = x0 + (xt - x0) * u * u * (3.0 - 2.0 * u)
+        dx = (xt - x0) * 6.0 * u * (1.0 - u) / xf if 0.0 < s < xf else 0.0
     sa = config.apex_phase
     top = plan.apex_z_m
-    if s_z < sa:
+    if s_z < sa and smooth:  # a rise from rest: zero velocity at lift-off and at the apex
+        w = max(s_z, 0.0) / sa
+        z = z0 + (top - z0) * 0.5 * (1.0 - math.cos(math.pi * w))
+        dz = (top - z0) * 0.5 * math.pi * math.sin(math.pi * w) / sa
+    elif s_z < sa:
         w = max(s_z, 0.0) / sa
         z = z0 + (top - z0) * math.sin(0.5 * math.pi * w)
         dz = (top - z0) * 0.5 * math.pi * math.cos(0.5 * math.pi * w) / sa
+    elif s_z <= 1.0 and smooth:
+        # Hermite from the apex (slope 0) to the foothold with the descent's slope: the reference velocity
+        # stays continuous into the descent past s = 1.
+        w = (s_z - sa) / (1.0 - sa)
+        end_slope = -config.descent_m_per_phase * (1.0 - sa)
+        w2, w3 = w * w, w * w * w
+        z = top + (zt - top) * (3.0 * w2 - 2.0 * w3) + end_slope * (w3 - w2)
+        dz = ((zt - top) * (6.0 * w - 6.0 * w2) + end_slope * (3.0 * w2 - 2.0 * w)) / (1.0 - sa)
     elif s_z <= 1.0:
         w = (s_z - sa) / (1.0 - sa)
         z = top + (zt - top) * w * w * (3.0 - 2.0 * w)
@@ -709,7 +774,10 @@ class FootholdGait:
         self.contact_filter = (
             ContactTorqueFilter(
                 ContactFilterConfig(
-                    cfg.contact_min_normal_force_n, cfg.contact_friction_mu, cfg.contact_speed_fraction
+                    cfg.contact_min_normal_force_n,
+                    cfg.contact_friction_mu,
+                    cfg.contact_speed_fraction,
+                    cfg.contact_acceleration_weighted,
                 )
             )
             if cfg.contact_filter
@@ -1011,7 +1079,9 @@ __all__ = [
     "FootholdPlanner",
     "FootholdStep",
     "SwingPlan",
+    "WALKER_PRESETS",
     "WalkerConfig",
+    "contact_walker_config",
     "default_walker_config",
     "make_joint_controller",
     "stance_gains",

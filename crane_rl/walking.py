@@ -35,7 +35,7 @@ from crane_dynamics.model import CraneModel, default_crane
 from crane_dynamics.simulator import PHYSICS_CHECKS, HybridSimulator, SimConfig, SimResult
 from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
 from crane_rl.walk_metrics import foothold_walk_metrics
-from crane_rl.walker import FootholdGait, WalkerConfig, make_joint_controller
+from crane_rl.walker import WALKER_PRESETS, FootholdGait, WalkerConfig, make_joint_controller
 
 CONTROLLERS = ("pd", "hf", "hfcddpg", "hfcddpg-cl")
 #: Controllers that are HF tracking a learned correction of the swing-leg reference.
@@ -81,6 +81,9 @@ class WalkSpec:
             ``"stop"`` ends the run at the first such event, as a fall. The foothold walks still pull on
             the ground (README, "Ground force"), so they are recorded, not stopped, until the walker is
             re-tuned.
+        preset: the walker configuration when ``walker`` is None: ``"default"`` (the one every table was
+            measured with) or ``"contact"`` (:func:`crane_rl.walker.contact_walker_config`, re-tuned for a
+            foot that may only push; it starts from :data:`crane_dynamics.gait.TIMED_START_POSE`).
     """
 
     terrain: str = "flat"
@@ -96,6 +99,7 @@ class WalkSpec:
     walker: WalkerConfig | None = field(default=None, repr=False)
     policy: str | None = None
     physics_checks: str = "record"
+    preset: str = "default"
 
     def validate(self) -> None:
         if self.terrain not in TERRAINS:
@@ -104,6 +108,8 @@ class WalkSpec:
             raise ValueError(
                 f"unknown controller {self.controller!r}; valid controllers: {', '.join(CONTROLLERS)}"
             )
+        if self.preset not in WALKER_PRESETS:
+            raise ValueError(f"unknown preset {self.preset!r}; valid presets: {', '.join(WALKER_PRESETS)}")
         if self.physics_checks not in PHYSICS_CHECKS:
             raise ValueError(
                 f"unknown physics_checks {self.physics_checks!r}; valid: {', '.join(PHYSICS_CHECKS)}"
@@ -137,7 +143,7 @@ class WalkSpec:
 
         # HFCDDPG = HF tracking the corrected references.
         joint_controller = "hf" if self.controller in CORRECTED_CONTROLLERS else self.controller
-        cfg = replace(self.walker or WalkerConfig(), controller=joint_controller)
+        cfg = replace(self.walker or WALKER_PRESETS[self.preset](), controller=joint_controller)
         if self.terrain == "flat" and self.step_length_m is not None:
             cfg = replace(cfg, flat_step_length_m=self.step_length_m)
         return cfg
@@ -241,7 +247,7 @@ def simulate_walk(
     import inspect
 
     pose = {k: p.default for k, p in inspect.signature(standing_start).parameters.items() if k != "sim"}
-    if spec.gait == "timed":
+    if spec.gait == "timed" or spec.preset == "contact":
         pose.update(TIMED_START_POSE)
     if spec.init_noise_rad > 0:
         # Perturb the pose's parameters, not its coordinates: a perturbed coordinate can push the rear

@@ -308,3 +308,28 @@ def test_contact_filter_keeps_feasible_commands_and_fixes_pulls(crane) -> None:
         assert f[1] >= 8.0 - 1e-6 and abs(f[0]) <= 0.6 * f[1] + 1e-6, (f, filt.stats())
     # Every changed command was either only clipped to the box or moved by the QP.
     assert changed > 5 and filt.stats()["active"] + clipped >= changed
+
+
+@pytest.mark.parametrize(
+    ("terrain", "controller", "extra"),
+    [("flat", "hf", {}), ("stones", "pd", {"step_length_m": 0.4})],
+)
+def test_contact_preset_walks_physically(terrain: str, controller: str, extra: dict) -> None:
+    """The contact preset walks with the simulator stopping at the first pull, slip or over-speed."""
+    from crane_rl.walking import WalkSpec, simulate_walk
+
+    spec = WalkSpec(
+        terrain=terrain, steps=8, controller=controller, preset="contact", physics_checks="stop", **extra
+    )
+    run = simulate_walk(spec)
+    m = run.metrics
+    assert m["success"] and m["termination"] == "steps_done", m["events"]
+    assert m["physical"] and m["lift_off_samples"] == 0 and m["slip_samples"] == 0, m
+    assert (
+        m["min_normal_force_n"] >= 0 and m["max_friction_ratio"] <= 0.8 and m["max_joint_speed_rad_s"] <= 15
+    )
+    assert m["torque_reversal_share"] < 0.01
+    assert run.controller.contact_filter.stats()["calls"] > 0
+    # The default walker pulls on the same run (recorded, not stopped).
+    default = simulate_walk(WalkSpec(terrain=terrain, steps=8, controller=controller, **extra)).metrics
+    assert not default["physical"] and default["lift_off_samples"] > 0

@@ -226,6 +226,44 @@ def test_swing_trajectory_shape() -> None:
         assert abs(a - b) < 1e-7
 
 
+@pytest.mark.parametrize("smooth", [False, True])
+def test_swing_path_derivatives_match_finite_differences(smooth: bool) -> None:
+    """dx/ds and dz/ds against central differences (step 1e-6, tolerance 1e-5 m per unit phase) at phases
+    inside every segment."""
+    cfg = WalkerConfig(smooth_swing=smooth)
+    plan = SwingPlan(np.array([-0.1, 0.0]), np.array([0.3, 0.03]), 0.09, 0.0, 0.3)
+    h = 1e-6
+    for s in (0.05, 0.2, 0.45, 0.55, 0.65, 0.8, 0.95, 1.1):
+        _, _, dx, dz = swing_point(plan, cfg, s, s)
+        xp, zp, _, _ = swing_point(plan, cfg, s + h, s + h)
+        xm, zm, _, _ = swing_point(plan, cfg, s - h, s - h)
+        assert dx == pytest.approx((xp - xm) / (2 * h), abs=1e-5), s
+        assert dz == pytest.approx((zp - zm) / (2 * h), abs=1e-5), s
+
+
+def test_smooth_swing_starts_from_rest_and_has_no_velocity_step() -> None:
+    """The smooth path leaves the ground with zero velocity and its vertical velocity is continuous into
+    the descent past s = 1; the default path has a step there (the touchdown kick of the README)."""
+    plan = SwingPlan(np.array([-0.1, 0.0]), np.array([0.3, 0.03]), 0.09, 0.0, 0.3)
+    smooth, sharp = WalkerConfig(smooth_swing=True), WalkerConfig()
+    _, _, dx0, dz0 = swing_point(plan, smooth, 0.0, 0.0)
+    assert dx0 == 0.0 and abs(dz0) < 1e-12
+    assert swing_point(plan, sharp, 0.0, 0.0)[3] > 0.1  # full speed at lift-off
+    before, after = (
+        swing_point(plan, smooth, 1.0 - 1e-9, 1.0 - 1e-9)[3],
+        swing_point(plan, smooth, 1.0 + 1e-9, 1.0 + 1e-9)[3],
+    )
+    assert after == pytest.approx(-smooth.descent_m_per_phase) and before == pytest.approx(after, abs=1e-6)
+    before, after = (
+        swing_point(plan, sharp, 1.0 - 1e-9, 1.0 - 1e-9)[3],
+        swing_point(plan, sharp, 1.0 + 1e-9, 1.0 + 1e-9)[3],
+    )
+    assert abs(before - after) > 0.2
+    # It still lands on the foothold at s = 1 and reaches the apex.
+    assert swing_point(plan, smooth, 1.0, 1.0)[1] == pytest.approx(0.03)
+    assert swing_point(plan, smooth, smooth.apex_phase, smooth.apex_phase)[1] == pytest.approx(0.09)
+
+
 def test_touchdown_hip_geometry() -> None:
     # Level step, equal legs: the hip is midway.
     assert touchdown_hip_x(0.3, 0.0, 0.7, 0.7) == pytest.approx(0.15)
@@ -307,3 +345,17 @@ def test_ramp_never_splits_a_slightly_long_step_into_tiny_ones() -> None:
     # Long ways still ramp in several steps, each within the cap.
     first = ramp_first_step(1.2, 0.3, 0.27, 1.1, 0.34)
     assert 0.27 <= first <= 1.1 * 0.3
+
+
+def test_post_impact_transition_starts_at_the_measured_joints() -> None:
+    """With ``transition_time_s`` the first reference of a foothold step equals the measured joints (zero
+    error, so no torque step at the impact) and the plan is back in force after the transition."""
+    from crane_rl.walking import WalkSpec, simulate_walk
+
+    walker = WalkerConfig(transition_time_s=0.1)
+    run = simulate_walk(WalkSpec(terrain="flat", steps=3, controller="pd", walker=walker))
+    log = run.controller.reference_log()
+    foothold = np.flatnonzero(np.isfinite(log["phase"]))
+    first = foothold[0]
+    np.testing.assert_allclose(log["q_ref"][first], log["q"][first], atol=1e-12)
+    assert np.max(np.abs(log["q_ref"][first + 30] - log["q"][first + 30])) > 1e-4  # the plan takes over

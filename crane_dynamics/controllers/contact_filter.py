@@ -10,7 +10,8 @@ The stance foot's ground force is affine in the joint torques, :math:`f(\tau) = 
     f_z(\tau) \ge f_{z,\min},\quad |f_x(\tau)| \le \mu_c f_z(\tau),\quad
     |\dot q + \Delta t\, \ddot q(\tau)| \le \dot q_{\max},\quad |\tau| \le \tau_{\max},
 
-a 4-variable QP (DAQP, exact), with :math:`\tau_c` the commanded torque [N m], a normal-force floor and a
+a 4-variable QP (DAQP, exact; optionally weighted by the joint accelerations, see
+:class:`ContactFilterConfig`), with :math:`\tau_c` the commanded torque [N m], a normal-force floor and a
 friction coefficient below the simulator's (the margins cover the change of state over one period), and
 the joint-speed bound on the velocity the period would reach. When the command already satisfies every
 row the QP returns it unchanged (the filter is then inactive: it only acts where the contact would be
@@ -45,11 +46,16 @@ class ContactFilterConfig:
         friction_mu: friction coefficient μ_c [-] used by the filter, below the simulator's 0.8.
         speed_fraction: fraction of the URDF velocity limit the joints may reach at the end of a period
             [-], in (0, 1].
+        acceleration_weighted: minimise the change of the joint accelerations,
+            ``‖A (τ − τ_c)‖²`` with ``A = ∂q̈/∂τ``, instead of the change of the torques: the filter then
+            takes torque where it moves the joints least (the heavy stance leg) and keeps the light swing
+            leg on its path.
     """
 
     min_normal_force_n: float = 8.0
     friction_mu: float = 0.6
     speed_fraction: float = 0.9
+    acceleration_weighted: bool = False
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.min_normal_force_n) and self.min_normal_force_n >= 0):
@@ -107,8 +113,8 @@ class ContactTorqueFilter:
         acc0 = -(rows @ minv @ nle)
         acc_b = rows @ minv @ TORQUE_MAP[stance]
         rate = rows @ state.vp
-        dt = sim.config.control_dt_s
         v_max = cfg.speed_fraction * np.asarray(sim.params.velocity_limits_radps, dtype=float)
+        dt = sim.config.control_dt_s
         mu = cfg.friction_mu
         contact_a = np.vstack([b[1], b[0] - mu * b[1], -b[0] - mu * b[1]])
         contact_lo = np.array([cfg.min_normal_force_n - f0[1], -1e30, -1e30])
@@ -140,7 +146,11 @@ class ContactTorqueFilter:
             upper = np.concatenate([tau_max, *hi_rows])
             lower = np.concatenate([-tau_max, *lo_rows])
             sense = np.zeros(upper.size, dtype=np.int32)
-            x, _, flag, _ = self._daqp.solve(np.eye(4), -tau_c, a, upper, lower, sense)
+            if self.config.acceleration_weighted:
+                hessian = acc_b.T @ acc_b + 1e-6 * np.eye(4)
+            else:
+                hessian = np.eye(4)
+            x, _, flag, _ = self._daqp.solve(hessian, -hessian @ tau_c, a, upper, lower, sense)
             if flag > 0:
                 if not (with_speed and with_friction):
                     self.infeasible += 1

@@ -20,6 +20,7 @@ import sys
 from crane_dynamics.simulator import PHYSICS_CHECKS
 from crane_dynamics.terrain import TERRAINS
 from crane_rl.cli import check_out_folder
+from crane_rl.walker import WALKER_PRESETS
 from crane_rl.walking import CONTROLLERS, GAITS, WalkSpec, simulate_walk, write_walk
 
 
@@ -99,6 +100,13 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--dt", type=_positive_float, default=1e-3, help="control period [s]")
     parser.add_argument("--integrator", choices=["rk4", "semi-implicit-euler"], default="rk4")
     parser.add_argument(
+        "--preset",
+        choices=list(WALKER_PRESETS),
+        default="default",
+        help="walker configuration: default (every table's) or contact (re-tuned so the stance foot only "
+        "pushes; see the README) (default: default)",
+    )
+    parser.add_argument(
         "--physics-checks",
         choices=list(PHYSICS_CHECKS),
         default="record",
@@ -124,6 +132,7 @@ def run(args: argparse.Namespace) -> int:
         integrator=args.integrator,
         gait=args.gait,
         physics_checks=args.physics_checks,
+        preset=args.preset,
     )
     spec.validate()
     if args.out is not None:
