@@ -358,7 +358,10 @@ def contact_walker_config(**overrides) -> WalkerConfig:
     from rest and runs into the final descent with a continuous velocity (``smooth_swing``: the old path's
     velocity step 3 ms before touchdown pulled with −260 N) and reaches the foothold's x at 85 % of the phase
     instead of 70 % (the foot moved forward at up to 3 m/s and the swing knee ran into its speed limit; it
-    also halves the misplaced footholds); and the acceleration-weighted contact filter
+    also halves the misplaced footholds); a lower hip (stance knee 0.3 rad instead of 0.15: with the hip
+    at nearly full leg height the swing leg reached the foothold only with a straight knee, which it
+    approached at its speed limit, and the force slipped out of the cone); and the acceleration-weighted
+    contact filter
     (f_z ≥ 5 N, |f_x| ≤ 0.7 f_z, joints under 90 % of their speed limit) for what remains. The walks on
     this preset start from :data:`crane_dynamics.gait.TIMED_START_POSE`.
     """
@@ -366,6 +369,7 @@ def contact_walker_config(**overrides) -> WalkerConfig:
         WalkerConfig(),
         stance_kp=(300.0, 150.0),
         stance_kd=(10.0, 12.0),
+        stance_knee_rad=0.3,
         swing_kd=(8.0, 0.8),
         feedforward_filter_s=0.02,
         transition_time_s=0.12,
