@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from crane_dynamics.io import write_json  # noqa: E402
 from crane_rl.executors import Executor  # noqa: E402
 
-RESULT_VERSION = 3
+RESULT_VERSION = 4  # 4: walking cells carry the ground-force figures
 
 
 @dataclass
@@ -344,6 +344,9 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
                 "misplaced_fraction": m["misplaced_fraction"],
                 "foothold_mean_abs_error_m": m["foothold_mean_abs_error_m"],
                 "joint_error": m["joint_error"],
+                "physical": m["physical"],
+                "min_normal_force_n": m["min_normal_force_n"],
+                "lift_off_samples": m["lift_off_samples"],
             }
         )
 
@@ -363,6 +366,11 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
                 "same_rad": mean([r["same_rad"] for r in runs]),
                 "misplaced_fraction": mean([r["misplaced_fraction"] for r in runs]),
                 "foothold_mean_abs_error_m": mean([r["foothold_mean_abs_error_m"] for r in runs]),
+                "physical_runs": sum(bool(r.get("physical")) for r in runs),
+                "min_normal_force_n": min(
+                    (r["min_normal_force_n"] for r in runs if r.get("min_normal_force_n") is not None),
+                    default=None,
+                ),
                 "joint_mean_deg": {
                     j: [
                         mean([r["joint_error"][j]["mean_deg"] for r in runs]),
@@ -448,6 +456,25 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
         return f"{ctrl.upper()}: lower SAME than HF in {better} of {len(cells)} cells, walked {walked}"
 
     verdicts = "; ".join(lower_same(c) for c in TABLE_CONTROLLERS[1:])
+    all_cells = [c for by_ctrl in r["summary"].values() for c in by_ctrl.values()]
+    if all("physical_runs" in c for c in all_cells):
+        physical = sum(c["physical_runs"] for c in all_cells)
+        total = sum(c["n_runs"] for c in all_cells)
+        forces = [c["min_normal_force_n"] for c in all_cells if c["min_normal_force_n"] is not None]
+        contact = (
+            f" **Contact: {physical} of {total} runs physical** (the stance foot never pulls, slips or "
+            f"overspeeds); smallest normal force {min(forces):.0f} N"
+            + (
+                ': these walks are measured on a stance foot that pulls on the ground (README, "Ground '
+                'force on the stance foot").'
+                if physical < total
+                else "."
+            )
+            if forces
+            else ""
+        )
+    else:
+        contact = " Contact not measured in these (older) results."
     policy = r.get("residual_policy") or {}
     where = f"`{policy['path']}`" if policy.get("path") else "the shipped `crane_rl/data/residual_policy.pt`"
     provenance = (
@@ -463,7 +490,7 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
         "above 2 cm or off the intended support. HFCDDPG: the paper's offline deviation corrector; "
         "HFCDDPG-CL: the residual trained in the closed-loop walk (not in the paper; "
         f"{provenance}). "
-        f"{verdicts}.\n\n" + md_table(header, rows) + "\n"
+        f"{verdicts}.{contact}\n\n" + md_table(header, rows) + "\n"
     )
 
 

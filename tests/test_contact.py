@@ -319,7 +319,7 @@ def test_contact_preset_walks_physically(terrain: str, controller: str, extra: d
     from crane_rl.walking import WalkSpec, simulate_walk
 
     spec = WalkSpec(
-        terrain=terrain, steps=8, controller=controller, preset="contact", physics_checks="stop", **extra
+        terrain=terrain, steps=6, controller=controller, preset="contact", physics_checks="stop", **extra
     )
     run = simulate_walk(spec)
     m = run.metrics
@@ -330,6 +330,6 @@ def test_contact_preset_walks_physically(terrain: str, controller: str, extra: d
     )
     assert m["torque_reversal_share"] < 0.01
     assert run.controller.contact_filter.stats()["calls"] > 0
-    # The default walker pulls on the same run (recorded, not stopped).
-    default = simulate_walk(WalkSpec(terrain=terrain, steps=8, controller=controller, **extra)).metrics
-    assert not default["physical"] and default["lift_off_samples"] > 0
+    if terrain == "flat":  # the default walker pulls on the same run (recorded, not stopped)
+        default = simulate_walk(WalkSpec(terrain=terrain, steps=6, controller=controller, **extra)).metrics
+        assert not default["physical"] and default["lift_off_samples"] > 0

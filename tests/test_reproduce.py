@@ -127,3 +127,24 @@ def test_reproduce_rejects_a_bad_policy_before_running(tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path / "r"), "--policy", str(bad)]) == 2
     assert "not a readable" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_walk_table_reports_the_contact_of_its_runs():
+    def cell(physical: int, min_force: float) -> dict:
+        return {**_cell(1.0), "physical_runs": physical, "min_normal_force_n": min_force}
+
+    r = {
+        "terrain": "stairs",
+        "seeds": [0, 1],
+        "steps": 12,
+        "init_noise_rad": 0.01,
+        "summary": {"0.01": {"hf": cell(0, -740.0), "hfcddpg": cell(1, 12.0), "hfcddpg-cl": cell(2, 30.0)}},
+    }
+    text = rep.report_walk_table(r, rep.PAPER_SAME["stairs"], "riser [m]")
+    assert "**Contact: 3 of 6 runs physical**" in text and "smallest normal force -740 N" in text
+    assert "pulls on the ground" in text
+    for c in r["summary"]["0.01"].values():
+        c["physical_runs"] = 2
+    assert "pulls on the ground" not in rep.report_walk_table(r, rep.PAPER_SAME["stairs"], "riser [m]")
+    legacy = {**r, "summary": {"0.01": {"hf": _cell(1.0)}}}
+    assert "Contact not measured" in rep.report_walk_table(legacy, rep.PAPER_SAME["stairs"], "riser [m]")
