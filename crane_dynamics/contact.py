@@ -24,6 +24,8 @@ A contact is valid when :math:`f_z \ge f_{z,\min}` (no pull: else the foot **lif
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
@@ -53,6 +55,46 @@ def stance_force(
     return stance_force_from_acceleration(model, data, qp, vp, ap, mass_kg)
 
 
+class StanceAffine(NamedTuple):
+    """Single-support quantities affine in the joint torques ``tau`` (q1..q4) [N m], at one state.
+
+    Attributes:
+        f0: stance-foot force with zero torque (2,) [N]; ``f(tau) = f0 + force_per_torque @ tau``.
+        force_per_torque: (2, 4) [N / (N m)].
+        ap0: pinned accelerations with zero torque (5,) [rad/s²]; ``ap(tau) = ap0 + ap_per_torque @ tau``.
+        ap_per_torque: (5, 4) [rad/s² / (N m)].
+    """
+
+    f0: np.ndarray
+    force_per_torque: np.ndarray
+    ap0: np.ndarray
+    ap_per_torque: np.ndarray
+
+
+def stance_affine(
+    model: pin.Model,
+    data: pin.Data,
+    qp: np.ndarray,
+    vp: np.ndarray,
+    torque_map: np.ndarray,
+    mass_kg: float,
+) -> StanceAffine:
+    """The stance-foot force and the pinned accelerations as affine functions of the joint torques.
+
+    Args:
+        model, data: the pinned model and a Data for it.
+        qp, vp: pinned state (5,).
+        torque_map: (5, 4) map from joint torques q1..q4 to pinned torques (``TORQUE_MAP[stance]``).
+        mass_kg: total mass [kg].
+    """
+    ap0 = pin.aba(model, data, qp, vp, np.zeros(model.nv))
+    f0 = stance_force_from_acceleration(model, data, qp, vp, ap0, mass_kg)
+    minv = pin.computeMinverse(model, data, qp)
+    ap_per_torque = (np.triu(minv) + np.triu(minv, 1).T) @ torque_map
+    jcom = pin.jacobianCenterOfMass(model, data, qp)[_XZ]
+    return StanceAffine(f0, mass_kg * (jcom @ ap_per_torque), ap0, ap_per_torque)
+
+
 def stance_force_affine(
     model: pin.Model,
     data: pin.Data,
@@ -63,21 +105,12 @@ def stance_force_affine(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``f(τ) = f0 + B τ``: the stance-foot force [N] as an affine function of the joint torques [N m].
 
-    Args:
-        model, data: the pinned model and a Data for it.
-        qp, vp: pinned state (5,).
-        torque_map: (5, 4) map from joint torques q1..q4 to pinned torques (``TORQUE_MAP[stance]``).
-        mass_kg: total mass [kg].
-
     Returns:
-        ``f0`` (2,) [N], the force with zero joint torque, and ``B`` (2, 4) [N / (N m)].
+        ``f0`` (2,) [N], the force with zero joint torque, and ``B`` (2, 4) [N / (N m)]
+        (:func:`stance_affine`).
     """
-    zero = np.zeros(model.nv)
-    f0 = stance_force(model, data, qp, vp, zero, mass_kg)
-    minv = pin.computeMinverse(model, data, qp)
-    minv = np.triu(minv) + np.triu(minv, 1).T
-    jcom = pin.jacobianCenterOfMass(model, data, qp)[_XZ]
-    return f0, mass_kg * (jcom @ minv @ torque_map)
+    affine = stance_affine(model, data, qp, vp, torque_map, mass_kg)
+    return affine.f0, affine.force_per_torque
 
 
 def standing_foot_forces(
@@ -171,6 +204,8 @@ __all__ = [
     "contact_violation",
     "friction_ratio",
     "standing_foot_forces",
+    "StanceAffine",
+    "stance_affine",
     "stance_force",
     "stance_force_affine",
     "stance_force_from_acceleration",

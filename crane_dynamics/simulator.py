@@ -24,7 +24,7 @@ from typing import Protocol
 import numpy as np
 import pinocchio as pin
 
-from crane_dynamics.contact import contact_violation, stance_force
+from crane_dynamics.contact import contact_violation, stance_force, stance_force_from_acceleration
 from crane_dynamics.coordinates import (
     RELABEL_INV,
     TORQUE_MAP,
@@ -269,19 +269,30 @@ class HybridSimulator:
         return pin.aba(self.pinned, self.pinned_data, qp, vp, tau_p)
 
     def integrate(
-        self, qp: np.ndarray, vp: np.ndarray, tau_p: np.ndarray, duration_s: float
+        self,
+        qp: np.ndarray,
+        vp: np.ndarray,
+        tau_p: np.ndarray,
+        duration_s: float,
+        ap_start: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Integrate single support for ``duration_s`` with constant pinned torques ``tau_p``."""
+        """Integrate single support for ``duration_s`` with constant pinned torques ``tau_p``.
+
+        ``ap_start``: the accelerations at ``(qp, vp)`` under ``tau_p`` if already known (``pin.aba``),
+        so the first step does not compute them again.
+        """
         n = max(1, int(math.ceil(duration_s / self._h - 1e-9)))
         h = duration_s / n
         step = self._rk4 if self.config.integrator == "rk4" else self._symplectic_euler
         for _ in range(n):
-            qp, vp = step(qp, vp, tau_p, h)
+            qp, vp = step(qp, vp, tau_p, h, ap_start)
+            ap_start = None
         return qp, vp
 
-    def _rk4(self, q, v, tau, h):
+    def _rk4(self, q, v, tau, h, a1=None):
         aba, model, data = pin.aba, self.pinned, self.pinned_data
-        a1 = aba(model, data, q, v, tau)
+        if a1 is None:
+            a1 = aba(model, data, q, v, tau)
         hh = 0.5 * h
         v2 = v + hh * a1
         a2 = aba(model, data, q + hh * v, v2, tau)
@@ -292,8 +303,8 @@ class HybridSimulator:
         h6 = h / 6.0
         return q + h6 * (v + 2.0 * (v2 + v3) + v4), v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
 
-    def _symplectic_euler(self, q, v, tau, h):
-        v_next = v + h * pin.aba(self.pinned, self.pinned_data, q, v, tau)
+    def _symplectic_euler(self, q, v, tau, h, a=None):
+        v_next = v + h * (pin.aba(self.pinned, self.pinned_data, q, v, tau) if a is None else a)
         return q + h * v_next, v_next
 
     # -- geometry -----------------------------------------------------------------------------------
@@ -354,19 +365,19 @@ class HybridSimulator:
         swing = swing_foot_from_pinned(qp, foot_xz, self.params)
         return float(swing[1]) - self.terrain.height(float(swing[0])), swing
 
-    def _locate_touchdown(self, state: HybridState, tau_p: np.ndarray, dt: float):
+    def _locate_touchdown(self, state: HybridState, tau_p: np.ndarray, dt: float, ap_start=None):
         """Bisection on the step length: the smallest h in (0, dt] with clearance <= 0."""
         lo, hi = 0.0, dt
         for _ in range(60):
             mid = 0.5 * (lo + hi)
             if mid <= lo or mid >= hi:
                 break
-            qp, vp = self.integrate(state.qp, state.vp, tau_p, mid)
+            qp, vp = self.integrate(state.qp, state.vp, tau_p, mid, ap_start)
             if self.clearance(qp, state.stance_foot_xz)[0] > 0.0:
                 lo = mid
             else:
                 hi = mid
-        qp, vp = self.integrate(state.qp, state.vp, tau_p, hi)
+        qp, vp = self.integrate(state.qp, state.vp, tau_p, hi, ap_start)
         return hi, qp, vp
 
     def run(
@@ -431,9 +442,15 @@ class HybridSimulator:
                 (float(force[0]), float(force[1])),
             )
 
-        def record_force(t_s: float, qp, vp, tau_p, where: str) -> Event | None:
-            """Ground force of the last sample (stored in ``grfs``) and its contact event, if any."""
-            force = stance_force(self.pinned, self.contact_data, qp, vp, tau_p, self._mass_kg)
+        def record_force(t_s: float, qp, vp, tau_p, where: str, ap=None) -> Event | None:
+            """Ground force of the last sample (stored in ``grfs``) and its contact event, if any;
+            ``ap``: the pinned accelerations under ``tau_p`` if known."""
+            if ap is None:
+                force = stance_force(self.pinned, self.contact_data, qp, vp, tau_p, self._mass_kg)
+            else:
+                force = stance_force_from_acceleration(
+                    self.pinned, self.contact_data, qp, vp, ap, self._mass_kg
+                )
             grfs[-1] = force
             return contact_event(t_s, force, where)
 
@@ -453,6 +470,7 @@ class HybridSimulator:
             )
 
         record(state, tau_zero)
+        last_tau_p = None
         armed = False
         termination = "time_limit"
         wall0 = time.perf_counter()
@@ -466,13 +484,18 @@ class HybridSimulator:
             if cfg.enforce_torque_limits:
                 tau = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)
             tau_p = TORQUE_MAP[state.stance] @ tau
-            # Ground force at the start of the period, under the torque about to be held over it.
-            failure = record_force(state.t_s, state.qp, state.vp, tau_p, "start of a control period")
+            # Ground force at the start of the period, under the torque about to be held over it; the
+            # accelerations are the integrator's first stage, computed once.
+            ap_start = pin.aba(self.pinned, self.pinned_data, state.qp, state.vp, tau_p)
+            failure = record_force(
+                state.t_s, state.qp, state.vp, tau_p, "start of a control period", ap_start
+            )
             if failure is not None:
                 events.append(failure)
                 termination = failure.kind
                 break
-            qp, vp = self.integrate(state.qp, state.vp, tau_p, dt)
+            last_tau_p = tau_p
+            qp, vp = self.integrate(state.qp, state.vp, tau_p, dt, ap_start)
             if not math.isfinite(vp.sum() + qp.sum()):
                 events.append(Event("non_finite", state.t_s, float("nan"), "state became NaN/inf"))
                 termination = "non_finite"
@@ -502,7 +525,7 @@ class HybridSimulator:
                     break
                 armed = gap > cfg.arm_height_m
             if armed and gap <= 0.0:
-                h, qp, vp = self._locate_touchdown(state, tau_p, dt)
+                h, qp, vp = self._locate_touchdown(state, tau_p, dt, ap_start)
                 _, swing = self.clearance(qp, state.stance_foot_xz)
                 ground = self.terrain.height(swing[0])
                 state = HybridState(
@@ -583,9 +606,14 @@ class HybridSimulator:
             # In place: the recorded arrays are fresh from integrate(), so earlier samples stay intact.
             state.qp, state.vp, state.t_s = qp, vp, state.t_s + dt
             record(state, tau)
-            # Ground force at the end of the period, under the torque held over it.
+            # Ground force at the end of the period, under the torque held over it (only to check it:
+            # the sample's recorded force is the next period's start force).
             failure = (
-                record_force(state.t_s, qp, vp, tau_p, "end of a control period")
+                (
+                    record_force(state.t_s, qp, vp, tau_p, "end of a control period")
+                    if stop_on_physics
+                    else None
+                )
                 or speed_event(state)
                 or self._check_failure(state, swing, lowest)
             )
@@ -595,6 +623,12 @@ class HybridSimulator:
                 break
         if bar is not None:
             bar.close()
+        post_impact_last = bool(impacts) and impacts[-1].sample_index == len(ts) - 1
+        if last_tau_p is not None and not post_impact_last and not np.isfinite(grfs[-1]).all():
+            # The last sample ends a period and starts none: its force under the torque held over it.
+            grfs[-1] = stance_force(
+                self.pinned, self.contact_data, qps[-1], vps[-1], last_tau_p, self._mass_kg
+            )
         if termination == "time_limit":
             events.append(Event("time_limit", state.t_s, float(self.hip_xz(state)[0][0]), ""))
         return SimResult(

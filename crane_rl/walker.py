@@ -68,7 +68,7 @@ import numpy as np
 from crane_dynamics.controllers.base import JointController
 from crane_dynamics.controllers.contact_filter import ContactFilterConfig, ContactTorqueFilter
 from crane_dynamics.controllers.pd import PDController
-from crane_dynamics.gait import LEG_JOINTS, GaitConfig, TimedGait, gravity_compensation
+from crane_dynamics.gait import LEG_JOINTS, TIMED_START_POSE, GaitConfig, TimedGait, gravity_compensation
 from crane_dynamics.simulator import HybridSimulator, HybridState
 from crane_dynamics.terrain import Terrain
 
@@ -135,6 +135,9 @@ class WalkerConfig:
             behind the new stance foot, which brakes the next stance like Raibert's foot placement).
         touchdown_offset_max_m: clip of that feedback [m].
         min_hip_travel_m: smallest hip travel D used to normalise the phase [m].
+        start_stance_knee_rad: stance-knee flexion of the standing start pose
+            (:func:`crane_dynamics.gait.standing_start`) [rad].
+        start_hip_ahead_m: hip ahead of the stance foot in the standing start pose [m].
         startup_steps: number of start-up steps with :class:`TimedGait` before the foothold gait [-].
         controller: joint controller, ``"pd"`` or ``"hf"``
             (:class:`~crane_dynamics.controllers.hf.HFController`
@@ -227,6 +230,8 @@ class WalkerConfig:
     touchdown_speed_gain_s: float = 0.0
     touchdown_offset_max_m: float = 0.05
     min_hip_travel_m: float = 0.05
+    start_stance_knee_rad: float = 0.5
+    start_hip_ahead_m: float = 0.03
     startup_steps: int = 2
     controller: str = "pd"
     stance_kp: tuple[float, float] = (400.0, 200.0)
@@ -283,6 +288,8 @@ class WalkerConfig:
             "touchdown_hip_offset_m",
             "jacobian_damping",
             "transition_time_s",
+            "start_stance_knee_rad",
+            "start_hip_ahead_m",
         )
         for name in finite:
             if not math.isfinite(getattr(self, name)):
@@ -360,10 +367,10 @@ def contact_walker_config(**overrides) -> WalkerConfig:
     instead of 70 % (the foot moved forward at up to 3 m/s and the swing knee ran into its speed limit; it
     also halves the misplaced footholds); a lower hip (stance knee 0.3 rad instead of 0.15: with the hip
     at nearly full leg height the swing leg reached the foothold only with a straight knee, which it
-    approached at its speed limit, and the force slipped out of the cone); and the acceleration-weighted
-    contact filter
-    (f_z ≥ 5 N, |f_x| ≤ 0.7 f_z, joints under 90 % of their speed limit) for what remains. The walks on
-    this preset start from :data:`crane_dynamics.gait.TIMED_START_POSE`.
+    approached at its speed limit, and the force slipped out of the cone); the acceleration-weighted
+    contact filter (f_z ≥ 5 N, |f_x| ≤ 0.7 f_z, joints under 90 % of their speed limit) for what remains;
+    and the standing start of :data:`crane_dynamics.gait.TIMED_START_POSE` (the default pose's 0.5 rad
+    knee, extending, launched the body and then unloaded the foot).
     """
     tuned = replace(
         WalkerConfig(),
@@ -379,6 +386,8 @@ def contact_walker_config(**overrides) -> WalkerConfig:
         contact_acceleration_weighted=True,
         contact_friction_mu=0.7,
         contact_min_normal_force_n=5.0,
+        start_stance_knee_rad=TIMED_START_POSE["stance_knee_rad"],
+        start_hip_ahead_m=TIMED_START_POSE["hip_ahead_m"],
     )
     return replace(tuned, **overrides)
 

@@ -83,7 +83,7 @@ class WalkSpec:
             re-tuned.
         preset: the walker configuration when ``walker`` is None: ``"default"`` (the one every table was
             measured with) or ``"contact"`` (:func:`crane_rl.walker.contact_walker_config`, re-tuned for a
-            foot that may only push; it starts from :data:`crane_dynamics.gait.TIMED_START_POSE`).
+            foot that may only push).
     """
 
     terrain: str = "flat"
@@ -247,8 +247,11 @@ def simulate_walk(
     import inspect
 
     pose = {k: p.default for k, p in inspect.signature(standing_start).parameters.items() if k != "sim"}
-    if spec.gait == "timed" or spec.preset == "contact":
+    if spec.gait == "timed":
         pose.update(TIMED_START_POSE)
+    else:
+        cfg = spec.walker_config()
+        pose.update(stance_knee_rad=cfg.start_stance_knee_rad, hip_ahead_m=cfg.start_hip_ahead_m)
     if spec.init_noise_rad > 0:
         # Perturb the pose's parameters, not its coordinates: a perturbed coordinate can push the rear
         # foot into the ground (an immediate toe scuff); re-solving the pose keeps both feet on it.

@@ -30,9 +30,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
-from crane_dynamics.contact import stance_force_affine
+from crane_dynamics.contact import stance_affine
 from crane_dynamics.coordinates import RELABEL_INV, TORQUE_MAP
 
 
@@ -102,16 +101,12 @@ class ContactTorqueFilter:
         stance = state.stance
         tau_max = np.asarray(sim.torque_limits_nm, dtype=float)
         tau_c = np.clip(np.asarray(tau_command, dtype=float), -tau_max, tau_max)
-        f0, b = stance_force_affine(
-            model, data, state.qp, state.vp, TORQUE_MAP[stance], sim.params.total_mass_kg
-        )
-        # Joint accelerations are affine too: qdd = R (Minv (T tau - nle)), R the joint rows of RELABEL_INV.
-        minv = pin.computeMinverse(model, data, state.qp)
-        minv = np.triu(minv) + np.triu(minv, 1).T
-        nle = pin.nonLinearEffects(model, data, state.qp, state.vp)
+        affine = stance_affine(model, data, state.qp, state.vp, TORQUE_MAP[stance], sim.params.total_mass_kg)
+        f0, b = affine.f0, affine.force_per_torque
+        # Joint accelerations q1..q4: the joint rows of RELABEL_INV applied to the pinned ones.
         rows = RELABEL_INV[stance][1:]
-        acc0 = -(rows @ minv @ nle)
-        acc_b = rows @ minv @ TORQUE_MAP[stance]
+        acc0 = rows @ affine.ap0
+        acc_b = rows @ affine.ap_per_torque
         rate = rows @ state.vp
         v_max = cfg.speed_fraction * np.asarray(sim.params.velocity_limits_radps, dtype=float)
         dt = sim.config.control_dt_s
