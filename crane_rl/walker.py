@@ -194,7 +194,7 @@ class WalkerConfig:
             closest torque that keeps the stance foot pushing, inside the friction cone, and the joints
             under their velocity limits. Default off; on in :func:`contact_walker_config`. With the
             default references it must change the command in ≈ 25 % of the ticks and the walks then fail;
-            with the contact preset's in ≈ 5–8 % (README, "Ground force").
+            with the contact preset's in 0.05–2.5 % (``metrics.json`` ``contact_filter``; README).
         contact_min_normal_force_n: the filter's normal-force floor [N].
         contact_friction_mu: the filter's friction coefficient [-] (below the simulator's 0.8).
         contact_speed_fraction: fraction of the URDF velocity limits the filter allows [-].

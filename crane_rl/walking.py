@@ -274,6 +274,10 @@ def simulate_walk(
         )
     else:
         metrics = walk_metrics(result, spec.steps)
+    contact_filter = getattr(controller, "contact_filter", None)
+    if contact_filter is not None:
+        stats = contact_filter.stats()
+        metrics["contact_filter"] = {**stats, "active_share": stats["active"] / max(stats["calls"], 1)}
     metrics["spec"] = spec.as_dict()
     metrics["terrain"] = {"name": terrain.name, **terrain.params}
     return WalkRun(spec, result, metrics, terrain, controller)

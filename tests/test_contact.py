@@ -333,3 +333,13 @@ def test_contact_preset_walks_physically(terrain: str, controller: str, extra: d
     if terrain == "flat":  # the default walker pulls on the same run (recorded, not stopped)
         default = simulate_walk(WalkSpec(terrain=terrain, steps=6, controller=controller, **extra)).metrics
         assert not default["physical"] and default["lift_off_samples"] > 0
+
+
+def test_contact_filter_activity_is_in_the_metrics() -> None:
+    from crane_rl.walking import WalkSpec, simulate_walk
+
+    m = simulate_walk(WalkSpec(terrain="flat", steps=3, controller="pd", preset="contact")).metrics
+    stats = m["contact_filter"]
+    assert stats["calls"] > 1000 and 0 <= stats["active"] <= stats["calls"]
+    assert stats["active_share"] == pytest.approx(stats["active"] / stats["calls"])
+    assert "contact_filter" not in simulate_walk(WalkSpec(terrain="flat", steps=2, controller="pd")).metrics
