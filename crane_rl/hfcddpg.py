@@ -13,9 +13,10 @@ states) offline, then combines them with the HF controller. Here:
   ``[q_min - q_r + d, q_max - q_r + d]``.
 
 The default correctors ship with the package (``crane_rl/data/corrector_state{1..4}.pt``, CDDPG, 5000 env
-steps, seed 0, |e_max| = (0.13, 0.19) rad measured as the largest swing-leg deviations of HF walking on
-stairs 0.03 m, stones 0.2/0.4 m and flat ground); ``crane walk --controller hfcddpg --policy PATH`` takes
-a ``policy.pt`` (used for every quadrant) or a folder holding ``state1..4/policy.pt`` instead.
+steps, seed 0, |e_max| = (0.045, 0.123) rad measured as the largest swing-leg deviations of HF walking on
+stairs 0.03 m, stones 0.2/0.4 m and flat ground with the default walker: ``python -m crane_rl.hfcddpg``
+prints them); ``crane walk --controller hfcddpg --policy PATH`` takes a ``policy.pt`` (used for every
+quadrant) or a folder holding ``state1..4/policy.pt`` instead.
 """
 
 from __future__ import annotations
@@ -111,3 +112,61 @@ class SwingLegCorrection:
         out = np.array(q_ref, dtype=float)
         out[idx] = ref + increment
         return out
+
+
+#: HF walks whose largest swing-leg deviations set the shipped correctors' |e_max| (module docstring).
+E_MAX_CELLS: tuple[tuple[str, dict], ...] = (
+    ("stairs", {"height_m": 0.03}),
+    ("stones", {"step_length_m": 0.2}),
+    ("stones", {"step_length_m": 0.4}),
+    ("flat", {}),
+)
+
+
+def swing_leg_deviations(reference_log: Mapping[str, np.ndarray]) -> np.ndarray:
+    """The swing leg's (hip, knee) deviation ``d = q − q_r`` [rad] at every foothold-step control tick of
+    a walk, shape (M, 2), from :meth:`crane_rl.walker.FootholdGait.reference_log` (start-up ticks, whose
+    phase is NaN, are left out)."""
+    foothold = np.isfinite(reference_log["phase"])
+    stance = reference_log["stance"][foothold]
+    q, q_ref = reference_log["q"][foothold], reference_log["q_ref"][foothold]
+    rows = np.arange(q.shape[0])
+    out = np.empty((q.shape[0], 2))
+    for k in range(2):  # hip, knee of the swing leg (the leg that is not the stance leg)
+        cols = np.array([LEG_JOINTS[1 - int(s)][k] for s in stance], dtype=int)
+        out[:, k] = q[rows, cols] - q_ref[rows, cols]
+    return out
+
+
+def measure_e_max(steps: int = 20, seed: int = 0) -> dict:
+    """|e_max| [rad] as the shipped correctors were trained with: the largest |d| of the swing hip and knee
+    over HF walks of :data:`E_MAX_CELLS` with the default walker. Returns per-cell maxima, terminations and
+    the overall maximum (``"e_max_rad"``)."""
+    from crane_rl.walking import WalkSpec, simulate_walk
+
+    cells = []
+    for terrain, params in E_MAX_CELLS:
+        run = simulate_walk(WalkSpec(terrain=terrain, steps=steps, controller="hf", seed=seed, **params))
+        d = swing_leg_deviations(run.controller.reference_log())
+        cells.append(
+            {
+                "terrain": terrain,
+                **params,
+                "termination": run.metrics["termination"],
+                "steps": run.metrics["steps"],
+                "max_abs_rad": np.abs(d).max(axis=0).tolist(),
+            }
+        )
+    overall = np.max([c["max_abs_rad"] for c in cells], axis=0)
+    return {"cells": cells, "e_max_rad": [float(v) for v in overall]}
+
+
+if __name__ == "__main__":
+    result = measure_e_max()
+    for c in result["cells"]:
+        hip, knee = c["max_abs_rad"]
+        print(
+            f"{c['terrain']:7s} {c.get('height_m') or c.get('step_length_m') or '':<5} "
+            f"{c['termination']:15s} steps {c['steps']:2d}  max |d| hip {hip:.3f} knee {knee:.3f} rad"
+        )
+    print("e_max [rad] (hip, knee):", ", ".join(f"{v:.3f}" for v in result["e_max_rad"]))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -23,7 +24,7 @@ import numpy as np  # noqa: E402
 from crane_dynamics.io import write_json  # noqa: E402
 from crane_rl.executors import Executor  # noqa: E402
 
-RESULT_VERSION = 4  # 4: walking cells carry the ground-force figures
+RESULT_VERSION = 5  # 4: walking cells carry the ground-force figures; 5: the walker that only pushes
 
 
 @dataclass
@@ -344,6 +345,7 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
                 "misplaced_fraction": m["misplaced_fraction"],
                 "foothold_mean_abs_error_m": m["foothold_mean_abs_error_m"],
                 "joint_error": m["joint_error"],
+                "termination": m["termination"],
                 "physical": m["physical"],
                 "min_normal_force_n": m["min_normal_force_n"],
                 "lift_off_samples": m["lift_off_samples"],
@@ -367,6 +369,12 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
                 "misplaced_fraction": mean([r["misplaced_fraction"] for r in runs]),
                 "foothold_mean_abs_error_m": mean([r["foothold_mean_abs_error_m"] for r in runs]),
                 "physical_runs": sum(bool(r.get("physical")) for r in runs),
+                "walked_runs": sum(bool(r["success"]) for r in runs),
+                "terminations": dict(
+                    Counter(
+                        r["termination"] for r in runs if r.get("termination", "steps_done") != "steps_done"
+                    )
+                ),
                 "min_normal_force_n": min(
                     (r["min_normal_force_n"] for r in runs if r.get("min_normal_force_n") is not None),
                     default=None,
@@ -394,6 +402,7 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
         "seeds": list(seeds),
         "steps": steps,
         "init_noise_rad": WALK_INIT_NOISE_RAD,
+        "physics_checks": base.physics_checks,
         "runs": cells,
         "summary": summary,
     }
@@ -402,6 +411,16 @@ def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -
 def pct(value: float | None, fmt: str, suffix: str) -> str:
     """``100 * value`` formatted, or a dash when the value is missing."""
     return "—" if value is None else f"{100 * value:{fmt}}{suffix}"
+
+
+def walked_text(cell: dict) -> str:
+    """ "all", or how many runs walked and how the others ended (e.g. "**no** (3/5; invalid_impact 2)")."""
+    if cell["all_walked"]:
+        return "all"
+    if "walked_runs" not in cell:
+        return "**no**"
+    ends = ", ".join(f"{kind} {n}" for kind, n in sorted(cell.get("terminations", {}).items()))
+    return f"**no** ({cell['walked_runs']}/{cell['n_runs']}" + (f"; {ends})" if ends else ")")
 
 
 def report_walk_table(r: dict, paper: dict, unit: str) -> str:
@@ -429,7 +448,7 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
                 [
                     value,
                     ctrl.upper(),
-                    "all" if c["all_walked"] else "**no**",
+                    walked_text(c),
                     *[
                         "—"
                         if c["joint_mean_deg"][j][0] is None
@@ -461,14 +480,19 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
         physical = sum(c["physical_runs"] for c in all_cells)
         total = sum(c["n_runs"] for c in all_cells)
         forces = [c["min_normal_force_n"] for c in all_cells if c["min_normal_force_n"] is not None]
+        stopped = r.get("physics_checks") == "stop"
         contact = (
             f" **Contact: {physical} of {total} runs physical** (the stance foot never pulls, slips or "
             f"overspeeds); smallest normal force {min(forces):.0f} N"
             + (
-                ': these walks are measured on a stance foot that pulls on the ground (README, "Ground '
-                'force on the stance foot").'
-                if physical < total
-                else "."
+                ". The simulator ended each run at its first pull, slip or over-speed (counted as a fall)."
+                if stopped
+                else (
+                    ': these walks are measured on a stance foot that pulls on the ground (README, "Ground '
+                    'force on the stance foot").'
+                    if physical < total
+                    else "."
+                )
             )
             if forces
             else ""

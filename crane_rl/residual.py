@@ -55,13 +55,14 @@ class ResidualConfig:
         dq_max_rad: largest increment Δq_max (hip, knee) [rad] (eq. 16), the offline corrector's.
         decision_period_ticks: control ticks between two decisions (the action is held) [-]; 10 at
             1 kHz = 100 Hz decisions.
-        obs_scale: divisors of the observation entries (:data:`OBSERVATION_NAMES`), in their units.
+        obs_scale: divisors of the observation entries (:data:`OBSERVATION_NAMES`), in their units; the
+            first two are HF's measured |e_max| (hip, knee) [rad], also the tracking reward's scale.
         max_phase: the phase observation is clipped to [0, max_phase] [-].
     """
 
     dq_max_rad: tuple[float, float] = (0.05, 0.05)
     decision_period_ticks: int = 10
-    obs_scale: tuple[float, ...] = (0.13, 0.19, 3.0, 3.0, 1.0, 0.3, 0.2)
+    obs_scale: tuple[float, ...] = (0.045, 0.123, 3.0, 3.0, 1.0, 0.3, 0.2)
     max_phase: float = 1.5
 
     def __post_init__(self) -> None:

@@ -3,7 +3,7 @@
 Usage::
 
     python -m crane_rl.walk_table --steps 20 [--controllers pd,hf] [--seeds 0,1,2] [--jobs 2]
-        [--preset default|contact] [--physics-checks record|stop]
+        [--preset default|legacy] [--physics-checks stop|record]
 
 Each row is one seeded ``crane walk`` run (:func:`crane_rl.walking.simulate_walk`, the CLI's terrain layouts):
 steps walked, fell? (the termination reason), mean |foothold error| [cm], misplaced fraction, SAME [deg],
@@ -97,8 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--physics-checks",
         choices=list(PHYSICS_CHECKS),
-        default="record",
-        help="stop: a pull, slip or over-speed ends the run; record: count them (default: record)",
+        default="stop",
+        help="stop: a pull, slip or over-speed ends the run; record: count them (default: stop)",
     )
     args = parser.parse_args(argv)
     if args.steps < 1 or args.jobs < 1:

@@ -14,14 +14,15 @@
    travel since lift-off, ``s = (x_hip − x_hip,0) / D`` with ``D = x_hip,td − x_hip,0`` and the planned
    touchdown hip position ``x_hip,td`` midway between the stance foot and the foothold (plus
    ``touchdown_hip_offset_m``; stepping down, plus the forward shift the leg geometry needs, see
-   ``touchdown_leg_fraction``). The foot x follows a cubic blend ``b(u) = 3u² − 2u³`` from the lift-off
-   point to the foothold, reached at ``s = xfrac``; z rises (sine) to an apex ``clearance_m`` above the
-   highest terrain between lift-off and foothold at ``s = apex_phase`` and descends (cubic) to the
-   foothold height at ``s = 1``; past ``s = 1`` it continues downward at ``descent_m_per_phase`` so the
-   touchdown always happens. A timed lift ``s_z = max(s, lift_phase · min(t / lift_time_s, 1))`` raises the
-   foot even before the hip moves (no toe scuff at a slow start). A phase variable instead of a clock is
-   the classic robust choice for point-foot walkers (HZD, RABBIT; DESIGN.md §5): the swing keeps step
-   with the body whatever its speed.
+   ``touchdown_leg_fraction``). The foot x follows a minimum-jerk blend from the lift-off point to the
+   foothold, reached at ``s = xfrac``; z rises from rest to an apex ``clearance_m`` above the highest
+   terrain between lift-off and foothold at ``s = apex_phase`` and descends to the foothold height at
+   ``s = 1`` with the slope of the descent past it (``smooth_swing``; the legacy path is a cubic x blend,
+   a sine rise and a cubic descent); past ``s = 1`` it continues downward at ``descent_m_per_phase`` so
+   the touchdown always happens. A timed lift ``s_z = max(s, lift_phase · min(t / lift_time_s, 1))``
+   raises the foot even before the hip moves (no toe scuff at a slow start). A phase variable instead of
+   a clock is the classic robust choice for point-foot walkers (HZD, RABBIT; DESIGN.md §5): the swing
+   keeps step with the body whatever its speed.
 3. **IK.** The swing-foot point relative to the hip (world axes) is turned into the swing hip and knee
    references by :data:`IK_METHODS`: by default the exact box QP of the paper's constrained damped least
    squares through :class:`crane_ik.solve.IKSolver` (``"qp-daqp"``: one persistent DAQP workspace per leg,
@@ -39,7 +40,10 @@
    keeps the trailing foot lifting off at the impact).
 5. **Joint controller** (PD or HF, any :class:`~crane_dynamics.controllers.base.JointController`) plus
    gravity compensation of the actuated joints. The gains are scheduled by support phase (stance leg and
-   swing leg gains; one controller instance per stance leg).
+   swing leg gains; one controller instance per stance leg). A post-impact transition starts each step's
+   reference at the measured joints, and the contact-consistent torque filter
+   (:mod:`crane_dynamics.controllers.contact_filter`) keeps the stance foot pushing inside its friction
+   cone (README, "Ground force on the stance foot").
 
 Speed regulation: the stance ankle of a point foot is unactuated, so speed is set by the torso lean (the
 reaction of the torque that holds a forward-leaning torso pushes the stance leg forward). At each
@@ -145,12 +149,13 @@ class WalkerConfig:
         stance_kp: joint-controller stiffness (hip, knee) of the stance leg during foothold steps
             [N m/rad]. The gains are scheduled by support phase: two joint controllers, one per stance leg,
             each with the per-joint gains of its legs' roles.
-        stance_kd: damping (hip, knee) of the stance leg [N m s/rad]. The stance knee carries the body: with
-            the swing knee's 80 / 2.5 it hyperextended after impacts (up to 0.6 rad on random stones) and
-            the runs were less robust; 200 / 5 keeps it inside its limits (0 violations in the terrain
-            runs) and lowers SAME.
+        stance_kd: damping (hip, knee) of the stance leg [N m s/rad]. The stance knee carries the body:
+            150 / 12 (the legacy 200 / 5 compressed and rebounded after every impact, f_z 234 N then 13 N).
+            ``dt kd`` times a joint's mobility must stay below 1 for the 1 kHz zero-order hold (see
+            ``feedforward_filter_s``).
         swing_kp: stiffness (hip, knee) of the swing leg [N m/rad].
-        swing_kd: damping (hip, knee) of the swing leg [N m s/rad].
+        swing_kd: damping (hip, knee) of the swing leg [N m s/rad]; (8, 0.8), inside the zero-order hold's
+            limit at the light swing knee.
         startup_kp: stiffness during the timed start-up steps [N m/rad] (those :class:`TimedGait` was tuned
             with, :func:`crane_dynamics.gait.default_walking_pd`).
         startup_kd: damping during the start-up steps [N m s/rad].
@@ -171,8 +176,7 @@ class WalkerConfig:
             mobility, up to 600 rad/s² per N m at the light swing knee, must stay below 1; kd 30 / 2.5 at
             the hips / swing knee gives 2.3 / 1.5). 20 ms with kd (8, 5) stance and (8, 0.8) swing
             lowers the ticks with a > 20 N m torque reversal from 34 % to 0.3 % (README, "Ground
-            force"). Default 0 (off: the defaults are those every table was measured with); 0.02 in
-            :func:`contact_walker_config`.
+            force"). Default 0.02; 0 (off) in :func:`legacy_walker_config`.
         smooth_swing: swing-foot path from rest: x by a minimum-jerk blend, z rising as ``(1 − cos πw)/2``
             (zero velocity at lift-off) and descending by a Hermite curve that ends with the slope of the
             descent past s = 1 (a continuous reference velocity into touchdown). Off: the cubic x blend,
@@ -187,14 +191,14 @@ class WalkerConfig:
             at this time. The joint controller then starts each step with zero error instead of the
             impact's error step (which, with the stance-knee and swing-hip torques saturating, pulled
             the stance foot down with up to 10x body weight). Post-impact corrections of this kind are
-            standard in phase-based walking control (HZD, Westervelt et al. 2007). Default 0 (off);
-            0.12 s in :func:`contact_walker_config`.
+            standard in phase-based walking control (HZD, Westervelt et al. 2007). Default 0.12 s;
+            0 (off) in :func:`legacy_walker_config`.
         contact_filter: pass the torque (joint controller + gravity compensation) through the
             contact-consistent torque filter (:mod:`crane_dynamics.controllers.contact_filter`): the
             closest torque that keeps the stance foot pushing, inside the friction cone, and the joints
-            under their velocity limits. Default off; on in :func:`contact_walker_config`. With the
-            default references it must change the command in ≈ 25 % of the ticks and the walks then fail;
-            with the contact preset's in 0.05–2.5 % (``metrics.json`` ``contact_filter``; README).
+            under their velocity limits. Default on; off in :func:`legacy_walker_config`. With the
+            legacy references it must change the command in ≈ 25 % of the ticks and the walks then fail;
+            with the default ones in 0.05–2.5 % (``metrics.json`` ``contact_filter``; README).
         contact_min_normal_force_n: the filter's normal-force floor [N].
         contact_friction_mu: the filter's friction coefficient [-] (below the simulator's 0.8).
         contact_speed_fraction: fraction of the URDF velocity limits the filter allows [-].
@@ -214,13 +218,13 @@ class WalkerConfig:
     lean_gain_rad_per_mps: float = 0.1
     lean_min_rad: float = 0.0
     lean_max_rad: float = 0.5
-    stance_knee_rad: float = 0.15
+    stance_knee_rad: float = 0.3
     step_down_knee_rad_per_m: float = 12.0
     step_down_knee_max_rad: float = 0.6
     step_down_knee_end_phase: float = 0.6
     step_down_knee_release: float = 0.3
     clearance_m: float = 0.06
-    xfrac: float = 0.7
+    xfrac: float = 0.85
     apex_phase: float = 0.5
     lift_time_s: float = 0.125
     lift_phase: float = 0.5
@@ -230,30 +234,30 @@ class WalkerConfig:
     touchdown_speed_gain_s: float = 0.0
     touchdown_offset_max_m: float = 0.05
     min_hip_travel_m: float = 0.05
-    start_stance_knee_rad: float = 0.5
-    start_hip_ahead_m: float = 0.03
+    start_stance_knee_rad: float = TIMED_START_POSE["stance_knee_rad"]
+    start_hip_ahead_m: float = TIMED_START_POSE["hip_ahead_m"]
     startup_steps: int = 2
     controller: str = "pd"
-    stance_kp: tuple[float, float] = (400.0, 200.0)
-    stance_kd: tuple[float, float] = (30.0, 5.0)
+    stance_kp: tuple[float, float] = (300.0, 150.0)
+    stance_kd: tuple[float, float] = (10.0, 12.0)
     swing_kp: tuple[float, float] = (400.0, 80.0)
-    swing_kd: tuple[float, float] = (30.0, 2.5)
+    swing_kd: tuple[float, float] = (8.0, 0.8)
     startup_kp: tuple[float, float, float, float] = (150.0, 60.0, 150.0, 60.0)
     startup_kd: tuple[float, float, float, float] = (8.0, 2.0, 8.0, 2.0)
     gravity_compensation: bool = True
     ik_method: str = "qp-daqp"
     ik_damping: float = 1e-4
     jacobian_damping: float = 1e-3
-    feedforward_filter_s: float = 0.0
+    feedforward_filter_s: float = 0.02
     max_reach_fraction: float = 0.995
     foothold_tolerance_m: float = 0.02
-    transition_time_s: float = 0.0
-    smooth_swing: bool = False
-    contact_filter: bool = False
-    contact_min_normal_force_n: float = 8.0
-    contact_friction_mu: float = 0.6
+    transition_time_s: float = 0.12
+    smooth_swing: bool = True
+    contact_filter: bool = True
+    contact_min_normal_force_n: float = 5.0
+    contact_friction_mu: float = 0.7
     contact_speed_fraction: float = 0.9
-    contact_acceleration_weighted: bool = False
+    contact_acceleration_weighted: bool = True
 
     def __post_init__(self) -> None:
         positive = (
@@ -351,51 +355,53 @@ class WalkerConfig:
 
 
 def default_walker_config(**overrides) -> WalkerConfig:
-    """The default :class:`WalkerConfig` with keyword overrides."""
+    """The default :class:`WalkerConfig` (a stance foot that only pushes) with keyword overrides."""
     return replace(WalkerConfig(), **overrides)
 
 
-def contact_walker_config(**overrides) -> WalkerConfig:
-    """The walker re-tuned for a foot that may only push (README, "Ground force on the stance foot").
+def legacy_walker_config(**overrides) -> WalkerConfig:
+    """The walker every table was measured with before the ground force was checked (README, "Ground
+    force on the stance foot"), kept to reproduce those numbers: its stance foot pulls on the ground
+    in every foothold walk (631–1840 samples with f_z < 0 per 20-step walk, down to −1010 N).
 
-    Changes against the defaults, each for a measured reason: damping inside the 1 kHz zero-order hold's
-    stability limit (stance kd (10, 12), swing kd (8, 0.8): no 500 Hz chatter) and a softer stance knee
-    (kp 150: the stiff knee bounced the body after each impact, f_z 234 N then 13 N); the hip velocity
-    low-passed in the feedforward (20 ms); a 120 ms post-impact transition; a swing-foot path that starts
-    from rest and runs into the final descent with a continuous velocity (``smooth_swing``: the old path's
-    velocity step 3 ms before touchdown pulled with −260 N) and reaches the foothold's x at 85 % of the phase
-    instead of 70 % (the foot moved forward at up to 3 m/s and the swing knee ran into its speed limit; it
-    also halves the misplaced footholds); a lower hip (stance knee 0.3 rad instead of 0.15: with the hip
-    at nearly full leg height the swing leg reached the foothold only with a straight knee, which it
-    approached at its speed limit, and the force slipped out of the cone); the acceleration-weighted
-    contact filter (f_z ≥ 5 N, |f_x| ≤ 0.7 f_z, joints under 90 % of their speed limit) for what remains;
-    and the standing start of :data:`crane_dynamics.gait.TIMED_START_POSE` (the default pose's 0.5 rad
-    knee, extending, launched the body and then unloaded the foot).
+    What the defaults changed against it, each for a measured reason: damping inside the 1 kHz
+    zero-order hold's stability limit (stance kd (10, 12), swing kd (8, 0.8) instead of (30, 5) and
+    (30, 2.5): no 500 Hz chatter) and a softer stance knee (kp 150 instead of 200: the stiff knee bounced
+    the body after each impact, f_z 234 N then 13 N); the hip velocity low-passed in the feedforward
+    (20 ms); a 120 ms post-impact transition; a swing-foot path that starts from rest and runs into the
+    final descent with a continuous velocity (``smooth_swing``: the old path's velocity step 3 ms before
+    touchdown pulled with −260 N) and reaches the foothold's x at 85 % of the phase instead of 70 %; a
+    lower hip (stance knee 0.3 rad instead of 0.15: the swing leg reached the foothold only with a
+    straight knee at its speed limit); the acceleration-weighted contact filter (f_z ≥ 5 N,
+    |f_x| ≤ 0.7 f_z, joints under 90 % of their speed limit); and the standing start of
+    :data:`crane_dynamics.gait.TIMED_START_POSE` instead of a 0.5 rad stance knee with the hip 3 cm ahead
+    (its extending knee launched the body and then unloaded the foot).
     """
-    tuned = replace(
+    legacy = replace(
         WalkerConfig(),
-        stance_kp=(300.0, 150.0),
-        stance_kd=(10.0, 12.0),
-        stance_knee_rad=0.3,
-        swing_kd=(8.0, 0.8),
-        feedforward_filter_s=0.02,
-        transition_time_s=0.12,
-        smooth_swing=True,
-        xfrac=0.85,
-        contact_filter=True,
-        contact_acceleration_weighted=True,
-        contact_friction_mu=0.7,
-        contact_min_normal_force_n=5.0,
-        start_stance_knee_rad=TIMED_START_POSE["stance_knee_rad"],
-        start_hip_ahead_m=TIMED_START_POSE["hip_ahead_m"],
+        stance_kp=(400.0, 200.0),
+        stance_kd=(30.0, 5.0),
+        stance_knee_rad=0.15,
+        swing_kd=(30.0, 2.5),
+        feedforward_filter_s=0.0,
+        transition_time_s=0.0,
+        smooth_swing=False,
+        xfrac=0.7,
+        contact_filter=False,
+        contact_acceleration_weighted=False,
+        contact_friction_mu=0.6,
+        contact_min_normal_force_n=8.0,
+        start_stance_knee_rad=0.5,
+        start_hip_ahead_m=0.03,
     )
-    return replace(tuned, **overrides)
+    return replace(legacy, **overrides)
 
 
-#: Named walker configurations: the defaults every table was measured with, and the contact re-tune.
+#: Named walker configurations: the default (contact-respecting) walker, and the legacy one whose stance
+#: foot pulls on the ground (kept to reproduce the tables measured before the ground force was checked).
 WALKER_PRESETS: dict[str, Callable[..., WalkerConfig]] = {
     "default": default_walker_config,
-    "contact": contact_walker_config,
+    "legacy": legacy_walker_config,
 }
 
 
@@ -806,6 +812,7 @@ class FootholdGait:
         self.log_q_ref: list[np.ndarray] = []
         self.log_q: list[np.ndarray] = []
         self.log_phase: list[float] = []
+        self.log_stance: list[int] = []
         self.lean_rad = self.config.lean_ref_rad
         self.lean_bias_rad = 0.0
         self._knee_extra = 0.0
@@ -882,6 +889,7 @@ class FootholdGait:
         self.log_q_ref.append(np.array(q_ref, dtype=float))
         self.log_q.append(state.joint_positions()[1:])
         self.log_phase.append(phase)
+        self.log_stance.append(state.stance)
 
     def desired_speed(self, step_length_m: float) -> float:
         """v_des [m/s] of a step of length ``step_length_m`` [m]."""
@@ -1052,12 +1060,13 @@ class FootholdGait:
     # -- results -------------------------------------------------------------------------------------------
     def reference_log(self) -> dict[str, np.ndarray]:
         """What the joint controller tracked at each control call: ``t`` [s] (M,), ``q_ref`` and ``q``
-        [rad] (M, 4), ``phase`` [-] (M,; NaN during start-up)."""
+        [rad] (M, 4), ``phase`` [-] (M,; NaN during start-up), ``stance`` (M,; 0 left, 1 right)."""
         return {
             "t": np.asarray(self.log_t, dtype=float),
             "q_ref": np.asarray(self.log_q_ref, dtype=float).reshape(-1, 4),
             "q": np.asarray(self.log_q, dtype=float).reshape(-1, 4),
             "phase": np.asarray(self.log_phase, dtype=float),
+            "stance": np.asarray(self.log_stance, dtype=int),
         }
 
     def foothold_table(self) -> dict[str, np.ndarray]:
@@ -1094,8 +1103,8 @@ __all__ = [
     "SwingPlan",
     "WALKER_PRESETS",
     "WalkerConfig",
-    "contact_walker_config",
     "default_walker_config",
+    "legacy_walker_config",
     "make_joint_controller",
     "stance_gains",
     "make_leg_ik",

@@ -76,14 +76,14 @@ class WalkSpec:
         walker: walker configuration (None: :class:`WalkerConfig` defaults with ``controller``).
         policy: the learned correction: for ``hfcddpg`` a ``policy.pt`` or a folder of four (see
             :mod:`crane_rl.hfcddpg`), for ``hfcddpg-cl`` a residual ``policy.pt``; None: the shipped one.
-        physics_checks: ``"record"`` (default for now) records the stance foot's ground force and counts
-            the samples where it pulls, slips or a joint overspeeds (``metrics.json``: ``physical``);
-            ``"stop"`` ends the run at the first such event, as a fall. The foothold walks still pull on
-            the ground (README, "Ground force"), so they are recorded, not stopped, until the walker is
-            re-tuned.
-        preset: the walker configuration when ``walker`` is None: ``"default"`` (the one every table was
-            measured with) or ``"contact"`` (:func:`crane_rl.walker.contact_walker_config`, re-tuned for a
-            foot that may only push).
+        physics_checks: ``"stop"`` (default) ends the run at the first sample where the stance foot
+            pulls, slips or a joint overspeeds, as a fall (``termination`` ``lift_off`` / ``slip`` /
+            ``joint_speed``); ``"record"`` keeps going and counts those samples (``metrics.json``:
+            ``physical``).
+        preset: the walker configuration when ``walker`` is None: ``"default"``
+            (:func:`crane_rl.walker.default_walker_config`, a stance foot that only pushes) or ``"legacy"``
+            (:func:`crane_rl.walker.legacy_walker_config`, the walker of the tables measured before the
+            ground force was checked; its stance foot pulls, so run it with ``physics_checks="record"``).
     """
 
     terrain: str = "flat"
@@ -98,7 +98,7 @@ class WalkSpec:
     gait: str = "foothold"
     walker: WalkerConfig | None = field(default=None, repr=False)
     policy: str | None = None
-    physics_checks: str = "record"
+    physics_checks: str = "stop"
     preset: str = "default"
 
     def validate(self) -> None:

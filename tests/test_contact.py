@@ -314,13 +314,12 @@ def test_contact_filter_keeps_feasible_commands_and_fixes_pulls(crane) -> None:
     ("terrain", "controller", "extra"),
     [("flat", "hf", {}), ("stones", "pd", {"step_length_m": 0.4})],
 )
-def test_contact_preset_walks_physically(terrain: str, controller: str, extra: dict) -> None:
-    """The contact preset walks with the simulator stopping at the first pull, slip or over-speed."""
+def test_default_walker_walks_physically(terrain: str, controller: str, extra: dict) -> None:
+    """The default walker walks with the simulator stopping at the first pull, slip or over-speed."""
     from crane_rl.walking import WalkSpec, simulate_walk
 
-    spec = WalkSpec(
-        terrain=terrain, steps=6, controller=controller, preset="contact", physics_checks="stop", **extra
-    )
+    spec = WalkSpec(terrain=terrain, steps=6, controller=controller, **extra)
+    assert spec.physics_checks == "stop"
     run = simulate_walk(spec)
     m = run.metrics
     assert m["success"] and m["termination"] == "steps_done", m["events"]
@@ -330,16 +329,26 @@ def test_contact_preset_walks_physically(terrain: str, controller: str, extra: d
     )
     assert m["torque_reversal_share"] < 0.01
     assert run.controller.contact_filter.stats()["calls"] > 0
-    if terrain == "flat":  # the default walker pulls on the same run (recorded, not stopped)
-        default = simulate_walk(WalkSpec(terrain=terrain, steps=6, controller=controller, **extra)).metrics
-        assert not default["physical"] and default["lift_off_samples"] > 0
+    if terrain == "flat":  # the legacy walker pulls on the same run (recorded, not stopped)
+        legacy = simulate_walk(
+            WalkSpec(
+                terrain=terrain,
+                steps=6,
+                controller=controller,
+                preset="legacy",
+                physics_checks="record",
+                **extra,
+            )
+        ).metrics
+        assert not legacy["physical"] and legacy["lift_off_samples"] > 0
 
 
 def test_contact_filter_activity_is_in_the_metrics() -> None:
     from crane_rl.walking import WalkSpec, simulate_walk
 
-    m = simulate_walk(WalkSpec(terrain="flat", steps=3, controller="pd", preset="contact")).metrics
+    m = simulate_walk(WalkSpec(terrain="flat", steps=3, controller="pd")).metrics
     stats = m["contact_filter"]
     assert stats["calls"] > 1000 and 0 <= stats["active"] <= stats["calls"]
     assert stats["active_share"] == pytest.approx(stats["active"] / stats["calls"])
-    assert "contact_filter" not in simulate_walk(WalkSpec(terrain="flat", steps=2, controller="pd")).metrics
+    legacy = WalkSpec(terrain="flat", steps=2, controller="pd", preset="legacy", physics_checks="record")
+    assert "contact_filter" not in simulate_walk(legacy).metrics

@@ -27,6 +27,7 @@ from crane_rl.hfcddpg import (
     SwingLegCorrection,
     load_quadrant_corrector,
     quadrant_of,
+    swing_leg_deviations,
 )
 from crane_rl.walking import WalkSpec, run_walk
 
@@ -259,3 +260,29 @@ def test_short_hfcddpg_walk_on_stones() -> None:
     assert set(metrics["joint_error"]) >= {"q1", "q2", "q3", "q4"}
     assert np.isfinite(metrics["same_deg"]) and metrics["same_deg"] > 0
     assert metrics["spec"]["controller"] == "hfcddpg"
+
+
+def test_swing_leg_deviations_take_the_swing_leg_and_skip_the_start_up() -> None:
+    """On a hand-made log: the left leg swings while the right one stands (stance 1) and vice versa;
+    start-up ticks (phase NaN) are left out."""
+    q_ref = np.zeros((3, 4))
+    q = np.array([[9.0, 9.0, 9.0, 9.0], [0.1, 0.2, 0.3, 0.4], [0.1, 0.2, 0.3, 0.4]])
+    log = {"phase": np.array([np.nan, 0.5, 0.5]), "stance": np.array([0, 1, 0]), "q": q, "q_ref": q_ref}
+    d = swing_leg_deviations(log)
+    np.testing.assert_array_equal(d, [[0.1, 0.2], [0.3, 0.4]])  # q1, q2 swing; then q3, q4
+    assert LEG_JOINTS[0] == (0, 1) and LEG_JOINTS[1] == (2, 3)
+
+
+def test_shipped_correctors_were_trained_on_the_measured_deviation_range(
+    quadrant_corrector: QuadrantCorrector,
+) -> None:
+    """Their |e_max| is the largest HF swing-leg deviation of the default walker's walks, as measured by
+    ``python -m crane_rl.hfcddpg`` (0.045, 0.123 rad); checked here on the two cells that set it."""
+    from crane_rl.walking import simulate_walk
+
+    trained = {tuple(c.metadata["env_config"]["e_max_rad"]) for c in quadrant_corrector.correctors.values()}
+    assert len(trained) == 1
+    (e_max,) = trained
+    run = simulate_walk(WalkSpec(terrain="stairs", height_m=0.03, steps=20, controller="hf"))
+    measured = np.abs(swing_leg_deviations(run.controller.reference_log())).max(axis=0)
+    np.testing.assert_allclose(e_max, measured, atol=5e-4)  # the 3-decimal figures they were trained on

@@ -148,3 +148,11 @@ def test_walk_table_reports_the_contact_of_its_runs():
     assert "pulls on the ground" not in rep.report_walk_table(r, rep.PAPER_SAME["stairs"], "riser [m]")
     legacy = {**r, "summary": {"0.01": {"hf": _cell(1.0)}}}
     assert "Contact not measured" in rep.report_walk_table(legacy, rep.PAPER_SAME["stairs"], "riser [m]")
+    # Runs the simulator stopped at their first violation: said so, and the walked column says how they ended.
+    stopped = {**r, "physics_checks": "stop"}
+    hf = stopped["summary"]["0.01"]["hf"]
+    hf.update(all_walked=False, walked_runs=1, terminations={"invalid_impact": 1})
+    text = rep.report_walk_table(stopped, rep.PAPER_SAME["stairs"], "riser [m]")
+    assert "ended each run at its first pull, slip or over-speed" in text
+    assert "pulls on the ground" not in text
+    assert "**no** (1/2; invalid_impact 1)" in text

@@ -6,9 +6,9 @@ radians, SAME, foothold errors, misplaced fraction, peak torques, joint-limit vi
 replay). Exit code 0 when the robot walked all ``--steps``, 1 when it fell, 2 on bad input.
 
 Every run computes the ground force on the stance foot at both ends of every control period. With
-``--physics-checks record`` (the default for now) a walk whose foot pulls on the ground, slips or whose
-joints overspeed still runs to its end, and the output says it is not physical; with ``stop`` the first such
-sample ends the run as a fall (``lift_off``, ``slip``, ``joint_speed``).
+``--physics-checks stop`` (the default) the first sample where the foot would pull on the ground, slip or a
+joint overspeeds ends the run as a fall (``lift_off``, ``slip``, ``joint_speed``); with ``record`` the walk
+runs to its end and the output says it is not physical (use it with ``--preset legacy``).
 """
 
 from __future__ import annotations
@@ -103,15 +103,16 @@ def add_parser(subparsers) -> None:
         "--preset",
         choices=list(WALKER_PRESETS),
         default="default",
-        help="walker configuration: default (every table's) or contact (re-tuned so the stance foot only "
-        "pushes; see the README) (default: default)",
+        help="walker configuration: default (the stance foot only pushes) or legacy (the walker of the "
+        "tables measured before the ground force was checked; its foot pulls, see the README) "
+        "(default: default)",
     )
     parser.add_argument(
         "--physics-checks",
         choices=list(PHYSICS_CHECKS),
-        default="record",
+        default="stop",
         help="stop: end the run when the stance foot would pull or slip or a joint overspeeds; record: "
-        "count those samples and keep walking (default: record)",
+        "count those samples and keep walking (default: stop)",
     )
     parser.add_argument("--no-replay", action="store_true", help="skip replay.html")
     parser.add_argument("--out", default=None, help="output folder (its parent must exist)")
