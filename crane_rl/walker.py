@@ -142,6 +142,10 @@ class WalkerConfig:
         start_stance_knee_rad: stance-knee flexion of the standing start pose
             (:func:`crane_dynamics.gait.standing_start`) [rad].
         start_hip_ahead_m: hip ahead of the stance foot in the standing start pose [m].
+        start_rear_foot_m: rear foot behind the stance foot in the standing start pose [m]. 0.06: with
+            the hip above the stance foot and a 0.3 rad knee, a rear foot 0.1 m back is 0.6 mm short of
+            the straight leg's reach, and a start-pose perturbation (``init_noise_rad``) puts it out of
+            reach.
         startup_steps: number of start-up steps with :class:`TimedGait` before the foothold gait [-].
         controller: joint controller, ``"pd"`` or ``"hf"``
             (:class:`~crane_dynamics.controllers.hf.HFController`
@@ -236,6 +240,7 @@ class WalkerConfig:
     min_hip_travel_m: float = 0.05
     start_stance_knee_rad: float = TIMED_START_POSE["stance_knee_rad"]
     start_hip_ahead_m: float = TIMED_START_POSE["hip_ahead_m"]
+    start_rear_foot_m: float = 0.06
     startup_steps: int = 2
     controller: str = "pd"
     stance_kp: tuple[float, float] = (300.0, 150.0)
@@ -270,6 +275,7 @@ class WalkerConfig:
             "min_hip_travel_m",
             "ik_damping",
             "foothold_tolerance_m",
+            "start_rear_foot_m",
         )
         for name in positive:
             value = getattr(self, name)
@@ -393,6 +399,7 @@ def legacy_walker_config(**overrides) -> WalkerConfig:
         contact_min_normal_force_n=8.0,
         start_stance_knee_rad=0.5,
         start_hip_ahead_m=0.03,
+        start_rear_foot_m=0.1,
     )
     return replace(legacy, **overrides)
 

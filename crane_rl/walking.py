@@ -251,7 +251,11 @@ def simulate_walk(
         pose.update(TIMED_START_POSE)
     else:
         cfg = spec.walker_config()
-        pose.update(stance_knee_rad=cfg.start_stance_knee_rad, hip_ahead_m=cfg.start_hip_ahead_m)
+        pose.update(
+            stance_knee_rad=cfg.start_stance_knee_rad,
+            hip_ahead_m=cfg.start_hip_ahead_m,
+            rear_foot_offset_m=cfg.start_rear_foot_m,
+        )
     if spec.init_noise_rad > 0:
         # Perturb the pose's parameters, not its coordinates: a perturbed coordinate can push the rear
         # foot into the ground (an immediate toe scuff); re-solving the pose keeps both feet on it.
