@@ -318,11 +318,14 @@ WALK_INIT_NOISE_RAD = 0.01
 TABLE_CONTROLLERS = ("hf", "hfcddpg", "hfcddpg-cl")
 
 
-def walk_comparison(ctx: Context, terrain: str, values: list[float], key: str) -> dict:
+def walk_comparison(
+    ctx: Context, terrain: str, values: list[float], key: str, seeds: list[int] | None = None
+) -> dict:
     from crane_rl.sweeps import run_walk_grid, walk_grid_specs
     from crane_rl.walking import WalkSpec
 
-    seeds = ctx.seeds[:2] if ctx.quick else ctx.seeds
+    seeds = list(ctx.seeds if seeds is None else seeds)
+    seeds = seeds[:2] if ctx.quick else seeds
     steps = 12 if ctx.quick else 20
     base = WalkSpec(steps=steps, init_noise_rad=WALK_INIT_NOISE_RAD)
     specs = [
@@ -460,7 +463,9 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
                     paper_same,
                     pct(c["foothold_mean_abs_error_m"], ".2f", ""),
                     pct(c["misplaced_fraction"], ".0f", "%"),
-                    {"hf": "≈ 30%", "hfcddpg": "≈ 0%"}.get(ctrl, "—") if r["terrain"] == "stones" else "—",
+                    {"hf": "≈ 30%", "hfcddpg": "≈ 0%"}.get(ctrl, "—")
+                    if r["terrain"] in ("stones", "random-stones")
+                    else "—",
                 ]
             )
 
@@ -526,6 +531,18 @@ def run_stones(ctx: Context) -> dict:
     return walk_comparison(ctx, "stones", [0.2, 0.23, 0.3, 0.4], "step_length_m")
 
 
+#: Terrain seeds of the non-uniform stones (each seed is its own layout of spacings and heights).
+RANDOM_STONE_SEEDS = list(range(7))
+
+
+def run_random_stones(ctx: Context) -> dict:
+    from crane_rl.walking import RANDOM_STONE_HEIGHT_M
+
+    return walk_comparison(
+        ctx, "random-stones", [RANDOM_STONE_HEIGHT_M], "height_m", seeds=RANDOM_STONE_SEEDS
+    )
+
+
 EXPERIMENTS: list[Experiment] = [
     Experiment("walk_flat", "Baseline walking on flat ground", run_walk_flat, report_walk_flat),
     Experiment(
@@ -554,11 +571,21 @@ EXPERIMENTS: list[Experiment] = [
         run_stones,
         lambda r: report_walk_table(r, PAPER_SAME["stones"], "step length [m]"),
     ),
+    Experiment(
+        "random_stones",
+        "§4.4 Non-uniform stepping stones (Fig. 15–16)",
+        run_random_stones,
+        lambda r: (
+            "Seeded spacings 0.2–0.32 m and heights within ± the amplitude; one layout per seed "
+            "(the paper gives no SAME for this terrain). "
+            + report_walk_table(r, {}, "stone height amplitude [m]")
+        ),
+    ),
 ]
 
 
 #: Experiments whose results depend on the HFCDDPG-CL policy (recomputed when it changes).
-POLICY_EXPERIMENTS = ("stairs", "stones")
+POLICY_EXPERIMENTS = ("stairs", "stones", "random_stones")
 
 
 def _load(path: Path, quick: bool, residual_policy: str | None = None) -> dict | None:

@@ -74,8 +74,16 @@ def walk(case, controller: str):
     key = (case, controller)
     if key not in _RUNS:
         name, h, length, seed, steps = case
+        # The closed-form IK: the same walk as the default QP IK (test_walking_with_qp_ik_matches_closed_form)
+        # in about half the time.
         spec = WalkSpec(
-            terrain=name, steps=steps, controller=controller, seed=seed, height_m=h, step_length_m=length
+            terrain=name,
+            steps=steps,
+            controller=controller,
+            seed=seed,
+            height_m=h,
+            step_length_m=length,
+            walker=WalkerConfig(ik_method="closed-form"),
         )
         _RUNS[key] = simulate_walk(spec)
     return _RUNS[key]
@@ -306,7 +314,6 @@ def test_closed_form_and_qp_ik_agree() -> None:
     closed = ClosedFormLegIK(lt, ls)
     qp = CraneIKLegIK("qp-daqp")
     rng = np.random.default_rng(0)
-    checked = 0
     for _ in range(200):
         pitch = rng.uniform(-0.1, 0.4)
         hip = rng.uniform(-1.2, 0.4)
@@ -322,8 +329,6 @@ def test_closed_form_and_qp_ik_agree() -> None:
         assert qp.last_result.converged
         assert abs(h_cf - hip) < 1e-9 and abs(k_cf - knee) < 1e-9
         assert abs(h_qp - h_cf) < 1e-7 and abs(k_qp - k_cf) < 1e-7
-        checked += 1
-    assert checked == 200
 
 
 def test_walking_with_qp_ik_matches_closed_form() -> None:
