@@ -202,7 +202,7 @@ class WalkerConfig:
             closest torque that keeps the stance foot pushing, inside the friction cone, and the joints
             under their velocity limits. Default on; off in :func:`legacy_walker_config`. With the
             legacy references it must change the command in ≈ 25 % of the ticks and the walks then fail;
-            with the default ones in 0.05–2.5 % (``metrics.json`` ``contact_filter``; README).
+            with the default ones in 0.04–2.5 % (``metrics.json`` ``contact_filter``; README).
         contact_min_normal_force_n: the filter's normal-force floor [N].
         contact_friction_mu: the filter's friction coefficient [-] (below the simulator's 0.8).
         contact_speed_fraction: fraction of the URDF velocity limits the filter allows [-].

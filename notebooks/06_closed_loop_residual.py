@@ -10,7 +10,7 @@
 #
 # `CRANE_QUICK=1` (as in the tests): a 300-decision training (a smoke run, no learning to speak of) and
 # 8-step walks; otherwise 3000 decisions and 20-step walks. The shipped policy
-# (`crane_rl/data/residual_policy.pt`) is `crane train-residual --seed 0 --decisions 30000` (≈ 8 min).
+# (`crane_rl/data/residual_policy.pt`) is `crane train-residual --seed 0 --decisions 30000` (≈ 10 min).
 
 # %%
 import os
@@ -106,7 +106,9 @@ plt.show()
 
 # %% [markdown]
 # ## Reading the results
-# In the full reproduction (`crane reproduce`, 5 seeds × 20 steps per cell; numbers in the README) the
-# closed-loop residual puts the feet within 2 cm of the target in 98–100 % of the steps of every Table 3/4
-# cell (HF: 31–94 %) and lowers SAME in 5 of 7 cells; over three training seeds the foot-placement gain
-# holds and the SAME gain does not (mean SAME 0.90 / 0.70 / 1.08° against HF's 0.95°).
+# In the reproduction with the default walker (`crane reproduce`, 5 seeds × 20 steps per cell, runs
+# stopped at the first pull or slip; numbers in the README) HF already puts every foot within 2 cm of its
+# target, and the closed-loop residual raises SAME in every Table 3/4 cell it walks (0.43–0.71° against HF's
+# 0.23–0.32°); over three training seeds none beats HF. On the legacy walker, whose stance foot pulled on
+# the ground, it had lowered SAME in 5 of 7 cells and fixed HF's misplaced feet — a gain that came from the
+# unphysical contact.
