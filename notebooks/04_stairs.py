@@ -9,7 +9,7 @@
 # and `report_walk_table`); the plots show target vs achieved footholds of one seeded run per height and
 # controller.
 #
-# `CRANE_QUICK=1`: one seed × 12 touchdowns per cell (the start-up, the staircase and two level steps
+# `CRANE_QUICK=1`: the 0.02 and 0.03 m risers only, one seed × 12 touchdowns per cell (the start-up, the staircase and two level steps
 # after it; a smoke run, too few seeds to compare the controllers); otherwise 5 seeds × 20 touchdowns.
 # The grid runs on 2 worker processes.
 
@@ -29,7 +29,7 @@ from crane_rl.reproduce import PAPER_SAME, Context, report_walk_table, walk_comp
 from crane_rl.walking import WalkSpec, simulate_walk
 
 QUICK = os.environ.get("CRANE_QUICK") == "1"
-HEIGHTS_M = [0.01, 0.02, 0.03]
+HEIGHTS_M = [0.02, 0.03] if QUICK else [0.01, 0.02, 0.03]
 CONTROLLERS = ("hf", "hfcddpg")
 ctx = Context(
     out=Path(tempfile.mkdtemp(prefix="crane_nb04_")),

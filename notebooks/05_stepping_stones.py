@@ -10,7 +10,7 @@
 # `report_walk_table`); the plots show target vs achieved footholds of one seeded run per spacing and
 # controller. A foothold more than 2 cm from its target (or off its stone) counts as misplaced.
 #
-# `CRANE_QUICK=1`: one seed × 12 touchdowns per cell (the start-up, the ramp and the first stones; a smoke
+# `CRANE_QUICK=1`: the 0.2 and 0.4 m spacings only, one seed × 12 touchdowns per cell (the start-up, the ramp and the first stones; a smoke
 # run, too few seeds and stones to compare the controllers); otherwise 5 seeds × 20 touchdowns.
 # The grid runs on 2 worker processes.
 
@@ -30,7 +30,7 @@ from crane_rl.reproduce import PAPER_SAME, Context, report_walk_table, walk_comp
 from crane_rl.walking import WalkSpec, simulate_walk
 
 QUICK = os.environ.get("CRANE_QUICK") == "1"
-SPACINGS_M = [0.2, 0.23, 0.3, 0.4]
+SPACINGS_M = [0.2, 0.4] if QUICK else [0.2, 0.23, 0.3, 0.4]
 CONTROLLERS = ("hf", "hfcddpg")
 ctx = Context(
     out=Path(tempfile.mkdtemp(prefix="crane_nb05_")),

@@ -46,9 +46,9 @@ TERRAIN_CASES = [
     ("random-stones", None, None, 2, 10),
 ]
 CONTROLLERS = ("pd", "hf")
-#: Cells the walker cannot walk physically (README, "Ground force on the stance foot"): at a touchdown the
-#: trailing foot would be driven into the ground (its post-impact vertical velocity is <= 0), a double
-#: support the hybrid model has no phase for, so the run ends with an invalid impact.
+#: Cells the walker cannot walk physically (README, "Ground force on the stance foot"): after a touchdown
+#: the trailing foot would move forward along the ground and slightly into it (post-impact vertical
+#: velocity <= 0), a scuff, so the run ends with an invalid impact.
 NO_LIFTOFF_CASES = [
     (("stairs", 0.03, None, 0, 12), "pd"),
     (("stairs", 0.03, None, 0, 12), "hf"),
@@ -126,8 +126,7 @@ def test_walks_terrain_without_falling(case, controller: str) -> None:
 def test_cells_without_lift_off_end_with_an_invalid_impact(case, controller: str) -> None:
     """The known limitation, measured: these runs stay physical (no pull, slip or over-speed) up to a
     touchdown after which the trailing foot would not lift off; the run ends there, as a fall. When a
-    double-support phase or a better walker fixes a cell, this test fails and the cell moves to
-    ``TERRAIN_CASES``."""
+    better walker fixes a cell, this test fails and the cell moves to ``TERRAIN_CASES``."""
     run = walk(case, controller)
     m = run.metrics
     assert m["termination"] == "invalid_impact", m["events"]
