@@ -15,7 +15,7 @@ with :math:`\ddot c` the centre-of-mass acceleration of the pinned chain under t
 
     f(\tau) = f_0 + B\,\tau, \qquad B = m\, J_c\, M^{-1} T_s^{-T} \quad (2 \times 4),
 
-(:func:`stance_force_affine`), which is what a contact-aware controller needs. The tests check both
+(:func:`stance_affine`), which is what a contact-aware controller needs. The tests check both
 against the floating model's contact KKT system ``M a + h = S^T tau + J^T f``, ``J a = -J̇ v``.
 
 A contact is valid when :math:`f_z \ge f_{z,\min}` (no pull: else the foot **lifts off**) and
@@ -93,24 +93,6 @@ def stance_affine(
     ap_per_torque = (np.triu(minv) + np.triu(minv, 1).T) @ torque_map
     jcom = pin.jacobianCenterOfMass(model, data, qp)[_XZ]
     return StanceAffine(f0, mass_kg * (jcom @ ap_per_torque), ap0, ap_per_torque)
-
-
-def stance_force_affine(
-    model: pin.Model,
-    data: pin.Data,
-    qp: np.ndarray,
-    vp: np.ndarray,
-    torque_map: np.ndarray,
-    mass_kg: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """``f(τ) = f0 + B τ``: the stance-foot force [N] as an affine function of the joint torques [N m].
-
-    Returns:
-        ``f0`` (2,) [N], the force with zero joint torque, and ``B`` (2, 4) [N / (N m)]
-        (:func:`stance_affine`).
-    """
-    affine = stance_affine(model, data, qp, vp, torque_map, mass_kg)
-    return affine.f0, affine.force_per_torque
 
 
 def standing_foot_forces(
@@ -207,6 +189,5 @@ __all__ = [
     "StanceAffine",
     "stance_affine",
     "stance_force",
-    "stance_force_affine",
     "stance_force_from_acceleration",
 ]

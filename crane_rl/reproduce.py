@@ -508,8 +508,8 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
     where = f"`{policy['path']}`" if policy.get("path") else "the shipped `crane_rl/data/residual_policy.pt`"
     provenance = (
         f"{where}, `crane train-residual --seed {policy.get('seed')} "
-        f"--decisions {policy.get('total_decisions')}`, trained on these cells' terrains with other "
-        "start seeds"
+        f"--decisions {policy.get('total_decisions')}`, trained on the terrains of Tables 3 and 4 "
+        "and flat ground with other start seeds"
     )
     return (
         f"{len(r['seeds'])} seeds × {r['steps']} steps per cell (seeded start-pose perturbation, std "

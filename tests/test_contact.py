@@ -14,8 +14,8 @@ import pytest
 from crane_dynamics.contact import (
     contact_violation,
     friction_ratio,
+    stance_affine,
     stance_force,
-    stance_force_affine,
     standing_foot_forces,
 )
 from crane_dynamics.controllers.contact_filter import ContactFilterConfig, ContactTorqueFilter
@@ -90,7 +90,7 @@ def test_force_and_its_affine_form_match_kkt_at_random_states(crane) -> None:
         q, v = floating_from_pinned(qp, vp, stance, np.array([0.2, 0.05]), crane.params)
         expected = kkt_force(crane, q, v, tau, stance)
         got = stance_force(crane.pinned, data, qp, vp, TORQUE_MAP[stance] @ tau, mass)
-        f0, b = stance_force_affine(crane.pinned, data, qp, vp, TORQUE_MAP[stance], mass)
+        f0, b, _, _ = stance_affine(crane.pinned, data, qp, vp, TORQUE_MAP[stance], mass)
         np.testing.assert_allclose(got, expected, rtol=0, atol=FORCE_ATOL_N)
         np.testing.assert_allclose(f0 + b @ tau, expected, rtol=0, atol=FORCE_ATOL_N)
 

@@ -277,7 +277,8 @@ def test_shipped_correctors_were_trained_on_the_measured_deviation_range(
     quadrant_corrector: QuadrantCorrector,
 ) -> None:
     """Their |e_max| is the largest HF swing-leg deviation of the default walker's walks, as measured by
-    ``python -m crane_rl.hfcddpg`` (0.045, 0.123 rad); checked here on the two cells that set it."""
+    ``python -m crane_rl.hfcddpg`` (0.045, 0.123 rad); checked here on the cell that sets both,
+    stairs 0.03 m."""
     from crane_rl.walking import simulate_walk
 
     trained = {tuple(c.metadata["env_config"]["e_max_rad"]) for c in quadrant_corrector.correctors.values()}

@@ -2,7 +2,7 @@ r"""A contact-consistent torque filter: the joint torque closest to the controll
 carry.
 
 The stance foot's ground force is affine in the joint torques, :math:`f(\tau) = f_0 + B\tau`
-(:func:`crane_dynamics.contact.stance_force_affine`). The filter solves, at every control period,
+(:func:`crane_dynamics.contact.stance_affine`). The filter solves, at every control period,
 
 .. math::
 
