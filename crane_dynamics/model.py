@@ -13,6 +13,7 @@ Joint order everywhere: q1 left hip, q2 left knee, q3 right hip, q4 right knee.
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass
 from functools import lru_cache
@@ -71,6 +72,25 @@ def _check_urdf_file(path: Path) -> None:
     roots = sorted(links - children)
     if len(roots) != 1:
         raise ModelError(f"URDF {path} must have exactly one root link, found {roots or 'none'}")
+    # urdfdom reads an unparsable number as 0 and only prints to stderr: check the numbers here.
+    numeric = {
+        "mass": ("value",),
+        "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+        "limit": ("lower", "upper", "effort", "velocity"),
+    }
+    for owner in [*root.findall("link"), *root.findall("joint")]:
+        for element in owner.iter():
+            for attribute in numeric.get(element.tag, ()):
+                text = element.get(attribute)
+                try:
+                    finite = text is None or math.isfinite(float(text))
+                except ValueError:
+                    finite = False
+                if not finite:
+                    raise ModelError(
+                        f"URDF {path}: {owner.tag} {owner.get('name')!r}: "
+                        f'<{element.tag} {attribute}="{text}"> is not a finite number'
+                    )
 
 
 def load_floating_model(urdf_path: str | Path | None = None) -> pin.Model:
@@ -179,7 +199,7 @@ def parameters_from_model(model: pin.Model) -> CraneParameters:
         inertia_kgm2=float(torso_inertia.inertia[1, 1]),
     )
     idx = [model.joints[model.getJointId(n)].idx_q for n in JOINT_NAMES]
-    return CraneParameters(
+    params = CraneParameters(
         torso=torso,
         thigh=thigh,
         shank=shank,
@@ -188,6 +208,43 @@ def parameters_from_model(model: pin.Model) -> CraneParameters:
         effort_limits_nm=np.array(model.effortLimit[idx]),
         velocity_limits_radps=np.array(model.velocityLimit[idx]),
     )
+    check_parameters(params)
+    return params
+
+
+def check_parameters(params: CraneParameters) -> None:
+    """Refuse parameters no physical CRANE has: every mass and length finite and > 0, every COM on its
+    link, every inertia finite and >= 0, every joint range finite with lower < upper, every effort and
+    velocity limit finite and > 0.
+
+    Raises:
+        ModelError: naming the first bad value and what would be valid.
+    """
+    for name, link in (("torso", params.torso), ("thigh", params.thigh), ("shank", params.shank)):
+        if not (math.isfinite(link.mass_kg) and link.mass_kg > 0):
+            raise ModelError(f"{name} mass must be a finite number > 0 [kg], got {link.mass_kg}")
+        if not (math.isfinite(link.length_m) and link.length_m > 0):
+            raise ModelError(f"{name} length must be a finite number > 0 [m], got {link.length_m}")
+        if not (math.isfinite(link.com_m) and 0 <= link.com_m <= link.length_m):
+            raise ModelError(
+                f"{name} centre of mass must lie on the link, in [0, {link.length_m:g}] m, got {link.com_m}"
+            )
+        if not (math.isfinite(link.inertia_kgm2) and link.inertia_kgm2 >= 0):
+            raise ModelError(f"{name} inertia must be a finite number >= 0 [kg m^2], got {link.inertia_kgm2}")
+    lower, upper = params.lower_limits_rad, params.upper_limits_rad
+    for i, joint in enumerate(JOINT_NAMES):
+        if not (math.isfinite(lower[i]) and math.isfinite(upper[i]) and lower[i] < upper[i]):
+            raise ModelError(
+                f"joint {joint}: limits must be finite with lower < upper [rad], got [{lower[i]}, {upper[i]}]"
+            )
+        for kind, value, unit in (
+            ("effort", params.effort_limits_nm[i], "N m"),
+            ("velocity", params.velocity_limits_radps[i], "rad/s"),
+        ):
+            if not (math.isfinite(value) and value > 0):
+                raise ModelError(
+                    f"joint {joint}: {kind} limit must be a finite number > 0 [{unit}], got {value}"
+                )
 
 
 def _inertia(mass: float, com_z: float, iyy: float) -> pin.Inertia:

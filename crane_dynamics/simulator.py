@@ -397,6 +397,21 @@ class HybridSimulator:
         """
         if not (np.all(np.isfinite(initial.qp)) and np.all(np.isfinite(initial.vp))):
             raise StateError("initial state contains NaN or inf")
+        if np.shape(initial.qp) != (5,) or np.shape(initial.vp) != (5,):
+            raise StateError(
+                f"initial qp and vp must have shape (5,), got {np.shape(initial.qp)}, {np.shape(initial.vp)}"
+            )
+        if initial.stance not in (0, 1):
+            raise StateError(f"initial stance must be 0 (left) or 1 (right), got {initial.stance!r}")
+        foot = np.asarray(initial.stance_foot_xz, dtype=float)
+        if foot.shape != (2,) or not np.all(np.isfinite(foot)):
+            raise StateError(
+                f"initial stance_foot_xz must be two finite numbers [m], got {initial.stance_foot_xz!r}"
+            )
+        if n_steps is not None and (
+            isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 1
+        ):
+            raise StateError(f"n_steps must be a positive integer or None, got {n_steps!r}")
         cfg = self.config
         dt = cfg.control_dt_s
         state = initial.copy()

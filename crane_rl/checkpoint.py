@@ -53,18 +53,22 @@ def save_atomic(payload: dict[str, Any], path: str | os.PathLike) -> Path:
     return path
 
 
-def load_checked(path: str | os.PathLike, expected_format: str) -> dict[str, Any]:
-    """Load a file written by :func:`save_atomic` and check its format and version.
+def load_checked(
+    path: str | os.PathLike, expected_format: str, required: tuple[str, ...] = ()
+) -> dict[str, Any]:
+    """Load a file written by :func:`save_atomic` and check its format, version, keys and numbers.
 
     Args:
         path: the file.
         expected_format: :data:`CHECKPOINT_FORMAT` or :data:`POLICY_FORMAT`.
+        required: keys the caller needs (a file without one is refused before any work starts).
 
     Returns:
         The payload dict.
 
     Raises:
-        CheckpointError: missing, unreadable, corrupt, foreign or too new.
+        CheckpointError: missing, unreadable, corrupt, foreign, too new, without a required key, or
+            holding a NaN or infinite floating-point tensor (e.g. diverged weights).
     """
     path = Path(path)
     if not path.is_file():
@@ -73,7 +77,11 @@ def load_checked(path: str | os.PathLike, expected_format: str) -> dict[str, Any
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # noqa: BLE001 - any failure to parse means "not a readable file"
         # (seen: UnpicklingError, RuntimeError, EOFError, BadZipFile, struct.error, OSError)
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        # torch's own text for a refused object suggests an unsafe load; name the failure, not that advice.
+        text = str(err).strip()
+        first = text.splitlines()[0] if text else type(err).__name__
+        if "weights_only" in text or "Weights only load failed" in text:
+            first = "it holds Python objects beyond tensors, numbers, strings, lists and dicts"
         raise CheckpointError(
             f"{path}: not a readable {expected_format} file (corrupt, truncated, or it holds objects a "
             f"weights-only load refuses): {first[:200]}"
@@ -87,4 +95,30 @@ def load_checked(path: str | os.PathLike, expected_format: str) -> dict[str, Any
         raise CheckpointError(
             f"{path}: format version {version!r} is not supported (this code reads <= {FORMAT_VERSION})"
         )
+    missing = [key for key in required if key not in payload]
+    if missing:
+        raise CheckpointError(f"{path}: incomplete {expected_format} file, missing {', '.join(missing)}")
+    # The replay buffer's storage is allocated ahead of its data; only weights and optimiser state count.
+    bad = _non_finite_tensor({k: v for k, v in payload.items() if k != "replay"})
+    if bad is not None:
+        raise CheckpointError(f"{path}: {bad} holds NaN or infinite values (a diverged run?); not loaded")
     return payload
+
+
+def _non_finite_tensor(value: Any, name: str = "") -> str | None:
+    """The key path of the first floating-point tensor with a NaN or inf in ``value``, else None."""
+    if isinstance(value, torch.Tensor):
+        if value.is_floating_point() and not bool(torch.isfinite(value).all()):
+            return name or "a tensor"
+        return None
+    if isinstance(value, dict):
+        items = value.items()
+    elif isinstance(value, list | tuple):
+        items = enumerate(value)
+    else:
+        return None
+    for key, item in items:
+        found = _non_finite_tensor(item, f"{name}.{key}" if name else str(key))
+        if found is not None:
+            return found
+    return None

@@ -38,6 +38,11 @@ def check_out_folder(out: str | Path) -> Path:
     return out
 
 
+def help_text(docstring: str) -> str:
+    """A command module's docstring as ``--help`` text: reStructuredText literals shown plain."""
+    return docstring.replace("``", "").strip()
+
+
 class OneLineParser(argparse.ArgumentParser):
     """An argument parser whose errors are one line on stderr (exit code 2), without the usage block."""
 
@@ -60,7 +65,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    try:
+        parser = build_parser()
+    except KeyboardInterrupt:  # while the command modules import torch and Pinocchio
+        print("crane: interrupted; finished results are kept", file=sys.stderr)
+        return 130
     args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)

@@ -58,6 +58,11 @@ from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS, JointLimits
 QUADRANT_SIGNS = {1: (1.0, 1.0), 2: (-1.0, 1.0), 3: (-1.0, -1.0), 4: (1.0, -1.0)}
 
 
+#: Largest |e_max| a deviation task may use [rad]: a correction of the swing-leg reference, well inside the
+#: joint range (the paper's 0.3 / 0.4 rad; HF's measured deviations are below 0.13 rad).
+MAX_DEVIATION_RAD = 0.6
+
+
 @dataclass(frozen=True)
 class DeviationEnvConfig:
     """Parameters of the deviation task (all angles in code convention).
@@ -94,8 +99,14 @@ class DeviationEnvConfig:
             raise ValueError(f"quadrant (training state) must be 1, 2, 3 or 4, got {self.quadrant}")
         e = np.asarray(self.e_max_rad, dtype=float)
         dq = np.asarray(self.dq_max_rad, dtype=float)
-        if e.shape != (2,) or dq.shape != (2,) or np.any(e <= 0) or np.any(dq <= 0):
-            raise ValueError(f"e_max_rad and dq_max_rad must be two positive angles, got {e}, {dq}")
+        for name, value in (("e_max_rad", e), ("dq_max_rad", dq)):
+            if value.shape != (2,) or not np.all(np.isfinite(value)) or np.any(value <= 0):
+                raise ValueError(f"{name} must be two finite angles > 0 [rad], got {value.tolist()}")
+        if np.any(e > MAX_DEVIATION_RAD):
+            raise ValueError(
+                f"e_max_rad must be <= {MAX_DEVIATION_RAD} rad (a swing-leg deviation, not a new pose), "
+                f"got {e.tolist()}"
+            )
         low, high = self.bounds()
         if np.any(low > 0) or np.any(high < 0):
             raise ValueError(f"the deviation box [{low}, {high}] must contain the target 0")
@@ -203,6 +214,7 @@ class DeviationEnv(EnvBase):
         self._count = torch.zeros(*bs, 1, dtype=torch.int64)
         self._state = torch.zeros(*bs, 2)
         self._rng = torch.Generator()
+        self._resume: dict[str, torch.Tensor] | None = None
         if seed is not None:
             self.set_seed(seed)
 
@@ -221,7 +233,12 @@ class DeviationEnv(EnvBase):
         mask = None
         if tensordict is not None and "_reset" in tensordict.keys():
             mask = tensordict.get("_reset").reshape(*bs)
-        if mask is None:
+        if mask is None and self._resume is not None:
+            # The first reset after :meth:`resume_from`: the episodes in progress continue.
+            obs, self._count = self._resume["state"].clone(), self._resume["count"].clone()
+            self._rng.set_state(self._resume["rng"])
+            self._resume = None
+        elif mask is None:
             obs = self._initial_states(bs.numel()).reshape(*bs, 2)
             self._count.zero_()
         else:  # partial reset: only the masked environments start a new episode
@@ -264,10 +281,20 @@ class DeviationEnv(EnvBase):
         )
 
     # -- checkpointing ---------------------------------------------------------------------------------
-    def rng_state(self) -> torch.Tensor:
-        """State of the initial-state generator (a uint8 tensor)."""
-        return self._rng.get_state()
+    def snapshot(self) -> dict[str, torch.Tensor]:
+        """Everything the episodes in progress need to continue: states [rad], step counts, generator."""
+        return {"state": self._state.clone(), "count": self._count.clone(), "rng": self._rng.get_state()}
 
-    def set_rng_state(self, state: torch.Tensor) -> None:
-        """Restore :meth:`rng_state`."""
-        self._rng.set_state(state)
+    def resume_from(self, snapshot: dict[str, torch.Tensor]) -> None:
+        """Make the next full reset continue the episodes of :meth:`snapshot` instead of starting new
+        ones (a collector built on this env then carries on exactly where the snapshot was taken)."""
+        state, count = snapshot["state"], snapshot["count"]
+        if state.shape != self._state.shape or count.shape != self._count.shape:
+            raise ValueError(
+                f"snapshot of {tuple(state.shape[:-1])} environments, this env has {tuple(self.batch_size)}"
+            )
+        self._resume = {
+            "state": state.to(torch.float32),
+            "count": count.to(torch.int64),
+            "rng": snapshot["rng"],
+        }

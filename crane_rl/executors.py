@@ -3,30 +3,98 @@
 An experiment is a list of independent, fully seeded task specs mapped by a top-level function; the
 executor only decides where each runs. Results come back in task order, so identical seeds give
 identical numbers whatever the executor.
+
+With ``desc`` set, :meth:`Executor.map` reports each finished run (:class:`RunProgress`): a tqdm bar
+naming the last finished run on a terminal, one line per run with its time otherwise (a log file).
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import sys
+import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from typing import Any, Protocol
 
 EXECUTORS = ("serial", "local", "ray")
 
 
 class Executor(Protocol):
-    """Maps a picklable top-level function over task specs, preserving order."""
+    """Maps a picklable top-level function over task specs, preserving order; ``desc`` (the
+    experiment's name) and ``label`` (an item's name) turn on the per-run progress report."""
 
-    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]: ...
+    def map(
+        self,
+        fn: Callable[[Any], Any],
+        items: Sequence[Any],
+        desc: str | None = None,
+        label: Callable[[Any], str] | None = None,
+    ) -> list[Any]: ...
+
+
+class RunProgress:
+    """Reports finished runs of one experiment: a tqdm bar with the last run's name on a terminal,
+    otherwise (a log file) one line per run, ``desc: k/n label (12.3 s)``, on stderr."""
+
+    def __init__(self, desc: str | None, total: int) -> None:
+        self.desc, self.total, self.done = desc, total, 0
+        self.bar = None
+        if desc is not None and sys.stderr.isatty():
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=total, desc=desc, unit="run", leave=False)
+
+    def finished(self, label: str, seconds: float) -> None:
+        self.done += 1
+        if self.desc is None:
+            return
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"{label} ({seconds:.1f} s)", refresh=False)
+            self.bar.update(1)
+        else:
+            print(
+                f"{self.desc}: {self.done}/{self.total} {label} ({seconds:.1f} s)",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _timed(fn: Callable[[Any], Any], item: Any) -> tuple[Any, float]:
+    start = time.perf_counter()
+    result = fn(item)
+    return result, time.perf_counter() - start
+
+
+def _name(label: Callable[[Any], str] | None, item: Any, index: int) -> str:
+    return label(item) if label is not None else f"run {index + 1}"
 
 
 class SerialExecutor:
     """Runs tasks one after the other in this process."""
 
-    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
-        return [fn(item) for item in items]
+    def map(
+        self,
+        fn: Callable[[Any], Any],
+        items: Sequence[Any],
+        desc: str | None = None,
+        label: Callable[[Any], str] | None = None,
+    ) -> list[Any]:
+        progress = RunProgress(desc, len(items))
+        results = []
+        try:
+            for i, item in enumerate(items):
+                result, seconds = _timed(fn, item)
+                results.append(result)
+                progress.finished(_name(label, item, i), seconds)
+        finally:
+            progress.close()
+        return results
 
 
 class LocalProcessExecutor:
@@ -41,12 +109,38 @@ class LocalProcessExecutor:
             raise ValueError(f"max_workers must be >= 1, got {max_workers}")
         self.max_workers = max_workers or os.cpu_count() or 1
 
-    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+    def map(
+        self,
+        fn: Callable[[Any], Any],
+        items: Sequence[Any],
+        desc: str | None = None,
+        label: Callable[[Any], str] | None = None,
+    ) -> list[Any]:
         if self.max_workers == 1 or len(items) <= 1:
-            return [fn(item) for item in items]
+            return SerialExecutor().map(fn, items, desc, label)
         ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=self.max_workers, mp_context=ctx) as pool:
-            return list(pool.map(fn, items))
+        pool = ProcessPoolExecutor(max_workers=self.max_workers, mp_context=ctx)
+        progress = RunProgress(desc, len(items))
+        try:
+            pending = {pool.submit(_timed, fn, item): i for i, item in enumerate(items)}
+            results: list[Any] = [None] * len(items)
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    i = pending.pop(future)
+                    results[i], seconds = future.result()
+                    progress.finished(_name(label, items[i], i), seconds)
+        except BaseException:
+            # Ctrl-C (or a failed task): drop the queued tasks and stop the workers now; a plain
+            # shutdown would wait for every queued run of the grid before the interrupt got through.
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in list((getattr(pool, "_processes", None) or {}).values()):
+                process.terminate()
+            raise
+        finally:
+            progress.close()
+        pool.shutdown(wait=True)
+        return results
 
 
 class RayExecutor:
@@ -66,7 +160,13 @@ class RayExecutor:
         self.address = address
         self.num_cpus = num_cpus
 
-    def map(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+    def map(
+        self,
+        fn: Callable[[Any], Any],
+        items: Sequence[Any],
+        desc: str | None = None,
+        label: Callable[[Any], str] | None = None,
+    ) -> list[Any]:
         import ray
 
         started_here = not ray.is_initialized()
@@ -81,8 +181,21 @@ class RayExecutor:
             else:
                 ray.init(address=self.address, log_to_driver=False)
         try:
-            remote_fn = ray.remote(fn)
-            return ray.get([remote_fn.remote(item) for item in items])
+            remote_fn = ray.remote(_timed)
+            refs = [remote_fn.remote(fn, item) for item in items]
+            index = {ref: i for i, ref in enumerate(refs)}
+            results: list[Any] = [None] * len(items)
+            progress = RunProgress(desc, len(items))
+            try:
+                waiting = list(refs)
+                while waiting:
+                    finished, waiting = ray.wait(waiting, num_returns=1)
+                    i = index[finished[0]]
+                    results[i], seconds = ray.get(finished[0])
+                    progress.finished(_name(label, items[i], i), seconds)
+            finally:
+                progress.close()
+            return results
         finally:
             if started_here:
                 ray.shutdown()

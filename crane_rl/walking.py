@@ -55,6 +55,19 @@ STONE_COUNT = 14
 #: Default stone height amplitude of ``random-stones`` [m] (heights uniform in ±this).
 RANDOM_STONE_HEIGHT_M = 0.02
 
+#: Physically sensible ranges of a run's numbers (``WalkSpec.validate`` and ``crane walk --help``):
+#: touchdowns; control period [s] (the gains are tuned at 1 kHz: a 2 ms period slips within 10 ms);
+#: start-pose noise std [rad]; riser height / stone height amplitude [m] (CRANE's leg is 0.70 m long);
+#: stone spacing, stair tread or free step [m]; seed.
+WALK_LIMITS: dict[str, tuple[float, float]] = {
+    "steps": (1, 1000),
+    "control_dt_s": (2.5e-4, 1e-3),
+    "init_noise_rad": (0.0, 0.1),
+    "height_m": (0.0, 0.1),
+    "step_length_m": (0.1, 0.6),
+    "seed": (0, 2**32 - 1),
+}
+
 
 @dataclass
 class WalkSpec:
@@ -116,14 +129,20 @@ class WalkSpec:
             )
         if self.gait not in GAITS:
             raise ValueError(f"unknown gait {self.gait!r}; valid gaits: {', '.join(GAITS)}")
-        if not isinstance(self.steps, int) or isinstance(self.steps, bool) or self.steps < 1:
-            raise ValueError(f"steps must be a positive integer, got {self.steps!r}")
-        for name in ("height_m", "step_length_m"):
-            value = getattr(self, name)
-            if value is not None and not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value!r}")
-        if not (math.isfinite(self.init_noise_rad) and self.init_noise_rad >= 0):
-            raise ValueError(f"init_noise_rad must be >= 0, got {self.init_noise_rad!r}")
+        for name in ("steps", "seed"):
+            value, (lo, hi) = getattr(self, name), WALK_LIMITS[name]
+            if not isinstance(value, int | np.integer) or isinstance(value, bool) or not lo <= value <= hi:
+                raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+        for name in ("height_m", "step_length_m", "init_noise_rad", "control_dt_s"):
+            value, (lo, hi) = getattr(self, name), WALK_LIMITS[name]
+            if value is None and name in ("height_m", "step_length_m"):
+                continue
+            positive = name == "height_m"  # (0, hi]: a zero riser is flat ground
+            ok = isinstance(value, int | float) and math.isfinite(value) and value <= hi
+            ok = ok and (value > lo if positive else value >= lo)
+            if not ok:
+                interval = f"{'(' if positive else '['}{lo:g}, {hi:g}]"
+                raise ValueError(f"{name} must be a number in {interval}, got {value!r}")
         if self.controller in CORRECTED_CONTROLLERS and self.gait != "foothold":
             raise ValueError(
                 f"controller {self.controller} corrects the foothold gait's references; use gait foothold"
@@ -282,9 +301,28 @@ def simulate_walk(
     if contact_filter is not None:
         stats = contact_filter.stats()
         metrics["contact_filter"] = {**stats, "active_share": stats["active"] / max(stats["calls"], 1)}
+    metrics.update(terrain_reach(result, terrain))
+    if not metrics["reached_terrain"]:
+        metrics["success"] = False  # two steps on level ground are not a walk over stairs
     metrics["spec"] = spec.as_dict()
     metrics["terrain"] = {"name": terrain.name, **terrain.params}
     return WalkRun(spec, result, metrics, terrain, controller)
+
+
+def terrain_reach(result: SimResult, terrain: Terrain) -> dict:
+    """Whether the walk reached its terrain's first feature (stair riser, end of the start platform).
+
+    Returns:
+        ``terrain_start_x_m`` (x of the first height change [m]; None on flat ground),
+        ``farthest_foothold_x_m`` (largest stance-foot x of the run [m]) and ``reached_terrain``.
+    """
+    start = float(terrain.breaks_m[0]) if terrain.breaks_m else None
+    farthest = float(np.max(result.stance_foot_xz[:, 0])) if len(result.stance_foot_xz) else 0.0
+    return {
+        "terrain_start_x_m": start,
+        "farthest_foothold_x_m": farthest,
+        "reached_terrain": start is None or farthest >= start,
+    }
 
 
 def run_walk(

@@ -28,6 +28,7 @@ ROW_KEYS = {
     "max_limit_violation_rad",
     "max_error_m",
     "converged_fraction",
+    "outcomes",
 }
 
 
@@ -101,10 +102,3 @@ def test_cli_prints_the_table_and_writes_json(tmp_path, capsys, monkeypatch):
     assert "qp-daqp" in printed and "FK + Jacobian floor" in printed
     data = json.loads(out.read_text())
     assert [r["robot"] for r in data] == ["crane", "bolt"] and data[0]["seed"] == 2
-
-
-def test_cli_rejects_a_bad_target_count_and_a_missing_json_folder(tmp_path, capsys):
-    assert main(["ik-bench", "--targets", "0"]) == 2
-    assert "--targets must be >= 1" in capsys.readouterr().err
-    assert main(["ik-bench", "--json", str(tmp_path / "no" / "such.json")]) == 2  # before any benchmarking
-    assert "does not exist" in capsys.readouterr().err

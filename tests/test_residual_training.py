@@ -47,6 +47,7 @@ def test_writes_policy_curve_summary(tiny_run) -> None:
     assert policy.metadata["decisions"] == summary["decisions"]
 
 
+@pytest.mark.slow
 def test_same_seed_same_numbers(tiny_run, tmp_path) -> None:
     again = train_residual(TINY, tmp_path / "again", progress=False)
     assert again.curve == tiny_run.curve
@@ -58,6 +59,7 @@ def test_same_seed_same_numbers(tiny_run, tmp_path) -> None:
     assert other.curve != tiny_run.curve
 
 
+@pytest.mark.slow
 def test_resume_continues_and_refuses_another_config(tiny_run, tmp_path) -> None:
     import shutil
 
@@ -66,6 +68,14 @@ def test_resume_continues_and_refuses_another_config(tiny_run, tmp_path) -> None
     longer = train_residual(replace(TINY, total_decisions=240), out, progress=False)
     assert longer.curve[: len(tiny_run.curve)] == tiny_run.curve
     assert longer.summary["decisions"] >= 240 > tiny_run.summary["decisions"]
+    # Exact resume: the run that went to 240 decisions in one go is the same, bit for bit.
+    whole = train_residual(replace(TINY, total_decisions=240), tmp_path / "whole", progress=False)
+    assert whole.curve == longer.curve
+    assert whole.summary["gradient_updates"] == longer.summary["gradient_updates"]
+    obs = np.linspace(-1.0, 1.0, 7)
+    np.testing.assert_array_equal(
+        load_residual_policy(out / "policy.pt")(obs), load_residual_policy(whole.out / "policy.pt")(obs)
+    )
     with pytest.raises(CheckpointError, match="different configuration.*gamma"):
         train_residual(replace(TINY, gamma=0.9), out, progress=False)
 
@@ -90,14 +100,18 @@ def test_config_validation() -> None:
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--decisions", "0"], "--decisions must be > 0"),
-        (["--episode-steps", "2"], "--episode-steps must be >= 3"),
+        (["--decisions", "0"], "argument --decisions: expected an integer in [1, 10000000]"),
+        (["--episode-steps", "2"], "argument --episode-steps: expected an integer in [3, 1000]"),
         (["--out", "/nonexistent/dir/run"], "parent folder"),
     ],
 )
 def test_cli_rejects_bad_arguments(argv, message, capsys, tmp_path) -> None:
     if "--out" not in argv:
         argv = [*argv, "--out", str(tmp_path / "x")]
-    assert main(["train-residual", *argv, "--quiet"]) == 2
+    try:
+        code = main(["train-residual", *argv, "--quiet"])
+    except SystemExit as stop:  # argparse's range errors
+        code = stop.code
+    assert code == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1

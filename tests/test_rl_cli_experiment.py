@@ -32,14 +32,18 @@ TINY = {"hidden": [16, 16], "warmup_steps": 48, "learning_starts": 48, "batch_si
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--steps", "0"], "--steps must be > 0"),
-        (["--steps", "-5"], "--steps must be > 0"),
+        (["--steps", "0"], "argument --steps: expected an integer in [1, 10000000], got 0"),
+        (["--steps", "-5"], "argument --steps: expected an integer in [1, 10000000], got -5"),
         (["--out", "/nonexistent-crane-dir/run"], "does not exist"),
     ],
 )
 def test_train_bad_arguments_exit_2(tmp_path, capsys, argv, message) -> None:
     args = ["train", "--out", str(tmp_path / "run"), "--steps", "10", *argv]
-    assert main(args) == 2
+    try:
+        code = main(args)
+    except SystemExit as stop:  # argparse's range errors
+        code = stop.code
+    assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and err[0].startswith("crane train: error:")
 
@@ -87,6 +91,7 @@ def _strip(summary: dict) -> dict:
     return {k: v for k, v in summary.items() if k != "wall_time_s"}
 
 
+@pytest.mark.slow
 def test_grid_is_identical_across_executors(tmp_path) -> None:
     kw = dict(states=(2,), seeds=(0, 1), total_steps=120, overrides=TINY)
     serial = run_grid(executor=SerialExecutor(), **kw)

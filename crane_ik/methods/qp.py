@@ -151,7 +151,8 @@ class ProxsuiteBoxQP(BoxQPMethod):
 
     def solve_box_qp(self, hessian, linear, lower, upper):
         qp = self._qp
-        if self._set_up:
+        warm = self._set_up
+        if warm:
             qp.update(H=hessian, g=linear, l_box=lower, u_box=upper)
             qp.solve()
         else:
@@ -162,10 +163,26 @@ class ProxsuiteBoxQP(BoxQPMethod):
             qp.settings.initial_guess = self._proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             self._set_up = True
         status = qp.results.info.status
+        if status != self._proxqp.QPSolverOutput.PROXQP_SOLVED and warm:
+            # A warm start from a far-away answer (a target kilometres off) can exhaust the iterations on
+            # the next, ordinary QP: solve it once more from a fresh workspace.
+            self.reset()
+            return self._cold_solve(hessian, linear, lower, upper)
         if status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
             self.reset()
             raise SolverFailedError(f"ProxQP returned {status} on a strictly convex box QP")
         return qp.results.x.copy()
+
+    def _cold_solve(self, hessian, linear, lower, upper):
+        self._qp.init(H=hessian, g=linear, l_box=lower, u_box=upper)
+        self._qp.solve()
+        status = self._qp.results.info.status
+        if status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
+            self.reset()
+            raise SolverFailedError(f"ProxQP returned {status} on a strictly convex box QP (cold retry)")
+        self._qp.settings.initial_guess = self._proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        self._set_up = True
+        return self._qp.results.x.copy()
 
 
 class OsqpBoxQP(BoxQPMethod):
@@ -227,6 +244,10 @@ class OsqpBoxQP(BoxQPMethod):
         # "Solved inaccurate" (tolerance 1e-10 not met within max_iter) still returns a polished,
         # near-optimal point; it is accepted and projected onto the box like every answer.
         accepted = (self._osqp.SolverStatus.OSQP_SOLVED, self._osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+        if result.info.status_val == self._osqp.SolverStatus.OSQP_SIGINT:
+            # OSQP catches Ctrl-C itself and returns; hand the interrupt on, it is not a solver failure.
+            self.reset()
+            raise KeyboardInterrupt
         if result.info.status_val not in accepted:
             status = result.info.status
             self.reset()

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
+
+from crane_rl.commands.arguments import int_in, seed, writable_file
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -15,23 +16,24 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "closed-form oracle and converged fraction for every IK method, pink and the Pinocchio "
         "FK + Jacobian floor, on CRANE's swing leg and on Bolt's sagittal leg.",
     )
-    parser.add_argument("--json", metavar="FILE", help="also write the table as JSON (atomically)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the target set (default 0)")
-    parser.add_argument("--targets", type=int, default=200, help="number of targets per robot (default 200)")
+    parser.add_argument(
+        "--json", metavar="FILE", type=writable_file, help="also write the table as JSON (atomically)"
+    )
+    parser.add_argument("--seed", type=seed, default=0, help="seed of the target set, >= 0 (default 0)")
+    parser.add_argument(
+        "--targets",
+        type=int_in(1, 100_000),
+        default=200,
+        help="number of targets per robot, 1..100000 (default 200)",
+    )
     parser.set_defaults(run=run)
     return parser
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark, print the table, write the JSON if asked."""
-    if args.targets < 1:
-        raise ValueError(f"--targets must be >= 1, got {args.targets}")
     from crane_ik.benchmark import format_table, run_benchmark, write_json_atomic
 
-    if args.json:  # fail before a minute of benchmarking, not after
-        directory = Path(args.json).parent
-        if not directory.is_dir():
-            raise NotADirectoryError(f"cannot write {args.json}: directory {directory} does not exist")
     report = run_benchmark(seed=args.seed, n_targets=args.targets)
     print(format_table(report))
     if args.json:

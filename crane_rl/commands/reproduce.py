@@ -4,20 +4,33 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
-from crane_rl.cli import check_out_folder
+from crane_rl.cli import UsageError, check_out_folder, help_text
+from crane_rl.commands.arguments import int_in
 from crane_rl.executors import EXECUTORS, make_executor
 
 
 def add_parser(subparsers) -> None:
     from crane_rl.reproduce import EXPERIMENTS
 
-    parser = subparsers.add_parser("reproduce", help="reproduce the paper's experiments", description=__doc__)
+    parser = subparsers.add_parser(
+        "reproduce", help="reproduce the paper's experiments", description=help_text(__doc__)
+    )
     parser.add_argument("--out", required=True, help="output folder (its parent must exist)")
     parser.add_argument("--quick", action="store_true", help="small budgets (< 10 min on 2 cores)")
-    parser.add_argument("--executor", choices=list(EXECUTORS), default="local")
-    parser.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
-    parser.add_argument("--workers", type=int, default=None, help="processes / Ray CPUs")
+    parser.add_argument(
+        "--executor", choices=list(EXECUTORS), default="local", help="where the runs go (default local)"
+    )
+    parser.add_argument(
+        "--address", default=None, help="Ray cluster address (only with --executor ray; default: local Ray)"
+    )
+    parser.add_argument(
+        "--workers",
+        type=int_in(1, 1024),
+        default=None,
+        help="processes / Ray CPUs, 1..1024 (default: the machine's cores)",
+    )
     parser.add_argument(
         "--only",
         nargs="+",
@@ -37,13 +50,17 @@ def run(args: argparse.Namespace) -> int:
     from crane_rl.reproduce import reproduce
 
     out = check_out_folder(args.out)
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.address is not None and args.executor != "ray":
+        raise UsageError(
+            f"--address is a Ray cluster address; use it with --executor ray, not {args.executor}"
+        )
     if args.policy is not None:
         from crane_rl.residual import load_residual_policy
 
         load_residual_policy(args.policy)  # a bad file is a one-line error now, not after an hour
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
+    start = time.perf_counter()
     reproduce(out, args.quick, executor, args.only, progress=sys.stderr.isatty(), residual_policy=args.policy)
-    print(f"wrote {out / 'REPORT.md'} and {out / 'results.json'}")
+    minutes = (time.perf_counter() - start) / 60.0
+    print(f"wrote {out / 'REPORT.md'} and {out / 'results.json'} in {minutes:.1f} min")
     return 0

@@ -10,12 +10,9 @@ import argparse
 import json
 from pathlib import Path
 
-from crane_dynamics.exceptions import CraneError
-from crane_rl.cli import check_out_folder
-
-
-class TrainUsageError(CraneError, ValueError):
-    """An argument of ``crane train`` is invalid."""
+from crane_rl.cli import check_out_folder, help_text
+from crane_rl.commands.arguments import float_in, int_in, seed
+from crane_rl.deviation_env import MAX_DEVIATION_RAD
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -23,7 +20,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
         "train",
         help="train CDDPG or conventional DDPG on the swing-leg deviation task",
-        description=__doc__.splitlines()[0],
+        description=help_text(__doc__),
     )
     parser.add_argument(
         "--method",
@@ -38,16 +35,26 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         default=1,
         help="training state = quadrant of the initial (hip, knee) deviation (Fig. 7 a-d)",
     )
-    parser.add_argument("--seed", type=int, default=0, help="random seed (same seed -> same numbers)")
-    parser.add_argument("--steps", type=int, default=5000, help="environment steps to train for")
-    parser.add_argument("--out", type=Path, required=True, help="output folder (its parent must exist)")
+    parser.add_argument(
+        "--seed", type=seed, default=0, help="random seed, >= 0 (same seed -> same numbers; default 0)"
+    )
+    parser.add_argument(
+        "--steps",
+        type=int_in(1, 10_000_000),
+        default=5000,
+        help="environment steps to train for, 1..1e7 (default 5000)",
+    )
+    parser.add_argument(
+        "--out", type=Path, required=True, help="output folder (its parent must exist; rerun to resume)"
+    )
     parser.add_argument(
         "--e-max",
-        type=float,
+        type=float_in(0.0, MAX_DEVIATION_RAD, lo_open=True),
         nargs=2,
         metavar=("HIP", "KNEE"),
         default=None,
-        help="largest initial deviation |e_max| [rad] (default 0.3 0.4; also the bound)",
+        help=f"largest initial deviation |e_max| [rad], each in (0, {MAX_DEVIATION_RAD}] (default 0.3 0.4; "
+        "also the bound)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(run=run)
@@ -56,8 +63,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Validate the arguments, train, print the summary's key numbers."""
-    if args.steps <= 0:
-        raise TrainUsageError(f"--steps must be > 0, got {args.steps}")
     out = check_out_folder(args.out)
     from crane_rl.deviation_env import DeviationEnvConfig
     from crane_rl.training import TrainConfig, train

@@ -1,4 +1,4 @@
-"""``crane train-residual``: train the swing-leg residual in the closed-loop walking simulator (issue 5).
+"""``crane train-residual``: train the swing-leg residual in the closed-loop walking simulator (HFCDDPG-CL).
 
 Writes ``policy.pt``, ``checkpoint.pt``, ``curve.csv`` and ``summary.json`` to ``--out``; rerunning the
 same command resumes from ``checkpoint.pt`` (a larger ``--decisions`` continues a finished run). Use the
@@ -11,12 +11,8 @@ import argparse
 import json
 from pathlib import Path
 
-from crane_dynamics.exceptions import CraneError
-from crane_rl.cli import check_out_folder
-
-
-class TrainResidualUsageError(CraneError, ValueError):
-    """An argument of ``crane train-residual`` is invalid."""
+from crane_rl.cli import check_out_folder, help_text
+from crane_rl.commands.arguments import int_in, seed
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -24,14 +20,22 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
         "train-residual",
         help="train the swing-leg residual (CDDPG layer) in the closed-loop walking simulator",
-        description=__doc__.splitlines()[0],
-    )
-    parser.add_argument("--seed", type=int, default=0, help="random seed (same seed -> same numbers)")
-    parser.add_argument(
-        "--decisions", type=int, default=30_000, help="policy decisions (100 Hz env steps) to train for"
+        description=help_text(__doc__),
     )
     parser.add_argument(
-        "--episode-steps", type=int, default=10, help="touchdowns per training walk (2 start-up steps)"
+        "--seed", type=seed, default=0, help="random seed, >= 0 (same seed -> same numbers; default 0)"
+    )
+    parser.add_argument(
+        "--decisions",
+        type=int_in(1, 10_000_000),
+        default=30_000,
+        help="policy decisions (100 Hz env steps) to train for, 1..1e7 (default 30000)",
+    )
+    parser.add_argument(
+        "--episode-steps",
+        type=int_in(3, 1000),
+        default=10,
+        help="touchdowns per training walk (2 start-up steps), 3..1000 (default 10)",
     )
     parser.add_argument("--out", type=Path, required=True, help="output folder (its parent must exist)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -41,10 +45,6 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Validate the arguments, train, print the summary's key numbers."""
-    if args.decisions <= 0:
-        raise TrainResidualUsageError(f"--decisions must be > 0, got {args.decisions}")
-    if args.episode_steps < 3:
-        raise TrainResidualUsageError(f"--episode-steps must be >= 3, got {args.episode_steps}")
     out = check_out_folder(args.out)
     from crane_rl.residual_training import ResidualTrainConfig, train_residual
 

@@ -14,70 +14,52 @@ runs to its end and the output says it is not physical (use it with ``--preset l
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 from crane_dynamics.simulator import PHYSICS_CHECKS
 from crane_dynamics.terrain import TERRAINS
-from crane_rl.cli import check_out_folder
+from crane_rl.cli import check_out_folder, help_text
+from crane_rl.commands.arguments import float_in, int_in, seed
 from crane_rl.walker import WALKER_PRESETS
-from crane_rl.walking import CONTROLLERS, GAITS, WalkSpec, simulate_walk, write_walk
+from crane_rl.walking import CONTROLLERS, GAITS, WALK_LIMITS, WalkSpec, simulate_walk, write_walk
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
-    return value
-
-
-def _non_negative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
-    if not (value >= 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text}")
-    return value
+def _limits(name: str) -> str:
+    lo, hi = WALK_LIMITS[name]
+    return f"{lo:g}..{hi:g}"
 
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
         "walk",
         help="walk CRANE on a terrain",
-        description=__doc__,
+        description=help_text(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--terrain", choices=list(TERRAINS), default="flat")
     parser.add_argument(
         "--height",
-        type=_positive_float,
+        type=float_in(*WALK_LIMITS["height_m"], lo_open=True),
         default=None,
         help="stair riser height [m] (stairs, default 0.02) or stone height amplitude [m] "
-        "(random-stones, default 0.02)",
+        f"(random-stones, default 0.02); in ({_limits('height_m')}]",
     )
     parser.add_argument(
         "--step-length",
-        type=_positive_float,
+        type=float_in(*WALK_LIMITS["step_length_m"]),
         default=None,
         help="stone spacing (stones, default 0.3) / stair tread (stairs, default 0.3) / free "
-        "step (flat, default 0.34) [m]",
+        f"step (flat, default 0.34) [m]; in [{_limits('step_length_m')}]",
     )
-    parser.add_argument("--steps", type=_positive_int, default=20, help="touchdowns to simulate")
-    parser.add_argument("--controller", choices=list(CONTROLLERS), default="pd", help="joint controller")
+    parser.add_argument(
+        "--steps",
+        type=int_in(*WALK_LIMITS["steps"]),
+        default=20,
+        help=f"touchdowns to simulate, {_limits('steps')} (default 20)",
+    )
+    parser.add_argument(
+        "--controller", choices=list(CONTROLLERS), default="pd", help="joint controller (default pd)"
+    )
     parser.add_argument(
         "--policy",
         default=None,
@@ -90,15 +72,25 @@ def add_parser(subparsers) -> None:
         default="foothold",
         help="foothold: the paper's chain (default); timed: the time-based baseline",
     )
-    parser.add_argument("--seed", type=int, default=0, help="seeds random stones and the initial noise")
+    parser.add_argument(
+        "--seed", type=seed, default=0, help="seeds random stones and the initial noise, >= 0 (default 0)"
+    )
     parser.add_argument(
         "--init-noise",
-        type=_non_negative_float,
+        type=float_in(*WALK_LIMITS["init_noise_rad"]),
         default=0.0,
-        help="std of a seeded perturbation of the start pose (torso lean, stance knee) [rad]",
+        help="std of a seeded perturbation of the start pose (torso lean, stance knee) [rad], in "
+        f"[{_limits('init_noise_rad')}] (default 0)",
     )
-    parser.add_argument("--dt", type=_positive_float, default=1e-3, help="control period [s]")
-    parser.add_argument("--integrator", choices=["rk4", "semi-implicit-euler"], default="rk4")
+    parser.add_argument(
+        "--dt",
+        type=float_in(*WALK_LIMITS["control_dt_s"]),
+        default=1e-3,
+        help=f"control period [s], in [{_limits('control_dt_s')}] (default 0.001)",
+    )
+    parser.add_argument(
+        "--integrator", choices=["rk4", "semi-implicit-euler"], default="rk4", help="(default rk4)"
+    )
     parser.add_argument(
         "--preset",
         choices=list(WALKER_PRESETS),
@@ -115,8 +107,19 @@ def add_parser(subparsers) -> None:
         "count those samples and keep walking (default: stop)",
     )
     parser.add_argument("--no-replay", action="store_true", help="skip replay.html")
-    parser.add_argument("--out", default=None, help="output folder (its parent must exist)")
+    parser.add_argument(
+        "--out", default=None, help="output folder (its parent must exist; default: write nothing)"
+    )
     parser.set_defaults(run=run)
+
+
+def _failure(metrics: dict) -> str:
+    if metrics["termination"] == "steps_done" and not metrics["reached_terrain"]:
+        return (
+            f"ended before the terrain: its first feature is at x = {metrics['terrain_start_x_m']:.2f} m, "
+            f"the farthest foothold at {metrics['farthest_foothold_x_m']:.2f} m; use more --steps"
+        )
+    return metrics["termination"]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -142,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     m = walk.metrics
     line = (
         f"{spec.terrain} / {spec.controller}: "
-        f"{'success' if m['success'] else 'FAILED (' + m['termination'] + ')'}"
+        f"{'success' if m['success'] else 'FAILED (' + _failure(m) + ')'}"
         f" - {m['steps']} steps, {m['distance_m']:.2f} m in {m['sim_time_s']:.2f} s"
         f" ({m['mean_speed_mps']:.2f} m/s), step {m['step_length_m']['last10_mean'] or 0:.3f} m,"
         f" period {m['period_s']['last10_mean'] or 0:.3f} s, limit violation"

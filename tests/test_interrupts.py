@@ -1,0 +1,54 @@
+"""Ctrl-C anywhere in a ``crane`` command ends with exit code 130 and one "interrupted" line on stderr —
+while torch and Pinocchio are still importing, and in the middle of a walk — never a traceback, never
+reported as bad input, never swallowed."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.name != "posix", reason="process-group signals")
+@pytest.mark.parametrize("delay_s", [0.3, 8.0], ids=["while-importing", "while-walking"])
+def test_ctrl_c_exits_130_with_one_line(delay_s: float, tmp_path) -> None:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "crane_rl", "walk", "--steps", "200", "--out", str(tmp_path / "walk")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    time.sleep(delay_s)
+    os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C sends: the whole process group
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "interrupted" in lines[0], err[-2000:]
+
+
+def test_osqp_interrupt_is_a_keyboard_interrupt_not_a_solver_failure(monkeypatch) -> None:
+    import numpy as np
+    import osqp
+
+    from crane_dynamics.limits import JointLimits
+    from crane_ik.methods.qp import OsqpBoxQP
+
+    method = OsqpBoxQP(limits=JointLimits(np.array([-1.0, -1.0]), np.array([1.0, 1.0])))
+    original = osqp.OSQP.solve
+
+    class Interrupted:
+        def __init__(self, result):
+            self.x = result.x
+            self.info = type(
+                "Info", (), {"status_val": osqp.SolverStatus.OSQP_SIGINT, "status": "interrupted"}
+            )
+
+    monkeypatch.setattr(osqp.OSQP, "solve", lambda self, **kw: Interrupted(original(self, **kw)))
+    with pytest.raises(KeyboardInterrupt):
+        method.solve_box_qp(np.eye(2), np.ones(2), -np.ones(2), np.ones(2))
