@@ -6,6 +6,7 @@ imported, too — ends with the one-line "interrupted" message and exit code 130
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Sequence
 
@@ -14,10 +15,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         from crane_rl.cli import main as cli_main
 
-        return cli_main(argv)
+        code = cli_main(argv)
     except KeyboardInterrupt:
         print("crane: interrupted; finished results are kept", file=sys.stderr)
-        return 130
+        code = 130
+    if code == 130:
+        # CPython remembers a Ctrl-C that landed inside a C extension's PyRun_String (Pinocchio's
+        # boost.python import does one) and then ends by re-raising SIGINT (exit status -2) although
+        # the interrupt was handled; leave with the documented 130 instead (files are written
+        # atomically, so nothing pending is lost).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    return code
 
 
 if __name__ == "__main__":
