@@ -88,6 +88,21 @@ CURVE_COLUMNS = (
 )
 
 
+#: What a residual training checkpoint must hold to be resumed.
+RESIDUAL_CHECKPOINT_KEYS = (
+    "config",
+    "decisions",
+    "updates",
+    "wall_time_s",
+    "loss",
+    "optimizer",
+    "replay",
+    "torch_rng",
+    "generator",
+    "curve_json",
+)
+
+
 @dataclass
 class ResidualTrainConfig:
     """Every setting of one closed-loop residual training run.
@@ -370,7 +385,7 @@ def train_residual(
     curve: list[dict] = []
     wall_prev = 0.0
     if ckpt_path.exists():
-        ck = load_checked(ckpt_path, CHECKPOINT_FORMAT)
+        ck = load_checked(ckpt_path, CHECKPOINT_FORMAT, RESIDUAL_CHECKPOINT_KEYS)
         if ck.get("kind") != RESIDUAL_KIND:
             raise CheckpointError(f"{ckpt_path}: not a residual training checkpoint; use another --out")
         mismatch = config_mismatch(ck["config"], config.to_dict(), ("total_decisions",))

@@ -290,6 +290,23 @@ def config_mismatch(saved: dict, current: dict, may_change: tuple[str, ...]) -> 
     return None
 
 
+#: What a training checkpoint must hold to be resumed.
+TRAIN_CHECKPOINT_KEYS = (
+    "config",
+    "env_step",
+    "n_updates",
+    "wall_time_s",
+    "loss",
+    "optimizer",
+    "replay",
+    "torch_rng",
+    "env",
+    "episodes",
+    "update_credit",
+    "curve",
+)
+
+
 def learner_state(loss, optimizer, buffer) -> dict:
     """The checkpoint entries of a DDPG learner (networks with targets, optimizer, replay buffer)."""
     return {"loss": loss.state_dict(), "optimizer": optimizer.state_dict(), "replay": buffer.state_dict()}
@@ -350,7 +367,7 @@ def train(
     # --- 3. resume from the last checkpoint, if any ----------------------------------------------------
     env_step, n_updates, wall_prev, curve_rows = 0, 0, 0.0, []
     if ckpt_path is not None and ckpt_path.exists():
-        ck = load_checked(ckpt_path, CHECKPOINT_FORMAT)
+        ck = load_checked(ckpt_path, CHECKPOINT_FORMAT, TRAIN_CHECKPOINT_KEYS)
         mismatch = config_mismatch(ck["config"], config.to_dict(), ("total_steps", "checkpoint_every_steps"))
         if mismatch:
             raise CheckpointError(
@@ -359,8 +376,7 @@ def train(
         restore_learner(ck, ckpt_path, loss_module, optimizer, buffer)
         env_step, n_updates, wall_prev = int(ck["env_step"]), int(ck["n_updates"]), float(ck["wall_time_s"])
         curve_rows = [list(map(float, r)) for r in ck["curve"].tolist()]
-        torch.set_rng_state(ck["torch_rng"])
-        env.set_rng_state(ck["env_rng"])
+        env.resume_from(ck["env"])  # the episodes in progress continue (the collector's first reset)
     resumed_from = env_step
 
     # --- 4. training loop ---------------------------------------------------------------------------
@@ -370,9 +386,16 @@ def train(
     ep_reward = np.zeros(config.num_envs)
     ep_len = np.zeros(config.num_envs, dtype=int)
     ep_viol = np.zeros(config.num_envs, dtype=int)
-    ep_start: list[np.ndarray | None] = [None] * config.num_envs
+    ep_start = np.full((config.num_envs, 2), np.nan)  # NaN row: the env's episode has not started
     updates_per_batch = config.frames_per_batch * config.updates_per_step
     update_credit = 0.0
+    if resumed_from:
+        episodes = ck["episodes"]
+        ep_reward = episodes["reward"].double().numpy().copy()
+        ep_len = episodes["length"].long().numpy().copy()
+        ep_viol = episodes["violations"].long().numpy().copy()
+        ep_start = episodes["start"].double().numpy().copy()
+        update_credit = float(ck["update_credit"])
     last_ckpt = env_step
 
     def write_checkpoint() -> None:
@@ -388,7 +411,14 @@ def train(
                 "wall_time_s": wall_prev + time.perf_counter() - t0,
                 **learner_state(loss_module, optimizer, buffer),
                 "torch_rng": torch.get_rng_state(),
-                "env_rng": env.rng_state(),
+                "env": env.snapshot(),
+                "episodes": {
+                    "reward": torch.from_numpy(ep_reward.copy()),
+                    "length": torch.from_numpy(ep_len.copy()),
+                    "violations": torch.from_numpy(ep_viol.copy()),
+                    "start": torch.from_numpy(ep_start.copy()),
+                },
+                "update_credit": update_credit,
                 "curve": torch.tensor(curve_rows, dtype=torch.float64).reshape(-1, len(CURVE_COLUMNS)),
             },
             ckpt_path,
@@ -406,6 +436,10 @@ def train(
             exploration_type=ExplorationType.RANDOM,
             auto_register_policy_transforms=False,
         )
+    if resumed_from:
+        # After the collector's set-up (its first reset and policy probe draw numbers): the run continues
+        # with the generator exactly where the checkpoint left it, so a resumed run is bit-identical.
+        torch.set_rng_state(ck["torch_rng"])
     bar = tqdm(
         total=config.total_steps,
         initial=env_step,
@@ -425,8 +459,8 @@ def train(
             for t in range(data.shape[1]):
                 env_step += config.num_envs
                 for i in range(config.num_envs):
-                    if ep_start[i] is None:
-                        ep_start[i] = obs[i, t].astype(float)
+                    if np.isnan(ep_start[i, 0]):
+                        ep_start[i] = obs[i, t]
                     ep_reward[i] += reward[i, t]
                     ep_len[i] += 1
                     ep_viol[i] += int(viol[i, t])
@@ -436,7 +470,7 @@ def train(
                         curve_rows.append(
                             [env_step, ep_reward[i], ep_viol[i], ep_len[i], norm, violations_total]
                         )
-                        ep_reward[i], ep_len[i], ep_viol[i], ep_start[i] = 0.0, 0, 0, None
+                        ep_reward[i], ep_len[i], ep_viol[i], ep_start[i] = 0.0, 0, 0, np.nan
             pending_violations = int(ep_viol.sum())
 
             # gradient updates: one backward on loss_actor + loss_value, grouped optimizers (DESIGN §7)

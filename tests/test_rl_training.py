@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from crane_dynamics.exceptions import CraneError
-from crane_rl.checkpoint import CHECKPOINT_FORMAT, CheckpointError, load_checked, save_atomic
+from crane_rl.checkpoint import CHECKPOINT_FORMAT, POLICY_FORMAT, CheckpointError, load_checked, save_atomic
 from crane_rl.corrector import load_corrector
 from crane_rl.training import CURVE_COLUMNS, TrainConfig, steps_to_converge, train
 
@@ -62,6 +62,7 @@ def test_training_improves_reward_and_writes_files(cddpg_run) -> None:
     assert summary["env_steps"] >= 1200
 
 
+@pytest.mark.slow
 def test_same_seed_same_numbers(cddpg_run) -> None:
     _, _, curve = cddpg_run
     a = train(tiny(steps=300), None, progress=False)
@@ -88,6 +89,7 @@ def test_policy_file_is_the_trained_actor(cddpg_run) -> None:
     assert np.all(np.abs(inc) <= [0.01, 0.0])
 
 
+@pytest.mark.slow
 def test_resume_from_checkpoint(tmp_path) -> None:
     out = tmp_path / "run"
     first = train(tiny(steps=200), out, progress=False)
@@ -113,6 +115,7 @@ def test_resume_from_checkpoint(tmp_path) -> None:
         train(tiny(steps=400, seed=5), out, progress=False)
 
 
+@pytest.mark.slow
 def test_interrupt_leaves_a_resumable_checkpoint(tmp_path, monkeypatch) -> None:
     import crane_rl.training as tr
 
@@ -135,6 +138,15 @@ def test_interrupt_leaves_a_resumable_checkpoint(tmp_path, monkeypatch) -> None:
     res = train(tiny(steps=400), out, progress=False)
     assert res.resumed_from_step == ck["env_step"] and res.summary["env_steps"] >= 400
     assert not list(out.glob(".*tmp*"))  # no temp files left behind
+    # Exact resume: bit for bit the run that was never interrupted (policy weights, curve, update count).
+    whole = train(tiny(steps=400), tmp_path / "whole", progress=False)
+    assert np.array_equal(res.curve, whole.curve)
+    assert res.summary["gradient_updates"] == whole.summary["gradient_updates"]
+    resumed = load_checked(out / "policy.pt", POLICY_FORMAT)["actor_state_dict"]
+    uninterrupted = load_checked(tmp_path / "whole" / "policy.pt", POLICY_FORMAT)["actor_state_dict"]
+    assert resumed.keys() == uninterrupted.keys()
+    for key in resumed:
+        assert torch.equal(resumed[key], uninterrupted[key]), key
 
 
 @pytest.mark.parametrize("content", [b"", b"garbage, not a zip", b"PK\x03\x04broken"])
