@@ -13,7 +13,10 @@ Columns (one row per method):
 * ``max_error_m``: largest distance between the final foot position and the oracle's [m] (the closed-form
   :meth:`~crane_ik.analytic.TwoLinkLeg.closest_feasible`, exact also for unreachable targets);
 * ``converged_fraction``: share of problems whose solve ended with the right verdict at the oracle's point
-  (within 1e-6 m): reached, or flagged unreachable at the best feasible point.
+  (within 1e-6 m): reached, or flagged unreachable at the best feasible point;
+* ``solver_failures``: steps or solves on which the QP backend failed (counted, never raised);
+* ``outcomes``: how the solves ended, per :class:`~crane_ik.solve.SolveStatus` value (``max-iterations`` and
+  ``stalled`` are undecided; pink's are ``converged`` or ``max-iterations``).
 
 pink (``pin-pink``) solves the same problems on a Pinocchio model reduced to the same two joints, with the
 same limits (its ``ConfigurationLimit``, gain 0.5), a position-only ``FrameTask`` and DAQP; one pink step
@@ -183,7 +186,16 @@ def time_floor_us(robot: BenchmarkRobot, problems: Problems, repeats: int = 3) -
 
 
 def _row(
-    method: str, step_ns, solve_ns, finals, feet, verdict_ok, limits: JointLimits, oracle, failures: int = 0
+    method: str,
+    step_ns,
+    solve_ns,
+    finals,
+    feet,
+    verdict_ok,
+    limits: JointLimits,
+    oracle,
+    failures: int = 0,
+    outcomes: dict[str, int] | None = None,
 ) -> dict:
     return {
         "method": method,
@@ -193,6 +205,8 @@ def _row(
         "max_error_m": float(np.max(np.hypot(*(np.asarray(feet) - oracle).T))),
         "converged_fraction": float(np.mean(verdict_ok)),
         "solver_failures": int(failures),
+        # How each solve ended (SolveStatus values): "max-iterations" and "stalled" are the undecided ones.
+        "outcomes": dict(sorted((outcomes or {}).items())),
     }
 
 
@@ -216,27 +230,30 @@ def benchmark_method(robot: BenchmarkRobot, problems: Problems, name: str, repea
             except SolverFailedError:
                 failures += 1
             step_ns.append(time.perf_counter_ns() - t0)
+    outcomes: dict[str, int] = {}
     for q, target, oracle_foot, reachable in zip(
         problems.starts_rad, problems.targets_m, problems.oracle_feet_m, problems.reachable, strict=True
     ):
         t0 = time.perf_counter_ns()
-        try:
-            result = solve_ik(kin, method, q, target, TOLERANCE_M, MAX_ITERATIONS)
-        except SolverFailedError:
-            solve_ns.append(time.perf_counter_ns() - t0)
-            failures += 1
-            finals.append(np.asarray(q, dtype=float))
-            feet.append(kin.position(np.asarray(q, dtype=float)))
-            verdict_ok.append(False)
-            continue
+        result = solve_ik(kin, method, q, target, TOLERANCE_M, MAX_ITERATIONS)
         solve_ns.append(time.perf_counter_ns() - t0)
+        outcomes[result.status.value] = outcomes.get(result.status.value, 0) + 1
+        failures += result.status is SolveStatus.SOLVER_FAILED
         finals.append(result.q_rad)
         feet.append(result.foot_xz_m)
         at_oracle = float(np.hypot(*(result.foot_xz_m - oracle_foot))) <= AGREEMENT_M
-        expected = SolveStatus.CONVERGED if reachable else SolveStatus.UNREACHABLE
-        verdict_ok.append(at_oracle and result.status is expected)
+        verdict_ok.append(at_oracle and result.reachable is bool(reachable))
     return _row(
-        name, step_ns, solve_ns, finals, feet, verdict_ok, robot.limits, problems.oracle_feet_m, failures
+        name,
+        step_ns,
+        solve_ns,
+        finals,
+        feet,
+        verdict_ok,
+        robot.limits,
+        problems.oracle_feet_m,
+        failures,
+        outcomes,
     )
 
 
@@ -268,6 +285,7 @@ def benchmark_pink(robot: BenchmarkRobot, problems: Problems, repeats: int = 3) 
         configuration.integrate_inplace(velocity, 1.0)
 
     step_ns, solve_ns, finals, feet, verdict_ok = [], [], [], [], []
+    outcomes: dict[str, int] = {}
     for _ in range(repeats):
         for q, target in zip(problems.starts_rad, problems.targets_m, strict=True):
             configuration = pink.Configuration(model, data, q.copy())
@@ -294,7 +312,11 @@ def benchmark_pink(robot: BenchmarkRobot, problems: Problems, repeats: int = 3) 
         at_oracle = float(np.hypot(*(foot - oracle_foot))) <= AGREEMENT_M
         # pink has no unreachable verdict: an unreachable problem counts when it ends at the oracle's point.
         verdict_ok.append(at_oracle and (converged or not reachable))
-    return _row("pink", step_ns, solve_ns, finals, feet, verdict_ok, robot.limits, problems.oracle_feet_m)
+        outcome = "converged" if converged else "max-iterations"  # pink has no other verdict
+        outcomes[outcome] = outcomes.get(outcome, 0) + 1
+    return _row(
+        "pink", step_ns, solve_ns, finals, feet, verdict_ok, robot.limits, problems.oracle_feet_m, 0, outcomes
+    )
 
 
 def run_benchmark(
@@ -328,11 +350,17 @@ def run_benchmark(
     return report
 
 
+def _count(row: dict, outcome: str) -> str:
+    """A row's count of one solve outcome."""
+    return str(row.get("outcomes", {}).get(outcome, 0))
+
+
 def format_table(report: list[dict]) -> str:
     """The report as fixed-width text tables, one per robot."""
     lines = []
     header = (
         f"{'method':<14}{'step µs':>9}{'solve µs':>10}{'max viol rad':>14}{'max err m':>11}{'converged':>11}"
+        f"{'max-iter':>10}{'failed':>8}"
     )
     for robot in report:
         lines.append(
@@ -344,6 +372,7 @@ def format_table(report: list[dict]) -> str:
             lines.append(
                 f"{row['method']:<14}{row['median_step_us']:>9.1f}{row['median_solve_us']:>10.1f}"
                 f"{row['max_limit_violation_rad']:>14.2e}{row['max_error_m']:>11.2e}{row['converged_fraction']:>11.3f}"
+                f"{_count(row, 'max-iterations'):>10}{row.get('solver_failures', 0):>8}"
             )
         lines.append("")
     return "\n".join(lines)

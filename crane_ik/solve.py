@@ -24,6 +24,7 @@ from crane_ik.exceptions import (
     InvalidConfigurationError,
     InvalidOptionError,
     InvalidTargetError,
+    SolverFailedError,
     StartOutsideLimitsError,
     UnknownMethodError,
 )
@@ -53,6 +54,10 @@ STATIONARY_RELATIVE_TOLERANCE = 1e-9
 
 #: Past this adaptive damping factor ν the iteration counts as stalled.
 MAX_DAMPING_FACTOR = 1e12
+
+#: An unconverged solve ending this close to its target [m] has reached it (``SolveStatus.REACHED``): at the
+#: straight knee or at a limit the error shrinks sublinearly and 100 iterations end 1e-9 to 3e-7 m away.
+DEFAULT_REACH_TOLERANCE_M = 1e-6
 
 #: A start may lie this far outside its limits (rounding) before it is rejected [rad].
 START_LIMIT_TOLERANCE_RAD = 1e-12
@@ -140,6 +145,11 @@ class SolveStatus(str, enum.Enum):
     #: No step lowers the error although the point is not first-order stationary (backend accuracy).
     STALLED = "stalled"
     DIVERGED = "diverged"
+    #: Not within ``tolerance_m`` but within ``reach_tolerance_m``: a reachable target at the straight knee
+    #: or at a limit, where the error shrinks sublinearly (``reachable`` is True, ``converged`` False).
+    REACHED = "reached"
+    #: The QP backend failed twice on the step (once more after a reset of its workspace).
+    SOLVER_FAILED = "solver-failed"
 
 
 @dataclass(frozen=True)
@@ -165,7 +175,7 @@ class IKResult:
     @property
     def reachable(self) -> bool | None:
         """True when reached, False when the solve stopped at a best feasible point, None if undecided."""
-        if self.status is SolveStatus.CONVERGED:
+        if self.status in (SolveStatus.CONVERGED, SolveStatus.REACHED):
             return True
         if self.status is SolveStatus.UNREACHABLE:
             return False
@@ -236,6 +246,7 @@ def solve_ik(
     stall_rad: float = 1e-12,
     probe_rad: float = 1e-3,
     paper_iteration: bool | None = None,
+    reach_tolerance_m: float = DEFAULT_REACH_TOLERANCE_M,
 ) -> IKResult:
     """Iterate IK steps from ``q_start`` until the foot reaches ``target`` or no feasible move helps.
 
@@ -256,6 +267,11 @@ def solve_ik(
         stall_rad: a step with ``‖Δq‖₂`` below this [rad] counts as a stall.
         probe_rad: joint probe size used to escape saddles before declaring a target unreachable [rad].
         paper_iteration: full steps with constant damping; ``method.paper_iteration`` when None.
+        reach_tolerance_m: a solve that ends unconverged this close to the target [m] is ``REACHED``
+            (reachable), not unreachable or undecided.
+
+    A backend failure (e.g. an iteration limit after a warm start from a far-away answer) resets the
+    method's workspace and retries the step once; a second failure ends the solve with ``SOLVER_FAILED``.
 
     Raises:
         InvalidTargetError: the target is not 2 finite numbers.
@@ -281,7 +297,16 @@ def solve_ik(
             break
         if iterations >= max_iterations:
             break
-        step, _ = method.increment(q, jac, error, nu)
+        try:
+            step, _ = method.increment(q, jac, error, nu)
+        except SolverFailedError:
+            method.reset()
+            try:
+                step, _ = method.increment(q, jac, error, nu)
+            except SolverFailedError:
+                method.reset()
+                status = SolveStatus.SOLVER_FAILED
+                break
         iterations += 1
         step2 = float(step @ step)
         if not math.isfinite(step2):
@@ -330,6 +355,12 @@ def solve_ik(
                     nu = max(0.25 * nu, 1.0)
         q, foot, jac, error, err2 = q_new, foot_new, jac_new, error_new, err2_new
     err = math.sqrt(err2)
+    if (
+        status is not SolveStatus.CONVERGED
+        and status is not SolveStatus.DIVERGED
+        and err <= reach_tolerance_m
+    ):
+        status = SolveStatus.REACHED
     return IKResult(q, status is SolveStatus.CONVERGED, err, iterations, status, foot)
 
 
@@ -413,5 +444,11 @@ class IKSolver:
             self.kinematics, self.method, start, target_xz_m, self.tolerance_m, self.max_iterations
         )
         if result.status is not SolveStatus.DIVERGED:
-            self.q_rad = result.q_rad
+            # The next warm start inside the box: a method that leaves it (the paper's Φ(q) DLS) would
+            # otherwise make every later call fail with "start outside the limits".
+            limits = self.method.limits
+            q = result.q_rad
+            self.q_rad = (
+                q if limits is None else np.minimum(np.maximum(q, limits.lower_rad), limits.upper_rad)
+            )
         return result

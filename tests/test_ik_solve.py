@@ -196,3 +196,86 @@ def test_ik_solver_tracks_a_swing_at_1khz_and_flags_the_ticks_it_cannot_reach():
         assert result.reachable is oracle.reachable
         verdicts.append(oracle.reachable)
     assert 0 < verdicts.count(False) < len(verdicts)  # both kinds of tick occur
+
+
+# --- an IK that recovers and tells the truth ---------------------------------------------------------------
+
+FAR_TARGET_M = np.array([15_700.0, 0.0])  # 15.7 km: a badly scaled QP that exhausts ProxQP's iterations
+ORDINARY_TARGET_M = 1.31 * np.array([np.cos(-1.2), np.sin(-1.2)])  # 1.31 m: out of reach, an ordinary QP
+
+
+@pytest.mark.parametrize("name", [*QP_METHODS, "qp-proxqp", "dls", "dls-clip", "dls-barrier", "dls-phi"])
+def test_a_persistent_solver_recovers_after_a_far_target(name):
+    persistent = IKSolver(KIN, make_method(name, limits=LIMITS), q_start_rad=[-0.3, 0.6], max_iterations=100)
+    far = persistent.solve(FAR_TARGET_M)  # a status, never an exception
+    assert far.reachable is not True
+    start = persistent.q_rad.copy()
+    assert LIMITS.violation_rad(start) == 0.0  # the next warm start is inside the box (dls-phi leaves it)
+    after = persistent.solve(ORDINARY_TARGET_M)
+    fresh = solve_ik(KIN, make_method(name, limits=LIMITS), start, ORDINARY_TARGET_M, max_iterations=100)
+    assert after.status is fresh.status, (name, after, fresh)
+    np.testing.assert_allclose(after.foot_xz_m, fresh.foot_xz_m, atol=1e-6)
+
+
+def test_a_backend_that_fails_twice_ends_with_a_status(monkeypatch):
+    from crane_ik.exceptions import SolverFailedError
+    from crane_ik.methods.qp import DaqpBoxQP
+
+    method = make_method("qp-daqp", limits=LIMITS)
+    calls = {"n": 0}
+
+    def failing(self, *args):
+        calls["n"] += 1
+        raise SolverFailedError("DAQP failed")
+
+    monkeypatch.setattr(DaqpBoxQP, "solve_box_qp", failing)
+    result = solve_ik(KIN, method, [-0.3, 0.6], [0.1, -0.6])
+    assert result.status is SolveStatus.SOLVER_FAILED and result.reachable is None
+    assert calls["n"] == 2  # the step is retried once after a reset
+
+
+#: Reachable targets on the boundary of the workspace: the straight knee (the singularity and the knee's
+#: lower limit) and each hip limit; the verdict must be "reachable" for every limit-respecting method
+#: (not dls-barrier: its barrier keeps the joints off the limits by design, 2e-5 m short there).
+BOUNDARY_JOINTS_RAD = [
+    (-0.6, 0.0),
+    (-1.2, 0.0),
+    (float(LIMITS.lower_rad[0]), 0.7),
+    (float(LIMITS.upper_rad[0]), 0.7),
+    (-0.4, float(LIMITS.upper_rad[1])),
+    (float(LIMITS.lower_rad[0]), 0.0),
+]
+
+
+@pytest.mark.parametrize("name", [*QP_METHODS, "dls-clip"])
+@pytest.mark.parametrize("q_target", BOUNDARY_JOINTS_RAD, ids=lambda q: f"q=({q[0]:.3f},{q[1]:.3f})")
+def test_reachable_targets_on_the_boundary_get_the_reachable_verdict(name, q_target):
+    target = LEG.forward(np.array(q_target))
+    assert LEG.closest_feasible(target, LIMITS).reachable
+    result = solve_ik(KIN, make_method(name, limits=LIMITS), [-0.3, 0.6], target, max_iterations=100)
+    assert result.reachable is True, (name, q_target, result)
+    assert result.error_m <= REACH_TOLERANCE_M
+    assert LIMITS.violation_rad(result.q_rad) <= LIMIT_TOLERANCE_RAD
+
+
+def test_verdicts_never_contradict_the_oracle_on_seeded_targets():
+    # 1,000 seeded targets within 1.2 m of the hip from random starts (the README's audit ran 10,000):
+    # a reachable verdict only for reachable targets and vice versa, never closer than the true closest
+    # feasible point, always inside the limits. An unreachable answer may be a local corner (README).
+    rng = np.random.default_rng(0)
+    method = make_method("qp-daqp", limits=LIMITS)
+    undecided = local = 0
+    for _ in range(1000):
+        q0 = rng.uniform(LIMITS.lower_rad, LIMITS.upper_rad)
+        radius, angle = rng.uniform(0.0, 1.2), rng.uniform(-np.pi, np.pi)
+        target = radius * np.array([np.cos(angle), np.sin(angle)])
+        oracle = LEG.closest_feasible(target, LIMITS)
+        result = solve_ik(KIN, method, q0, target, max_iterations=100)
+        assert LIMITS.violation_rad(result.q_rad) <= LIMIT_TOLERANCE_RAD
+        assert result.error_m >= oracle.distance_m - 1e-9
+        if result.reachable is None:
+            undecided += 1
+            continue
+        assert result.reachable is oracle.reachable, (target, q0, result, oracle)
+        local += (not oracle.reachable) and result.error_m > oracle.distance_m + 1e-3
+    assert undecided <= 50 and local <= 200  # measured: 2.1 % undecided, 13.6 % local corners (README)
