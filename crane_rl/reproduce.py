@@ -39,6 +39,11 @@ class Context:
     residual_policy: str | None = None
 
     @property
+    def training_dir(self) -> Path:
+        """The training runs' folders (policy, curve, summary; checkpoints only while unfinished)."""
+        return self.out / "training"
+
+    @property
     def figures(self) -> Path:
         path = self.out / "figures"
         path.mkdir(exist_ok=True)
@@ -247,7 +252,13 @@ def run_training(ctx: Context) -> dict:
 
     seeds = ctx.seeds[:3] if ctx.quick else ctx.seeds
     steps = 3000 if ctx.quick else 5000
-    grid = run_grid(seeds=seeds, total_steps=steps, out_dir=ctx.out / "training", executor=ctx.executor)
+    grid = run_grid(
+        seeds=seeds, total_steps=steps, out_dir=ctx.training_dir, executor=ctx.executor, desc="training"
+    )
+    # Checkpoints (≈ 3 MB each, replay buffers) only serve an interrupted grid's resume: the finished
+    # report keeps each run's policy, curve and summary.
+    for checkpoint in ctx.training_dir.glob("*/checkpoint.pt"):
+        checkpoint.unlink()
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.5), sharey=True)
     for state, ax in zip((1, 2, 3, 4), axes, strict=True):
         plot_reward_curves(ax, [r for r in grid.runs if r["summary"]["state"] == state], state)
@@ -334,7 +345,7 @@ def walk_comparison(
             base, [(terrain, {key: v}) for v in values], list(TABLE_CONTROLLERS), seeds
         )
     ]
-    metrics = run_walk_grid(specs, ctx.executor)
+    metrics = run_walk_grid(specs, ctx.executor, desc=terrain)
     cells: dict = {}
     for spec, m in zip(specs, metrics, strict=True):
         cell = cells.setdefault(f"{getattr(spec, key)}", {}).setdefault(spec.controller, [])
@@ -654,6 +665,10 @@ def write_report(out: Path, quick: bool, collected: dict[str, dict]) -> None:
         "(the paper does not state its unit).",
         "",
     ]
+    from crane_rl.claims import claims_markdown, judge_claims
+
+    claims = judge_claims({name: p["results"] for name, p in collected.items()})
+    lines += ["## Verdicts on the paper's claims", "", claims_markdown(claims, quick), ""]
     for exp in EXPERIMENTS:
         if exp.name not in collected:
             continue
@@ -667,4 +682,6 @@ def write_report(out: Path, quick: bool, collected: dict[str, dict]) -> None:
             "",
         ]
     atomic_write_bytes(out / "REPORT.md", "\n".join(lines).encode())
-    write_json(out / "results.json", {name: p["results"] for name, p in collected.items()})
+    write_json(
+        out / "results.json", {"claims": claims, **{name: p["results"] for name, p in collected.items()}}
+    )

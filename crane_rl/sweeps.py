@@ -36,8 +36,20 @@ def walk_grid_specs(
     ]
 
 
-def run_walk_grid(specs: Sequence[WalkSpec], executor: Executor | None = None) -> list[dict]:
-    """Run every spec; results in spec order whatever the executor."""
+def walk_label(spec: WalkSpec) -> str:
+    """A run's name in progress reports, e.g. ``stairs height 0.02 m hf seed 3``."""
+    params = [
+        f"{name[:-2].replace('_', ' ')} {value:g} m"
+        for name, value in (("height_m", spec.height_m), ("step_length_m", spec.step_length_m))
+        if value is not None
+    ]
+    return " ".join([spec.terrain, *params, spec.controller, f"seed {spec.seed}"])
+
+
+def run_walk_grid(
+    specs: Sequence[WalkSpec], executor: Executor | None = None, desc: str | None = None
+) -> list[dict]:
+    """Run every spec; results in spec order whatever the executor (``desc``: report each finished run)."""
     for spec in specs:
         spec.validate()
-    return (executor or LocalProcessExecutor()).map(walk_task, list(specs))
+    return (executor or LocalProcessExecutor()).map(walk_task, list(specs), desc=desc, label=walk_label)

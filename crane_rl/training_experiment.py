@@ -69,6 +69,11 @@ class RunSpec:
     overrides: dict = field(default_factory=dict)
 
 
+def run_label(spec: RunSpec) -> str:
+    """A run's name in progress reports, e.g. ``cddpg state 2 seed 1``."""
+    return f"{spec.method} state {spec.state} seed {spec.seed}"
+
+
 def run_one(spec: RunSpec) -> dict[str, Any]:
     """Train one run; returns ``{"summary": dict, "curve": ndarray}`` (picklable, top-level)."""
     config = TrainConfig(
@@ -98,6 +103,7 @@ def run_grid(
     out_dir: str | Path | None = None,
     executor: Executor | None = None,
     overrides: dict | None = None,
+    desc: str | None = None,
 ) -> GridResult:
     """Train methods × states × seeds and aggregate (module docstring).
 
@@ -130,7 +136,7 @@ def run_grid(
         for m in methods
         for seed in seeds
     ]
-    runs = (executor or LocalProcessExecutor()).map(run_one, specs)
+    runs = (executor or LocalProcessExecutor()).map(run_one, specs, desc=desc, label=run_label)
     agg = aggregate([r["summary"] for r in runs])
     if out is not None:
         (out / "runs.json").write_text(json.dumps([r["summary"] for r in runs], indent=1) + "\n")

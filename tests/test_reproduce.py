@@ -27,7 +27,18 @@ def test_report_and_results_written(report_dir):
     )
     assert "| qp-daqp |" in report
     results = json.loads((report_dir / "results.json").read_text())
-    assert set(results) == set(FAST)
+    assert set(results) == {"claims", *FAST}
+    # The six verdicts, judged on what ran (here the IK experiments: C1 and C2; the others not run).
+    verdicts = {c["id"]: c["verdict"] for c in results["claims"]}
+    assert verdicts == {
+        "C1": "reproduced",
+        "C2": "refuted",
+        "C3": "not run",
+        "C4": "not run",
+        "C5": "not run",
+        "C6": "not run",
+    }
+    assert "## Verdicts on the paper's claims" in report and "| **C2**" in report
     # The numbers behind the tables: the QP holds the 100° limit, plain DLS does not.
     assert results["ik_constraints"]["max_violation_rad"]["qp-daqp"] <= 1e-9
     assert results["ik_constraints"]["max_violation_rad"]["dls"] > 0.1

@@ -1,0 +1,308 @@
+"""Verdicts on the paper's six claims, computed from the reproduction's results.
+
+Each claim has the paper's statement and figure / table, a criterion fixed here before any number is
+seen, what we measured (with the seed spread where there are seeds) and one verdict:
+
+* ``reproduced``: the criterion holds;
+* ``partly reproduced``: it holds in some cells / states, not all;
+* ``not reproduced``: it does not hold, but the measurement does not contradict the claim beyond its
+  spread (or the effect is absent because its premise is absent);
+* ``refuted``: the measurement contradicts the claim beyond its spread (the method does the opposite);
+* ``not run``: the experiment the claim needs is not in this report (``crane reproduce --only``).
+
+A quick-mode report carries quick-mode verdicts (small budgets, fewer seeds); the full run's are in the
+README.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+VERDICTS = ("reproduced", "partly reproduced", "not reproduced", "refuted", "not run")
+
+
+def _claim(cid: str, title: str, source: str, paper: dict, criterion: str) -> dict:
+    return {"id": cid, "claim": title, "source": source, "paper": paper, "criterion": criterion}
+
+
+def _not_run(claim: dict, experiments: str) -> dict:
+    return {**claim, "verdict": "not run", "measured": {"missing": experiments}, "summary": "not run"}
+
+
+def judge_c1(results: dict) -> dict:
+    claim = _claim(
+        "C1",
+        "Damped least squares removes the joint-velocity spike of the direct inverse at the straight knee",
+        "Fig. 3–4",
+        {"statement": "DLS keeps the joint speeds bounded near the singularity where the inverse spikes"},
+        "reproduced if the DLS peak knee speed is at most 1/3 of the direct inverse's and DLS still ends "
+        "within 1 mm of the target",
+    )
+    r = results.get("ik_singularity")
+    if r is None:
+        return _not_run(claim, "ik_singularity")
+    direct, dls = r["direct_max_speed_radps"][1], r["dls_max_speed_radps"][1]
+    holds = dls <= direct / 3.0 and r["dls_final_error_m"] <= 1e-3
+    return {
+        **claim,
+        "measured": {
+            "direct_peak_knee_speed_radps": direct,
+            "dls_peak_knee_speed_radps": dls,
+            "dls_final_error_m": r["dls_final_error_m"],
+            "damping": r["damping"],
+        },
+        "verdict": "reproduced" if holds else "not reproduced",
+        "summary": f"peak knee speed {direct:.1f} → {dls:.1f} rad/s (λ = {r['damping']}), final error "
+        f"{r['dls_final_error_m'] * 1e3:.2f} mm",
+    }
+
+
+def judge_c2(results: dict) -> dict:
+    claim = _claim(
+        "C2",
+        "The Φ(q) term of the constrained DLS keeps the joints inside their limits",
+        "Fig. 5–6, eq. 10",
+        {"statement": "with Φ(q) the knee stays below its 100° limit on a target that needs 115°"},
+        "reproduced if eq. 10 as written (dls-phi) ends within 1e-6 rad of the limits; refuted if it "
+        "crosses them by more than 1°",
+    )
+    r = results.get("ik_constraints")
+    if r is None:
+        return _not_run(claim, "ik_constraints")
+    violation = r["max_violation_rad"]["dls-phi"]
+    held_by = sorted(m for m, v in r["max_violation_rad"].items() if v <= 1e-6)
+    if violation <= 1e-6:
+        verdict = "reproduced"
+    elif violation > math.radians(1.0):
+        verdict = "refuted"
+    else:
+        verdict = "not reproduced"
+    return {
+        **claim,
+        "measured": {
+            "dls_phi_max_violation_rad": violation,
+            "dls_phi_final_knee_deg": r["final_knee_deg"]["dls-phi"],
+            "methods_that_hold_the_limit": held_by,
+        },
+        "verdict": verdict,
+        "summary": f"dls-phi crosses the limit by {math.degrees(violation):.1f}° (knee "
+        f"{r['final_knee_deg']['dls-phi']:.1f}°); held by {', '.join(held_by)}",
+    }
+
+
+def _training(results: dict) -> dict | None:
+    r = results.get("training")
+    return None if r is None else r["aggregate"]
+
+
+def judge_c3(results: dict) -> dict:
+    claim = _claim(
+        "C3",
+        "CDDPG converges 1.5 / 2.5 / 2 / 2 times faster than DDPG (training states 1–4)",
+        "Fig. 7",
+        {"ratio_ddpg_over_cddpg": {"1": 1.5, "2": 2.5, "3": 2.0, "4": 2.0}},
+        "per state, the mean over seeds of DDPG's / CDDPG's steps to converge: reproduced if every state's "
+        "ratio reaches 80 % of the paper's; partly reproduced if CDDPG is faster (ratio > 1 beyond one SD) "
+        "in at least one state; refuted if DDPG is faster beyond one SD in every state; else not reproduced",
+    )
+    agg = _training(results)
+    if agg is None:
+        return _not_run(claim, "training")
+    measured, reach, faster, slower = {}, 0, 0, 0
+    for state, row in sorted(agg.items()):
+        mean, sd = row["ratio"]
+        measured[str(state)] = {"ratio": [mean, sd], "ddpg_never_converged": row.get("ddpg_censored", 0)}
+        reach += mean >= 0.8 * row["paper_ratio"]
+        faster += mean - sd > 1.0
+        slower += mean + sd < 1.0
+    n = len(agg)
+    if reach == n:
+        verdict = "reproduced"
+    elif faster:
+        verdict = "partly reproduced"
+    elif slower == n:
+        verdict = "refuted"
+    else:
+        verdict = "not reproduced"
+    ratios = ", ".join(f"{m['ratio'][0]:.2f} ± {m['ratio'][1]:.2f}" for m in measured.values())
+    return {
+        **claim,
+        "measured": {
+            "per_state": measured,
+            "convergence_definition": results["training"].get("convergence_definition"),
+        },
+        "verdict": verdict,
+        "summary": f"ratios {ratios} (paper 1.5, 2.5, 2, 2); {reach}/{n} states reach 80 % of the paper's",
+    }
+
+
+def judge_c4(results: dict) -> dict:
+    claim = _claim(
+        "C4",
+        "CDDPG reaches a higher reward than DDPG, with no constraint violations",
+        "Fig. 7–9",
+        {"statement": "higher reward, zero violations during training for CDDPG"},
+        "per state: CDDPG's mean max reward ≥ DDPG's and zero CDDPG violations over all seeds; reproduced "
+        "if both hold in every state, partly reproduced if in some",
+    )
+    agg = _training(results)
+    if agg is None:
+        return _not_run(claim, "training")
+    measured, good = {}, 0
+    for state, row in sorted(agg.items()):
+        c, d = row["cddpg_max_reward"][0], row["ddpg_max_reward"][0]
+        viol_c, viol_d = sum(row["cddpg_violations"]), sum(row["ddpg_violations"])
+        measured[str(state)] = {
+            "cddpg_max_reward": c,
+            "ddpg_max_reward": d,
+            "cddpg_violations": viol_c,
+            "ddpg_violations": viol_d,
+        }
+        good += c >= d and viol_c == 0
+    n = len(agg)
+    verdict = "reproduced" if good == n else "partly reproduced" if good else "not reproduced"
+    total_c = sum(m["cddpg_violations"] for m in measured.values())
+    total_d = sum(m["ddpg_violations"] for m in measured.values())
+    return {
+        **claim,
+        "measured": {"per_state": measured},
+        "verdict": verdict,
+        "summary": f"holds in {good}/{n} states; violations CDDPG {total_c}, DDPG {total_d}",
+    }
+
+
+def _walking_cells(results: dict, names: tuple[str, ...]) -> list[tuple[str, str, dict]]:
+    cells = []
+    for name in names:
+        r = results.get(name)
+        if r is None:
+            continue
+        for value, by_controller in r["summary"].items():
+            cells.append((name, value, by_controller))
+    return cells
+
+
+def judge_c5(results: dict) -> dict:
+    claim = _claim(
+        "C5",
+        "HFCDDPG lowers the joint tracking error (SAME) of HF on stairs and stepping stones",
+        "Tables 3–4",
+        {"statement": "HFCDDPG's SAME below HF's in every cell of Tables 3 and 4"},
+        "over the cells where HF and HFCDDPG walked all runs: reproduced if HFCDDPG's mean SAME is lower "
+        "in every such cell, partly reproduced if in some, refuted if higher in every one by more than the "
+        "seed SD of the difference's larger side, else not reproduced; cells without such walks are listed",
+    )
+    cells = _walking_cells(results, ("stairs", "stones"))
+    if not cells:
+        return _not_run(claim, "stairs, stones")
+    lower = higher_beyond_sd = compared = 0
+    measured, skipped = {}, []
+    for name, value, c in cells:
+        hf, hc = c.get("hf"), c.get("hfcddpg")
+        key = f"{name} {value}"
+        if not (hf and hc and hf.get("all_walked") and hc.get("all_walked")):
+            skipped.append(key)
+            continue
+        compared += 1
+        (s_hf, sd_hf), (s_hc, sd_hc) = hf["same_deg"], hc["same_deg"]
+        measured[key] = {"hf_same_deg": [s_hf, sd_hf], "hfcddpg_same_deg": [s_hc, sd_hc]}
+        lower += s_hc < s_hf
+        higher_beyond_sd += s_hc - s_hf > max(sd_hf, sd_hc)
+    if compared == 0:
+        verdict = "not reproduced"
+    elif lower == compared:
+        verdict = "reproduced"
+    elif lower:
+        verdict = "partly reproduced"
+    elif higher_beyond_sd == compared:
+        verdict = "refuted"
+    else:
+        verdict = "not reproduced"
+    return {
+        **claim,
+        "measured": {"cells": measured, "cells_not_walked": skipped},
+        "verdict": verdict,
+        "summary": f"HFCDDPG lower in {lower}/{compared} walked cells, higher beyond the seed SD in "
+        f"{higher_beyond_sd}; not walked by both: {', '.join(skipped) or 'none'}",
+    }
+
+
+def judge_c6(results: dict) -> dict:
+    claim = _claim(
+        "C6",
+        "HF misplaces about 30 % of footholds on stepping stones; HFCDDPG almost none",
+        "Fig. 14–16",
+        {"hf_misplaced_fraction": 0.30, "hfcddpg_misplaced_fraction": 0.0},
+        "misplaced = touchdown more than 2 cm from the target or off the support, over every stepping-stone "
+        "cell (uniform and non-uniform): reproduced if HF misplaces ≥ 15 % and HFCDDPG ≤ 5 %; partly "
+        "reproduced if HFCDDPG misplaces less than HF; not reproduced if HF already misplaces < 15 % (the "
+        "premise is absent) or HFCDDPG does not do better",
+    )
+    cells = _walking_cells(results, ("stones", "random_stones"))
+    if not cells:
+        return _not_run(claim, "stones, random_stones")
+
+    def mean_fraction(controller: str) -> float | None:
+        values = [c[controller]["misplaced_fraction"] for _, _, c in cells if c.get(controller)]
+        values = [v for v in values if v is not None]
+        return sum(values) / len(values) if values else None
+
+    hf, hc = mean_fraction("hf"), mean_fraction("hfcddpg")
+    if hf is None or hc is None:
+        verdict = "not reproduced"
+    elif hf >= 0.15 and hc <= 0.05:
+        verdict = "reproduced"
+    elif hc < hf:
+        verdict = "partly reproduced"
+    else:
+        verdict = "not reproduced"
+    cl = mean_fraction("hfcddpg-cl")
+    return {
+        **claim,
+        "measured": {
+            "hf_misplaced_fraction": hf,
+            "hfcddpg_misplaced_fraction": hc,
+            "hfcddpg_cl_misplaced_fraction": cl,
+            "cells": [f"{name} {value}" for name, value, _ in cells],
+        },
+        "verdict": verdict,
+        "summary": "misplaced HF "
+        + ", ".join(
+            f"{label} {'n/a' if v is None else f'{v:.0%}'}"
+            for label, v in (("", hf), ("HFCDDPG", hc), ("HFCDDPG-CL", cl))
+        ).lstrip(" ,")
+        + f" over {len(cells)} cells",
+    }
+
+
+JUDGES: tuple[Callable[[dict], dict], ...] = (judge_c1, judge_c2, judge_c3, judge_c4, judge_c5, judge_c6)
+
+
+def judge_claims(results: dict[str, dict]) -> list[dict]:
+    """The six verdicts from ``{experiment name: its results dict}`` (``results.json`` without claims)."""
+    return [judge(results) for judge in JUDGES]
+
+
+def claims_markdown(claims: list[dict], quick: bool) -> str:
+    """The report's verdict table and one short section per claim."""
+    lines = [
+        "| claim | paper | verdict | measured |",
+        "|---|---|---|---|",
+    ]
+    for c in claims:
+        lines.append(f"| **{c['id']}** {c['claim']} | {c['source']} | **{c['verdict']}** | {c['summary']} |")
+    if quick:
+        lines += [
+            "",
+            "*Quick mode: verdicts from small budgets (fewer seeds, shorter walks and trainings); the full "
+            "run's verdicts are in the README.*",
+        ]
+    lines.append("")
+    for c in claims:
+        lines += [f"### {c['id']}: {c['claim']} ({c['source']})", "", f"Criterion: {c['criterion']}.", ""]
+        lines += [f"Verdict: **{c['verdict']}** — {c['summary']}.", ""]
+    return "\n".join(lines)
+
+
+__all__ = ["JUDGES", "VERDICTS", "claims_markdown", "judge_claims"]
