@@ -19,7 +19,7 @@ from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import Terrain, flat
 
-QUICK = os.environ.get("CRANE_QUICK") == "1"
+QUICK = os.environ.get("CRANE_QUICK", "1") != "0"  # the notebooks' one rule (README)
 crane = default_crane()
 p = crane.params
 print(f"total mass {p.total_mass_kg:.3f} kg, leg length {p.leg_length_m:.3f} m")

@@ -9,8 +9,8 @@
 # and `report_walk_table`); the plots show target vs achieved footholds of one seeded run per height and
 # controller.
 #
-# `CRANE_QUICK=1`: the 0.02 and 0.03 m risers only, one seed × 12 touchdowns per cell (the start-up, the staircase and two level steps
-# after it; a smoke run, too few seeds to compare the controllers); otherwise 5 seeds × 20 touchdowns.
+# Quick by default (unset or `CRANE_QUICK=1`): the 0.02 m riser only, one seed × 12 touchdowns per cell (the start-up, the staircase and two level steps
+# after it; a smoke run, too few seeds to compare the controllers); `CRANE_QUICK=0`: 5 seeds × 20 touchdowns.
 # The grid runs on 2 worker processes.
 
 # %%
@@ -28,8 +28,8 @@ from crane_rl.plots import plot_footholds
 from crane_rl.reproduce import PAPER_SAME, Context, report_walk_table, walk_comparison
 from crane_rl.walking import WalkSpec, simulate_walk
 
-QUICK = os.environ.get("CRANE_QUICK") == "1"
-HEIGHTS_M = [0.02, 0.03] if QUICK else [0.01, 0.02, 0.03]
+QUICK = os.environ.get("CRANE_QUICK", "1") != "0"  # the notebooks' one rule (README)
+HEIGHTS_M = [0.02] if QUICK else [0.01, 0.02, 0.03]
 CONTROLLERS = ("hf", "hfcddpg")
 ctx = Context(
     out=Path(tempfile.mkdtemp(prefix="crane_nb04_")),
@@ -81,7 +81,9 @@ display(
 
 # %%
 t0 = time.perf_counter()
-fig, axes = plt.subplots(len(HEIGHTS_M), 2, figsize=(13, 3.2 * len(HEIGHTS_M)), constrained_layout=True)
+fig, axes = plt.subplots(
+    len(HEIGHTS_M), 2, figsize=(13, 3.2 * len(HEIGHTS_M)), constrained_layout=True, squeeze=False
+)
 for row, height in enumerate(HEIGHTS_M):
     for col, ctrl in enumerate(CONTROLLERS):
         spec = WalkSpec(

@@ -10,8 +10,8 @@
 # `report_walk_table`); the plots show target vs achieved footholds of one seeded run per spacing and
 # controller. A foothold more than 2 cm from its target (or off its stone) counts as misplaced.
 #
-# `CRANE_QUICK=1`: the 0.2 and 0.4 m spacings only, one seed × 12 touchdowns per cell (the start-up, the ramp and the first stones; a smoke
-# run, too few seeds and stones to compare the controllers); otherwise 5 seeds × 20 touchdowns.
+# Quick by default (unset or `CRANE_QUICK=1`): the 0.4 m spacing only, one seed × 12 touchdowns per cell (the start-up, the ramp and the first stones; a smoke
+# run, too few seeds and stones to compare the controllers); `CRANE_QUICK=0`: 5 seeds × 20 touchdowns.
 # The grid runs on 2 worker processes.
 
 # %%
@@ -29,8 +29,8 @@ from crane_rl.plots import plot_footholds
 from crane_rl.reproduce import PAPER_SAME, Context, report_walk_table, walk_comparison
 from crane_rl.walking import WalkSpec, simulate_walk
 
-QUICK = os.environ.get("CRANE_QUICK") == "1"
-SPACINGS_M = [0.2, 0.4] if QUICK else [0.2, 0.23, 0.3, 0.4]
+QUICK = os.environ.get("CRANE_QUICK", "1") != "0"  # the notebooks' one rule (README)
+SPACINGS_M = [0.4] if QUICK else [0.2, 0.23, 0.3, 0.4]
 CONTROLLERS = ("hf", "hfcddpg")
 ctx = Context(
     out=Path(tempfile.mkdtemp(prefix="crane_nb05_")),
@@ -113,7 +113,9 @@ def foothold_run(spec: WalkSpec, ax, label: str) -> dict:
 
 
 t0 = time.perf_counter()
-fig, axes = plt.subplots(len(SPACINGS_M), 2, figsize=(13, 3.2 * len(SPACINGS_M)), constrained_layout=True)
+fig, axes = plt.subplots(
+    len(SPACINGS_M), 2, figsize=(13, 3.2 * len(SPACINGS_M)), constrained_layout=True, squeeze=False
+)
 for row, spacing in enumerate(SPACINGS_M):
     for col, ctrl in enumerate(CONTROLLERS):
         spec = WalkSpec(

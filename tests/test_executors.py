@@ -29,6 +29,7 @@ def test_process_pool_matches_serial(serial_results):
     assert distances(run_walk_grid(SPECS, LocalProcessExecutor(2))) == distances(serial_results)
 
 
+@pytest.mark.slow
 def test_ray_matches_serial(serial_results):
     pytest.importorskip("ray")
     # Exact equality: each task is deterministic; only where it runs changes.

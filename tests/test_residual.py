@@ -176,6 +176,7 @@ def test_bad_policy_files_give_clear_errors(tmp_path) -> None:
     assert main(["walk", "--controller", "hfcddpg-cl", "--policy", str(corrupt), "--steps", "3"]) == 2
 
 
+@pytest.mark.slow
 def test_hfcddpg_cl_walks_out_of_the_box() -> None:
     spec = WalkSpec(terrain="stones", step_length_m=0.3, steps=6, controller="hfcddpg-cl")
     _, metrics = run_walk(spec)
