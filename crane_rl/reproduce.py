@@ -324,6 +324,94 @@ PAPER_SAME = {
         "hfcddpg": {0.2: 0.1514, 0.3: 0.1645, 0.4: 0.2681},
     },
 }
+#: The paper's per-joint ME ± SD (Tables 3 and 4, unit not stated: read as degrees, see
+#: :func:`paper_joint_table`), terrain -> controller -> parameter -> joint -> (ME, SD).
+PAPER_JOINT_ERRORS = {
+    "stairs": {
+        "hf": {
+            0.01: {
+                "q1": (-0.0865, 0.1362),
+                "q2": (0.1342, 0.1604),
+                "q3": (0.0081, 0.2750),
+                "q4": (0.2124, 0.2492),
+            },
+            0.02: {
+                "q1": (-0.0973, 0.1405),
+                "q2": (0.1200, 0.1662),
+                "q3": (0.1580, 0.2853),
+                "q4": (0.4743, 0.2538),
+            },
+            0.03: {
+                "q1": (-0.1121, 0.1521),
+                "q2": (-0.2403, 0.1855),
+                "q3": (0.2589, 0.2967),
+                "q4": (0.2965, 0.2598),
+            },
+        },
+        "hfcddpg": {
+            0.01: {
+                "q1": (-0.0775, 0.1148),
+                "q2": (-0.1280, 0.1449),
+                "q3": (-0.0017, 0.2083),
+                "q4": (0.1508, 0.2328),
+            },
+            0.02: {
+                "q1": (-0.0910, 0.1006),
+                "q2": (0.0899, 0.1526),
+                "q3": (0.1072, 0.2112),
+                "q4": (0.4062, 0.2371),
+            },
+            0.03: {
+                "q1": (-0.1008, 0.1348),
+                "q2": (-0.1730, 0.1692),
+                "q3": (0.1161, 0.2238),
+                "q4": (0.2852, 0.2531),
+            },
+        },
+    },
+    "stones": {
+        "hf": {
+            0.2: {
+                "q1": (-0.0780, 0.0879),
+                "q2": (-0.0036, 0.0160),
+                "q3": (-0.0814, 0.2180),
+                "q4": (0.0763, 0.1742),
+            },
+            0.3: {
+                "q1": (-0.1328, 0.1532),
+                "q2": (-0.0060, 0.0262),
+                "q3": (-0.1848, 0.3069),
+                "q4": (0.0602, 0.1738),
+            },
+            0.4: {
+                "q1": (-0.1558, 0.1818),
+                "q2": (-0.0069, 0.0304),
+                "q3": (-0.2287, 0.3434),
+                "q4": (0.0524, 0.1843),
+            },
+        },
+        "hfcddpg": {
+            0.2: {
+                "q1": (-0.0641, 0.0662),
+                "q2": (-0.0029, 0.0103),
+                "q3": (0.0189, 0.1419),
+                "q4": (0.0655, 0.2036),
+            },
+            0.3: {
+                "q1": (-0.0967, 0.1031),
+                "q2": (-0.0043, 0.0134),
+                "q3": (-0.0248, 0.1960),
+                "q4": (0.0387, 0.1910),
+            },
+            0.4: {
+                "q1": (-0.1397, 0.1648),
+                "q2": (-0.0055, 0.0172),
+                "q3": (-0.1156, 0.3381),
+                "q4": (0.0073, 0.1812),
+            },
+        },
+    },
+}
 WALK_INIT_NOISE_RAD = 0.01
 #: Controllers of Tables 3 and 4: HF, HF + the paper's offline corrector, HF + the closed-loop residual.
 TABLE_CONTROLLERS = ("hf", "hfcddpg", "hfcddpg-cl")
@@ -530,7 +618,68 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
         "above 2 cm or off the intended support. HFCDDPG: the paper's offline deviation corrector; "
         "HFCDDPG-CL: the residual trained in the closed-loop walk (not in the paper; "
         f"{provenance}). "
-        f"{verdicts}.{contact}\n\n" + md_table(header, rows) + "\n"
+        f"{verdicts}.{contact}\n\n" + md_table(header, rows) + paper_joint_table(r) + "\n"
+    )
+
+
+def paper_joint_table(r: dict) -> str:
+    """Our per-joint ME ± SD beside the paper's (Tables 3 / 4) where the paper has the cell, with the
+    reading of its unit and the gap."""
+    paper = PAPER_JOINT_ERRORS.get(r["terrain"])
+    if paper is None:
+        return ""
+    rows, ratios = [], []
+    for value, by_ctrl in r["summary"].items():
+        for ctrl in ("hf", "hfcddpg"):
+            theirs = paper[ctrl].get(float(value))
+            ours = by_ctrl.get(ctrl)
+            if theirs is None or ours is None:
+                continue
+            cells = []
+            for j in ("q1", "q2", "q3", "q4"):
+                me, sd = ours["joint_mean_deg"][j]
+                mine = "—" if me is None else f"{me:+.3f} ± {sd:.3f}"
+                cells.append(f"{mine} / {theirs[j][0]:+.4f} ± {theirs[j][1]:.4f}")
+            paper_same = sum(abs(theirs[j][0]) for j in theirs)
+            same = ours["same_deg"][0]
+            if same is not None:
+                ratios.append(paper_same / same)
+            rows.append(
+                [value, ctrl.upper(), *cells, f"{'—' if same is None else f'{same:.3f}'} / {paper_same:.4f}"]
+            )
+    sd_ratios = [
+        ours["joint_mean_deg"][j][1] / theirs[j][1]
+        for value, by_ctrl in r["summary"].items()
+        for ctrl in ("hf", "hfcddpg")
+        if (theirs := paper[ctrl].get(float(value))) is not None and (ours := by_ctrl.get(ctrl)) is not None
+        for j in ("q1", "q2", "q3", "q4")
+        if ours["joint_mean_deg"][j][1] is not None
+    ]
+    gap = (
+        f" Read so, the paper's SAME is {min(ratios):.2f}–{max(ratios):.2f}× ours in these cells and our SDs "
+        f"are {min(sd_ratios):.0f}–{max(sd_ratios):.0f}× the paper's."
+        if ratios and sd_ratios
+        else ""
+    )
+    return (
+        "\n\nPer joint, ours [deg] / the paper's (Table 3 / 4, as printed). **Reading of the paper's unit:** "
+        "degrees: in radians its mean errors would reach 27° and its SDs 20°, not the tracking of a robot "
+        "that walks the terrain, while in degrees its mean errors are of the size of ours (hundredths to "
+        f"tenths of a degree).{gap} Its controller gains, reference trajectories and simulator are not "
+        "given, so the gap cannot be put down to one cause.\n\n"
+        + md_table(
+            [
+                r.get("parameter", "parameter"),
+                "controller",
+                "q1 ours / paper",
+                "q2",
+                "q3",
+                "q4",
+                "SAME ours / paper",
+            ],
+            rows,
+        )
+        + "\n"
     )
 
 

@@ -116,11 +116,16 @@ def test_walk_table_compares_all_three_controllers():
         },
     }
     text = rep.report_walk_table(r, rep.PAPER_SAME["stones"], "step length [m]")
+    main_table = text.split("Per joint, ours")[0]
     for ctrl in ("| HF |", "| HFCDDPG |", "| HFCDDPG-CL |"):
-        assert text.count(ctrl) == 2, ctrl
+        assert main_table.count(ctrl) == 2, ctrl
     assert "HFCDDPG: lower SAME than HF in 1 of 2 cells, walked 2" in text
     assert "HFCDDPG-CL: lower SAME than HF in 1 of 2 cells, walked 1" in text
     assert "**no**" in text  # the cell HFCDDPG-CL did not walk
+    # The paper's per-joint ME ± SD beside ours, its SAME recomputed from them (0.0780 + 0.0036 + 0.0814 +
+    # 0.0763 for HF on 0.2 m stones), and the reading of its unit.
+    assert "Per joint, ours [deg] / the paper's" in text and "Reading of the paper's unit:** degrees" in text
+    assert "| 0.2 | HF | +0.100 ± 0.200 / -0.0780 ± 0.0879" in text and "1.000 / 0.2393 |" in text
 
 
 def test_a_walking_table_is_recomputed_for_another_policy(tmp_path):
