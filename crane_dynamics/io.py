@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import io
 import json
 import os
@@ -19,8 +20,14 @@ def _umask() -> int:
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (a reader sees the old file or the new one, never half)."""
+    """Write ``data`` to ``path`` atomically (a reader sees the old file or the new one, never half).
+
+    Raises:
+        NotADirectoryError: the target's folder does not exist.
+    """
     path = Path(path)
+    if not path.parent.is_dir():
+        raise NotADirectoryError(f"cannot write {path}: folder {path.parent} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as handle:
@@ -49,8 +56,9 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
-def write_json(path: str | Path, payload: dict) -> Path:
-    """Atomically write ``payload`` as indented JSON (numpy values converted, NaN/inf as null)."""
+def write_json(path: str | Path, payload: Any) -> Path:
+    """Atomically write ``payload`` (dicts, lists, numbers, strings, numpy values) as indented JSON
+    (NaN/inf as null)."""
     text = json.dumps(_jsonable(payload), indent=2, sort_keys=False) + "\n"
     return atomic_write_bytes(path, text.encode())
 
@@ -60,3 +68,17 @@ def write_npz(path: str | Path, **arrays: np.ndarray) -> Path:
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **arrays)
     return atomic_write_bytes(path, buffer.getvalue())
+
+
+def write_csv(path: str | Path, header: list[str] | tuple[str, ...], rows: list) -> Path:
+    """Atomically write a CSV file: ``header`` then ``rows`` (sequences, or dicts keyed by the header)."""
+    buffer = io.StringIO()
+    if rows and isinstance(rows[0], dict):
+        writer = csv.DictWriter(buffer, fieldnames=list(header), lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+    else:
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(rows)
+    return atomic_write_bytes(path, buffer.getvalue().encode())

@@ -28,9 +28,6 @@ Timings are wall-clock medians on whatever machine runs this; nothing here asser
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -378,18 +375,3 @@ def format_table(report: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def write_json_atomic(report: list[dict], path: str | Path) -> None:
-    """Write ``report`` as JSON to ``path`` through a temporary file and ``os.replace``."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise NotADirectoryError(f"cannot write {path}: directory {directory} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump(report, handle, indent=2)
-            handle.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

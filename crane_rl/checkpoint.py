@@ -12,6 +12,7 @@ replaces the target with ``os.replace`` — an interrupt leaves either the old f
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ from typing import Any
 import torch
 
 from crane_dynamics.exceptions import CraneError
+from crane_dynamics.io import atomic_write_bytes
 
 CHECKPOINT_FORMAT = "crane-rl-checkpoint"
 POLICY_FORMAT = "crane-rl-policy"
@@ -39,18 +41,9 @@ def save_atomic(payload: dict[str, Any], path: str | os.PathLike) -> Path:
     Returns:
         The target path.
     """
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "wb") as fh:
-            torch.save(payload, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    return atomic_write_bytes(path, buffer.getvalue())
 
 
 def load_checked(

@@ -19,6 +19,8 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from crane_rl.paper import PAPER_RATIOS
+
 VERDICTS = ("reproduced", "partly reproduced", "not reproduced", "refuted", "not run")
 
 
@@ -101,7 +103,7 @@ def judge_c3(results: dict) -> dict:
         "C3",
         "CDDPG converges 1.5 / 2.5 / 2 / 2 times faster than DDPG (training states 1–4)",
         "Fig. 7",
-        {"ratio_ddpg_over_cddpg": {"1": 1.5, "2": 2.5, "3": 2.0, "4": 2.0}},
+        {"ratio_ddpg_over_cddpg": {str(k): v for k, v in PAPER_RATIOS.items()}},
         "per state, the mean over seeds of DDPG's / CDDPG's steps to converge: reproduced if every state's "
         "ratio reaches 80 % of the paper's; partly reproduced if CDDPG is faster (ratio > 1 beyond one SD) "
         "in at least one state; refuted if DDPG is faster beyond one SD in every state; else not reproduced",

@@ -51,16 +51,10 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog="crane", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="crane", description=help_text(__doc__.splitlines()[0]))
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(f"crane_rl.commands.{name}")
-        except ModuleNotFoundError as err:
-            if err.name == f"crane_rl.commands.{name}":
-                continue  # command not built yet
-            raise
-        module.add_parser(sub)
+        importlib.import_module(f"crane_rl.commands.{name}").add_parser(sub)
     return parser
 
 

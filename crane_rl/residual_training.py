@@ -24,11 +24,7 @@ atomically after every episode; rerunning the same call resumes from ``checkpoin
 
 from __future__ import annotations
 
-import csv
-import io
 import json
-import logging
-import os
 import time
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -40,7 +36,7 @@ from tensordict.nn import TensorDictModule
 from torchrl.modules import ValueOperator
 from tqdm.auto import tqdm
 
-from crane_dynamics.io import write_json
+from crane_dynamics.io import write_csv, write_json
 from crane_dynamics.model import default_crane
 from crane_rl.agents import DeviationActorNet, DeviationCriticNet
 from crane_rl.checkpoint import (
@@ -51,27 +47,22 @@ from crane_rl.checkpoint import (
     load_checked,
     save_atomic,
 )
+from crane_rl.paper import STAIR_HEIGHTS_M, STONE_SPACINGS_M
 from crane_rl.residual import OBSERVATION_NAMES, RESIDUAL_KIND, ResidualConfig, ResidualCorrection
 from crane_rl.training import (
     config_mismatch,
     ddpg_update,
     learner_state,
     make_ddpg_learner,
+    quiet_torchrl,
     restore_learner,
     seed_everything,
 )
 
-logging.getLogger("torchrl").setLevel(logging.WARNING)
-
 #: The training cells: (terrain, WalkSpec parameter, value); Tables 3 and 4 plus flat ground.
 DEFAULT_CELLS: tuple[tuple[str, str | None, float | None], ...] = (
-    ("stairs", "height_m", 0.01),
-    ("stairs", "height_m", 0.02),
-    ("stairs", "height_m", 0.03),
-    ("stones", "step_length_m", 0.2),
-    ("stones", "step_length_m", 0.23),
-    ("stones", "step_length_m", 0.3),
-    ("stones", "step_length_m", 0.4),
+    *(("stairs", "height_m", h) for h in STAIR_HEIGHTS_M),
+    *(("stones", "step_length_m", s) for s in STONE_SPACINGS_M),
     ("flat", None, None),
 )
 CURVE_COLUMNS = (
@@ -321,16 +312,6 @@ class _Learner:
         }
 
 
-def _write_csv_atomic(path: Path, rows: list[dict]) -> None:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(CURVE_COLUMNS), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    tmp.write_text(buf.getvalue())
-    os.replace(tmp, path)
-
-
 def _summary(config: ResidualTrainConfig, learner: _Learner, curve: list[dict], wall_s: float) -> dict:
     def mean(rows: list[dict], key: str) -> float | None:
         vals = [r[key] for r in rows if r[key] is not None]
@@ -366,6 +347,7 @@ def train_residual(
     Raises:
         CheckpointError: ``out/checkpoint.pt`` is corrupt, foreign, or from another configuration.
     """
+    quiet_torchrl()
     from crane_rl.walking import WalkSpec, simulate_walk
 
     out = Path(out)
@@ -423,7 +405,7 @@ def train_residual(
             ckpt_path,
         )
         save_atomic(learner.policy_payload(config), out / "policy.pt")
-        _write_csv_atomic(out / "curve.csv", curve)
+        write_csv(out / "curve.csv", CURVE_COLUMNS, curve)
         summary = _summary(config, learner, curve, wall)
         write_json(out / "summary.json", summary)
         return summary

@@ -23,8 +23,6 @@ episode scores < 0, a run that still violates cannot count as converged.
 
 from __future__ import annotations
 
-import csv
-import json
 import logging
 import math
 import random
@@ -40,6 +38,7 @@ from torchrl.envs.utils import ExplorationType
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators, group_optimizers
 from tqdm.auto import tqdm
 
+from crane_dynamics.io import write_csv, write_json
 from crane_rl.agents import METHODS, Agent, make_agent
 from crane_rl.checkpoint import (
     CHECKPOINT_FORMAT,
@@ -50,9 +49,6 @@ from crane_rl.checkpoint import (
     save_atomic,
 )
 from crane_rl.deviation_env import DeviationEnv, DeviationEnvConfig, oracle_return
-
-# TorchRL logs every storage initialisation at INFO; keep training output to the progress bar.
-logging.getLogger("torchrl").setLevel(logging.WARNING)
 
 CURVE_COLUMNS = (
     "env_step",
@@ -307,6 +303,14 @@ TRAIN_CHECKPOINT_KEYS = (
 )
 
 
+def quiet_torchrl() -> None:
+    """TorchRL logs every storage initialisation at INFO: a training run keeps its output to the progress
+    bar (called by the trainers, not at import)."""
+    logger = logging.getLogger("torchrl")
+    if logger.getEffectiveLevel() < logging.WARNING:
+        logger.setLevel(logging.WARNING)
+
+
 def learner_state(loss, optimizer, buffer) -> dict:
     """The checkpoint entries of a DDPG learner (networks with targets, optimizer, replay buffer)."""
     return {"loss": loss.state_dict(), "optimizer": optimizer.state_dict(), "replay": buffer.state_dict()}
@@ -338,6 +342,7 @@ def train(
     Raises:
         CheckpointError: ``out_dir`` holds a checkpoint that is corrupt, foreign or from another config.
     """
+    quiet_torchrl()
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         if not out.parent.is_dir():
@@ -498,16 +503,9 @@ def train(
     wall = wall_prev + time.perf_counter() - t0
     summary = summarize(config, curve, wall, env_step, n_updates, pending_violations)
     if out is not None:
-        with open(out / "curve.csv", "w", newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(CURVE_COLUMNS)
-            for row in curve:
-                writer.writerow(
-                    [int(row[0]), f"{row[1]:.6g}", int(row[2]), int(row[3]), f"{row[4]:.6g}", int(row[5])]
-                )
-        tmp = out / ".summary.json.tmp"
-        tmp.write_text(json.dumps(summary, indent=2) + "\n")
-        tmp.replace(out / "summary.json")
+        rows = [[int(r[0]), f"{r[1]:.6g}", int(r[2]), int(r[3]), f"{r[4]:.6g}", int(r[5])] for r in curve]
+        write_csv(out / "curve.csv", CURVE_COLUMNS, rows)
+        write_json(out / "summary.json", summary)
     return TrainResult(summary=summary, curve=curve, out_dir=out, resumed_from_step=resumed_from)
 
 

@@ -42,10 +42,10 @@ from typing import Any
 import numpy as np
 
 from crane_rl.executors import Executor, LocalProcessExecutor, SerialExecutor  # noqa: F401
+from crane_rl.paper import PAPER_RATIOS
 from crane_rl.training import TrainConfig, train
 
 #: The paper's convergence-rate ratios CDDPG : DDPG for states 1..4 (§4.2).
-PAPER_RATIOS = {1: 1.5, 2: 2.5, 3: 2.0, 4: 2.0}
 
 
 @dataclass(frozen=True)

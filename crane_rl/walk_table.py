@@ -17,19 +17,15 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 
 from crane_dynamics.simulator import PHYSICS_CHECKS
+from crane_rl.paper import STAIR_HEIGHTS_M, STONE_SPACINGS_M
 from crane_rl.walker import WALKER_PRESETS
 from crane_rl.walking import WalkSpec, simulate_walk
 
 #: (terrain, height [m], step length [m]) of the issue's terrain list.
 TERRAIN_LIST = [
     ("flat", None, None),
-    ("stairs", 0.01, None),
-    ("stairs", 0.02, None),
-    ("stairs", 0.03, None),
-    ("stones", None, 0.2),
-    ("stones", None, 0.23),
-    ("stones", None, 0.3),
-    ("stones", None, 0.4),
+    *(("stairs", h, None) for h in STAIR_HEIGHTS_M),
+    *(("stones", None, s) for s in STONE_SPACINGS_M),
     ("random-stones", None, None),
 ]
 HEADER = [

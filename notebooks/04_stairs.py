@@ -24,8 +24,9 @@ import numpy as np
 from IPython.display import Markdown, display
 
 from crane_rl.executors import LocalProcessExecutor
+from crane_rl.paper import PAPER_SAME
 from crane_rl.plots import plot_footholds
-from crane_rl.reproduce import PAPER_SAME, Context, report_walk_table, walk_comparison
+from crane_rl.reproduce import Context, report_walk_table, walk_comparison
 from crane_rl.walking import WalkSpec, simulate_walk
 
 QUICK = os.environ.get("CRANE_QUICK", "1") != "0"  # the notebooks' one rule (README)

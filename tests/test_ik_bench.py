@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pytest
 
+from crane_dynamics.io import write_json
 from crane_ik.benchmark import (
     BOLT_LIMITS,
     bolt_robot,
@@ -16,7 +17,6 @@ from crane_ik.benchmark import (
     draw_problems,
     format_table,
     run_benchmark,
-    write_json_atomic,
 )
 from crane_rl.cli import main
 
@@ -81,11 +81,11 @@ def test_problem_set_is_seeded_and_mixes_reachable_and_unreachable_targets():
 def test_json_is_written_atomically(tmp_path, report):
     path = tmp_path / "bench.json"
     path.write_text("old")
-    write_json_atomic(report, path)
+    write_json(path, report)
     assert json.loads(path.read_text()) == report
     assert list(tmp_path.iterdir()) == [path]  # no temporary file left behind
     with pytest.raises(NotADirectoryError, match="does not exist"):
-        write_json_atomic(report, tmp_path / "missing" / "bench.json")
+        write_json(tmp_path / "missing" / "bench.json", report)
 
 
 def test_cli_prints_the_table_and_writes_json(tmp_path, capsys, monkeypatch):

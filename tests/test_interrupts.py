@@ -15,7 +15,7 @@ import pytest
 
 @pytest.mark.slow
 @pytest.mark.skipif(os.name != "posix", reason="process-group signals")
-@pytest.mark.parametrize("delay_s", [0.3, 0.5, 8.0], ids=["importing-numpy", "importing-pinocchio", "walking"])
+@pytest.mark.parametrize("delay_s", [0.3, 0.5, 8.0], ids=["early", "importing", "walking"])
 def test_ctrl_c_exits_130_with_one_line(delay_s: float, tmp_path) -> None:
     proc = subprocess.Popen(
         [sys.executable, "-m", "crane_rl", "walk", "--steps", "200", "--out", str(tmp_path / "walk")],

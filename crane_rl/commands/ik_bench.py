@@ -32,11 +32,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark, print the table, write the JSON if asked."""
-    from crane_ik.benchmark import format_table, run_benchmark, write_json_atomic
+    from crane_dynamics.io import write_json
+    from crane_ik.benchmark import format_table, run_benchmark
 
     report = run_benchmark(seed=args.seed, n_targets=args.targets)
     print(format_table(report))
     if args.json:
-        write_json_atomic(report, args.json)
+        write_json(args.json, report)
         print(f"wrote {args.json}")
     return 0
