@@ -677,8 +677,10 @@ def reproduce(
 
     ``residual_policy``: the HFCDDPG-CL policy of the walking tables (None: the shipped one).
     """
+    import matplotlib
     from tqdm.auto import tqdm
 
+    matplotlib.use("Agg")  # a report draws to files only (set here, when it runs, not on import)
     out.mkdir(exist_ok=True)
     results_dir = out / "results"
     results_dir.mkdir(exist_ok=True)
