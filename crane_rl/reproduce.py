@@ -357,6 +357,7 @@ def walk_comparison(
                 "physical": m["physical"],
                 "min_normal_force_n": m["min_normal_force_n"],
                 "lift_off_samples": m["lift_off_samples"],
+                "footholds": m.get("footholds") if spec.seed == seeds[0] else None,
             }
         )
 
@@ -413,7 +414,52 @@ def walk_comparison(
         "physics_checks": base.physics_checks,
         "runs": cells,
         "summary": summary,
+        "foothold_figures": foothold_figures(ctx, terrain, key, cells, seeds[0]),
     }
+
+
+def foothold_figures(ctx: Context, terrain: str, key: str, cells: dict, seed: int) -> list[str]:
+    """Fig. 11–14 / 16 style: per cell, HF beside HFCDDPG (and HFCDDPG-CL) on the same terrain and seed,
+    planned vs achieved footholds; returns the figure paths."""
+    from crane_rl.plots import plot_footholds
+    from crane_rl.walking import WalkSpec, build_terrain
+
+    paths = []
+    for value, by_ctrl in cells.items():
+        runs = {
+            c: next((r for r in by_ctrl.get(c, []) if r["seed"] == seed), None) for c in TABLE_CONTROLLERS
+        }
+        runs = {c: r for c, r in runs.items() if r is not None and r.get("footholds")}
+        if not runs:
+            continue
+        ground = build_terrain(WalkSpec(terrain=terrain, seed=seed, **{key: float(value)}))
+        fig, axes = plt.subplots(1, len(runs), figsize=(5.5 * len(runs), 3.2), squeeze=False)
+        for ax, (ctrl, run) in zip(axes[0], runs.items(), strict=True):
+            target = np.array(run["footholds"]["target_xz"], dtype=float).reshape(-1, 2)
+            achieved = np.array(run["footholds"]["achieved_xz"], dtype=float).reshape(-1, 2)
+            outcome = (
+                "walked" if run["success"] else f"ended: {run['termination']} after {run['steps']} steps"
+            )
+            unlanded = int(np.sum(~np.isfinite(achieved[:, 0])))
+            plot_footholds(
+                ax,
+                ground,
+                target,
+                achieved,
+                0.02,
+                title=f"{terrain} {key.removesuffix('_m').replace('_', ' ')} {value} m, {ctrl.upper()}, seed "
+                f"{seed}\n{outcome}; misplaced {100 * (run['misplaced_fraction'] or 0):.0f}%"
+                + (
+                    ""
+                    if not unlanded
+                    else "; the last target in flight at the end"
+                    if run["success"] and unlanded == 1
+                    else f"; {unlanded} target(s) never landed"
+                ),
+            )
+        fig.tight_layout()
+        paths.append(ctx.save_figure(fig, f"footholds_{terrain}_{value}"))
+    return paths
 
 
 def pct(value: float | None, fmt: str, suffix: str) -> str:
@@ -524,7 +570,11 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
         "above 2 cm or off the intended support. HFCDDPG: the paper's offline deviation corrector; "
         "HFCDDPG-CL: the residual trained in the closed-loop walk (not in the paper; "
         f"{provenance}). "
-        f"{verdicts}.{contact}\n\n" + md_table(header, rows) + paper_joint_table(r) + "\n"
+        f"{verdicts}.{contact}\n\n"
+        + md_table(header, rows)
+        + paper_joint_table(r)
+        + "".join(f"\n\n![footholds]({f})" for f in r.get("foothold_figures", []))
+        + "\n"
     )
 
 

@@ -6,13 +6,25 @@ import itertools
 from collections.abc import Sequence
 from dataclasses import replace
 
+import numpy as np
+
 from crane_rl.executors import Executor, LocalProcessExecutor
-from crane_rl.walking import WalkSpec, run_walk
+from crane_rl.walking import WalkSpec, simulate_walk
 
 
 def walk_task(spec: WalkSpec) -> dict:
-    """One walking run as a grid task: its metrics (JSON-ready, no trajectory)."""
-    _, metrics = run_walk(spec)
+    """One walking run as a grid task: its metrics (JSON-ready, no trajectory), with the foothold gait's
+    planned and achieved footholds under ``footholds`` (``target_xz`` / ``achieved_xz`` [m]; an
+    unlanded foothold is a null row)."""
+    run = simulate_walk(spec)
+    metrics = dict(run.metrics)
+    table = getattr(run.controller, "foothold_table", None)
+    if table is not None:
+        tab = table()
+        metrics["footholds"] = {
+            key: [[None if not np.isfinite(v) else float(v) for v in row] for row in tab[key]]
+            for key in ("target_xz", "achieved_xz")
+        }
     return metrics
 
 

@@ -172,3 +172,23 @@ def test_walk_table_reports_the_contact_of_its_runs():
     assert "ended each run at its first pull, slip or over-speed" in text
     assert "pulls on the ground" not in text
     assert "**no** (1/2; invalid_impact 1)" in text
+
+
+def test_foothold_figures_put_hf_beside_hfcddpg_on_the_same_seed(tmp_path):
+    from crane_rl.executors import SerialExecutor
+
+    ctx = rep.Context(out=tmp_path, quick=True, executor=SerialExecutor())
+    run = {
+        "seed": 0,
+        "success": False,
+        "steps": 5,
+        "termination": "slip",
+        "misplaced_fraction": 0.0,
+        "footholds": {"target_xz": [[1.5, 0.0], [1.8, 0.0]], "achieved_xz": [[1.51, 0.0], [None, None]]},
+    }
+    cells = {
+        "0.3": {"hf": [run], "hfcddpg": [dict(run, success=True)], "hfcddpg-cl": [dict(run, footholds=None)]}
+    }
+    paths = rep.foothold_figures(ctx, "stones", "step_length_m", cells, 0)
+    assert paths == ["figures/footholds_stones_0.3.png"]
+    assert (tmp_path / paths[0]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
