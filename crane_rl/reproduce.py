@@ -266,6 +266,14 @@ def run_training(ctx: Context) -> dict:
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.5), sharey=True)
     for state, ax in zip((1, 2, 3, 4), axes, strict=True):
         plot_reward_curves(ax, [r for r in grid.runs if r["summary"]["state"] == state], state)
+    # One legend below the panels, off the data; Fig. 8 of the paper is the DDPG curves, Fig. 9 CDDPG's.
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2, frameon=False)
+    fig.suptitle(
+        "Fig. 7–9: episode reward during training per state — DDPG (Fig. 8) and CDDPG with the constraint "
+        "layer (Fig. 9); mean and min–max over seeds",
+        y=1.02,
+    )
     curves = ctx.save_figure(fig, "fig7_rewards")
     fig, ax = plt.subplots(figsize=(5, 3.5))
     plot_ratios(ax, grid.aggregate)

@@ -248,7 +248,6 @@ def plot_reward_curves(ax, runs: Sequence[dict], state: int, window: int = 10, g
     ax.set_xlabel("environment step [-]")
     ax.set_ylabel(f"episode reward, {window}-episode moving average [-]")
     ax.set_title(f"training state {state}")
-    ax.legend(loc="lower right", fontsize="small")
     return ax.figure
 
 
@@ -273,7 +272,11 @@ def plot_ratios(ax, agg: dict[int, dict[str, Any]]):
     ax.axhline(1.0, color="gray", lw=0.8)
     ax.set_xticks(range(len(states)), [f"state {s}" for s in states])
     ax.set_ylabel("steps to converge DDPG / CDDPG [-]")
-    ax.legend()
+    ax.set_title(
+        "How many times faster CDDPG converges\n(DDPG steps / CDDPG steps: bar mean ± SD, dots seeds)",
+        fontsize="medium",
+    )
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     return ax.figure
 
 

@@ -144,6 +144,7 @@ states = sorted({r["summary"]["state"] for r in runs})
 fig, axes = plt.subplots(1, len(states), figsize=(5 * len(states), 4), squeeze=False)
 for ax, state in zip(axes[0], states, strict=True):
     plot_reward_curves(ax, runs, state)
+fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2)
 fig.tight_layout()
 
 # %%
