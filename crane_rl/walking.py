@@ -351,8 +351,9 @@ def write_walk(
 ) -> dict[str, Path]:
     """Write the run's files into ``out_dir`` (created; its parent must exist).
 
-    Always ``metrics.json`` and ``trajectory.npz``; with ``run`` (a foothold-gait run) also
-    ``footholds.png``, ``joint_errors.png`` and (``replay``) ``replay.html``. ``trajectory.npz`` then also
+    Always ``metrics.json`` and ``trajectory.npz``; with ``run`` also (``replay``) ``replay.html``, and for a
+    foothold-gait run ``footholds.png`` and ``joint_errors.png`` (the timed gait has no footholds and no
+    joint reference log). ``trajectory.npz`` then also
     holds ``q_ref`` (N, 4) [rad] (the reference in force over the control period ending at each sample),
     ``foothold_target_xz`` and ``foothold_achieved_xz`` (K, 2) [m] (NaN: never landed).
     """
@@ -391,17 +392,18 @@ def write_walk(
         )
         save_figure(fig, out / "joint_errors.png")
         paths["joint_errors"] = out / "joint_errors.png"
-        if replay:
-            from crane_rl.replay import write_replay
+    if replay and run is not None:
+        from crane_rl.replay import write_replay
 
-            paths["replay"] = write_replay(
-                out / "replay.html",
-                result.t,
-                arrays["q"],
-                result.crane.params,
-                run.terrain,
-                table["target_xz"],
-            )
+        # Every gait gets its replay; only the foothold gait has footholds (and their plots) to show.
+        paths["replay"] = write_replay(
+            out / "replay.html",
+            result.t,
+            arrays["q"],
+            result.crane.params,
+            run.terrain,
+            table["target_xz"] if gait is not None else np.zeros((0, 2)),
+        )
     return paths
 
 
