@@ -114,7 +114,12 @@ def judge_c3(results: dict) -> dict:
     measured, reach, faster, slower = {}, 0, 0, 0
     for state, row in sorted(agg.items()):
         mean, sd = row["ratio"]
-        measured[str(state)] = {"ratio": [mean, sd], "ddpg_never_converged": row.get("ddpg_censored", 0)}
+        measured[str(state)] = {
+            "ratio": [mean, sd],
+            "ddpg_never_converged": row.get("ddpg_censored", 0),
+            "n_seeds": row.get("n_seeds"),
+            "plateau_ratio": row.get("plateau_ratio"),
+        }
         reach += mean >= 0.8 * row["paper_ratio"]
         faster += mean - sd > 1.0
         slower += mean + sd < 1.0
@@ -128,6 +133,15 @@ def judge_c3(results: dict) -> dict:
     else:
         verdict = "not reproduced"
     ratios = ", ".join(f"{m['ratio'][0]:.2f} ± {m['ratio'][1]:.2f}" for m in measured.values())
+    censored = sum(m["ddpg_never_converged"] or 0 for m in measured.values())
+    runs = sum(m["n_seeds"] or 0 for m in measured.values())
+    plateau = [m["plateau_ratio"][0] for m in measured.values() if m.get("plateau_ratio")]
+    caveat = (
+        f"; DDPG never converged in {censored} of {runs} runs (counted with their whole budget, so the "
+        "ratio is a lower bound)"
+        if censored
+        else ""
+    ) + (f"; to each run's own plateau instead: {min(plateau):.2f}–{max(plateau):.2f}" if plateau else "")
     return {
         **claim,
         "measured": {
@@ -135,7 +149,8 @@ def judge_c3(results: dict) -> dict:
             "convergence_definition": results["training"].get("convergence_definition"),
         },
         "verdict": verdict,
-        "summary": f"ratios {ratios} (paper 1.5, 2.5, 2, 2); {reach}/{n} states reach 80 % of the paper's",
+        "summary": f"ratios {ratios} (paper 1.5, 2.5, 2, 2); {reach}/{n} states reach 80 % of the paper's"
+        + caveat,
     }
 
 
