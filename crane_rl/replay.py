@@ -190,6 +190,20 @@ def build_replay(
         slab = scene[f"terrain/segment_{i:03d}"]
         slab.set_object(g.Box([b - a, 0.4, depth]), g.MeshLambertMaterial(color=COLOURS["terrain"]))
         slab.set_transform(_pose(0.5 * (a + b), h - 0.5 * depth, 0.0))
+    # A ground grid that moves with the scene: a tick across the terrain every 0.1 m, a longer one every
+    # 0.5 m (meshcat's own grid stays fixed while the scene shift follows the hip, so it is hidden below).
+    for k in range(int(math.ceil(x_lo * 10.0)), int(math.floor(x_hi * 10.0)) + 1):
+        x = 0.1 * k
+        h = terrain.height(x)
+        if not math.isfinite(h):
+            continue
+        major = k % 5 == 0
+        tick = scene[f"terrain/grid_{k - int(math.ceil(x_lo * 10.0)):04d}"]
+        tick.set_object(
+            g.Box([0.006 if major else 0.003, 0.44 if major else 0.3, 0.002]),
+            g.MeshLambertMaterial(color=0x303030 if major else 0x707070),
+        )
+        tick.set_transform(_pose(x, h + 0.001, 0.0))
     if footholds_xz is not None:
         for k, (fx, fz) in enumerate(np.asarray(footholds_xz, dtype=float).reshape(-1, 2)):
             marker = scene[f"footholds/target_{k:03d}"]

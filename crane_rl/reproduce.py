@@ -127,9 +127,33 @@ def run_ik_constraints(ctx: Context) -> dict:
     from crane_ik.experiments import constraint_experiment, plot_knee_references
 
     exp = constraint_experiment()
-    fig, ax = plt.subplots(figsize=(8, 4))
-    plot_knee_references(exp, ax)
-    ax.set_title("Fig. 5–6: knee reference for a target needing q4 beyond 100°")
+    limit_deg = float(np.rad2deg(exp.limits.upper_rad[1]))
+    holding = [m for m in exp.runs if exp.max_violation_rad(m) <= 1e-6]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(13, 4), gridspec_kw={"width_ratios": [1.0, 1.2]})
+    plot_knee_references(exp, left, [m for m in ("dls", "dls-phi") if m in exp.runs])
+    left.set_title("Fig. 5: without a real constraint (DLS; eq. 10's Φ(q) as written)")
+    # Fig. 6: the methods that hold the limit lie on top of each other at 100°: a zoom, one marker each.
+    markers = "osD^v<>pXh"
+    for k, name in enumerate(holding):
+        run = exp.runs[name]
+        left_k = max(1, len(run.time_s) // 12)
+        right.plot(
+            run.time_s,
+            np.rad2deg(run.q_rad[:, 1]),
+            marker=markers[k % len(markers)],
+            markevery=(k * left_k // max(len(holding), 1), left_k),
+            ms=5,
+            lw=1,
+            label=f"{name}: ends at {np.rad2deg(run.q_rad[-1, 1]):.5f}°",
+        )
+    right.axhline(limit_deg, color="k", ls="--", lw=1, label="limit")
+    right.set_ylim(limit_deg - 4.0, limit_deg + 1.0)
+    right.set_xlim(0.25, None)
+    right.set_xlabel("time [s]")
+    right.set_ylabel("knee reference q4 [deg]")
+    right.set_title("Fig. 6: the methods that hold 100° (zoom on the limit)")
+    right.legend(fontsize="x-small", loc="lower right", ncol=2)
+    fig.tight_layout()
     return {
         "required_knee_deg": float(np.rad2deg(exp.required_knee_rad)),
         "limit_deg": float(np.rad2deg(exp.limits.upper_rad[1])),
@@ -238,7 +262,8 @@ def report_walk_flat(r: dict) -> str:
         f"{r['step_length_m']['last10_mean']:.3f} ± {r['step_length_m']['last10_std']:.4f} m, period "
         f"{r['period_s']['last10_mean']:.3f} s; step-to-step change of the post-impact state at the last "
         f"step {r['convergence']['last']:.1e} ({'a periodic gait' if periodic else 'not yet periodic'}). "
-        f"Files: `{r['folder']}/`.\n\nReplays (self-contained meshcat pages, open in any browser):\n"
+        f"Files: `{r['folder']}/`.\n\n### 3-D replays\n\nSelf-contained meshcat pages (open in any browser; "
+        "no server): the paper's chain on the terrains of Tables 3 and 4.\n"
     )
     for rep in r.get("replays", []):
         lines += (

@@ -62,7 +62,11 @@ def test_replay_html_is_self_contained(crane) -> None:
     paths = {c["path"] for c in commands if c["type"] == "set_object"}
     for link in ("torso", "left_thigh", "left_shank", "right_thigh", "right_shank"):
         assert f"/meshcat/scene/crane/{link}/geom" in paths
-    assert sum(p.startswith("/meshcat/scene/terrain/") for p in paths) == 1 + 4  # start platform + 4 stones
+    slabs = [p for p in paths if p.startswith("/meshcat/scene/terrain/segment_")]
+    assert len(slabs) == 1 + 4  # start platform + 4 stones
+    # The ground grid: a tick every 0.1 m where there is ground (none over the gaps between the stones).
+    ticks = [p for p in paths if p.startswith("/meshcat/scene/terrain/grid_")]
+    assert ticks and len(ticks) < len(slabs) + 10 * (float(q[:, 0].max()) - float(q[:, 0].min()) + 2.0) + 1
     anim = next(c for c in commands if c["type"] == "set_animation")
     clips = {a["path"]: a["clip"] for a in anim["animations"]}
     assert "/meshcat/scene/crane/torso" in clips
