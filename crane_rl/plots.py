@@ -112,9 +112,18 @@ def plot_footholds(
 
 
 def plot_joint_errors(
-    ax, t_s: np.ndarray, q_ref_rad: np.ndarray, q_rad: np.ndarray, title: str | None = None
+    ax,
+    t_s: np.ndarray,
+    q_ref_rad: np.ndarray,
+    q_rad: np.ndarray,
+    title: str | None = None,
+    startup_end_s: float | None = None,
 ):
     """Joint tracking errors ``q_ref − q`` [deg] of q1..q4 over time [s].
+
+    Args:
+        startup_end_s: end of the start-up steps [s]: shaded, and the y range is scaled to the errors
+            after it (a start-up transient would otherwise flatten the walking part of the plot).
 
     Returns:
         The figure of ``ax``.
@@ -126,6 +135,12 @@ def plot_joint_errors(
     for i, label in enumerate(JOINT_LABELS):
         ax.plot(t, err[:, i], lw=0.8, label=f"{label} (mean {err[:, i].mean():+.2f}°)" if t.size else label)
     ax.axhline(0.0, color="0.5", lw=0.5)
+    if startup_end_s is not None and t.size:
+        ax.axvspan(float(t[0]), startup_end_s, color="0.85", zorder=0, label="start-up steps")
+        walking = err[t > startup_end_s]
+        if walking.size:
+            peak = float(np.nanmax(np.abs(walking)))
+            ax.set_ylim(-1.15 * peak, 1.15 * peak)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("q_ref − q [deg]")
     ax.legend(loc="upper right", fontsize=7, ncol=2)

@@ -387,8 +387,15 @@ def write_walk(
         )
         save_figure(fig, out / "footholds.png")
         paths["footholds"] = out / "footholds.png"
+        startup = gait.config.startup_steps
+        startup_end = result.impacts[startup - 1].t_s if len(result.impacts) >= startup > 0 else None
         fig = plot_joint_errors(
-            new_axes(9.0, 3.5), log["t"], log["q_ref"], log["q"], title=f"joint errors: {name}"
+            new_axes(9.0, 3.5),
+            log["t"],
+            log["q_ref"],
+            log["q"],
+            title=f"joint errors: {name}" + ("" if startup_end is None else " (y range: after the start-up)"),
+            startup_end_s=startup_end,
         )
         save_figure(fig, out / "joint_errors.png")
         paths["joint_errors"] = out / "joint_errors.png"
