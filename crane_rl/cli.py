@@ -16,7 +16,16 @@ from pathlib import Path
 from crane_dynamics.exceptions import CraneError
 
 #: Sub-command modules, in the order ``crane --help`` lists them.
-COMMAND_MODULES = ("walk", "ik_bench", "train", "train_residual", "sim_bench", "reproduce")
+COMMAND_MODULES = (
+    "walk",
+    "walk_table",
+    "ik_bench",
+    "train",
+    "train_grid",
+    "train_residual",
+    "sim_bench",
+    "reproduce",
+)
 
 
 class UsageError(CraneError):

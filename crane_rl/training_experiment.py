@@ -31,7 +31,6 @@ Command line (prints the table; ``--out`` keeps per-run folders, and rerunning r
 
 from __future__ import annotations
 
-import argparse
 import json
 import warnings
 from collections.abc import Callable, Iterable, Sequence
@@ -309,26 +308,12 @@ def plot_state_transitions(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m crane_rl.training_experiment``: run the grid, print the table."""
-    p = argparse.ArgumentParser(description="Fig. 7-9 grid: CDDPG vs DDPG over states x seeds")
-    p.add_argument("--steps", type=int, default=5000)
-    p.add_argument("--seeds", type=int, default=5)
-    p.add_argument("--states", type=int, nargs="+", default=[1, 2, 3, 4])
-    p.add_argument("--workers", type=int, default=2, help="processes; 0 = serial in this process")
-    p.add_argument("--out", type=Path, default=None)
-    args = p.parse_args(argv)
-    if args.steps <= 0 or args.seeds < 1:
-        p.error("--steps must be > 0 and --seeds >= 1")
-    executor = SerialExecutor() if args.workers == 0 else LocalProcessExecutor(args.workers)
-    grid = run_grid(
-        states=args.states,
-        seeds=range(args.seeds),
-        total_steps=args.steps,
-        out_dir=args.out,
-        executor=executor,
-    )
-    print(grid.table())
-    return 0
+    """``python -m crane_rl.training_experiment ARGS`` is ``crane train-grid ARGS``."""
+    import sys
+
+    from crane_rl.cli import main as cli_main
+
+    return cli_main(["train-grid", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

@@ -12,13 +12,10 @@ and the ground-force figures (physical?, samples pulling, min f_z [N], max |f_x|
 
 from __future__ import annotations
 
-import argparse
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
-from crane_dynamics.simulator import PHYSICS_CHECKS
 from crane_rl.paper import STAIR_HEIGHTS_M, STONE_SPACINGS_M
-from crane_rl.walker import WALKER_PRESETS
 from crane_rl.walking import WalkSpec, simulate_walk
 
 #: (terrain, height [m], step length [m]) of the issue's terrain list.
@@ -81,37 +78,28 @@ def _row(args: tuple) -> str:
     return "| " + " | ".join(cells) + " |"
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m crane_rl.walk_table", description=__doc__.splitlines()[0]
-    )
-    parser.add_argument("--steps", type=int, default=20)
-    parser.add_argument("--controllers", default="pd,hf")
-    parser.add_argument("--seeds", default="0", help="seeds of random-stones (comma separated)")
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--preset", choices=list(WALKER_PRESETS), default="default", help="walker preset")
-    parser.add_argument(
-        "--physics-checks",
-        choices=list(PHYSICS_CHECKS),
-        default="stop",
-        help="stop: a pull, slip or over-speed ends the run; record: count them (default: stop)",
-    )
-    args = parser.parse_args(argv)
-    if args.steps < 1 or args.jobs < 1:
-        parser.error("--steps and --jobs must be >= 1")
-    controllers = args.controllers.split(",")
-    seeds = [int(s) for s in args.seeds.split(",")]
-    jobs = []
+def print_table(
+    steps: int, controllers: list[str], seeds: list[int], jobs: int, preset: str, physics_checks: str
+) -> int:
+    """Print the walk table (markdown) to stdout, one row per run as it finishes in order."""
+    runs = []
     for terrain in TERRAIN_LIST:
         for controller in controllers:
             for seed in seeds if terrain[0] == "random-stones" else [0]:
-                jobs.append((terrain, controller, seed, args.steps, args.preset, args.physics_checks))
+                runs.append((terrain, controller, seed, steps, preset, physics_checks))
     print("| " + " | ".join(HEADER) + " |")
     print("|" + "---|" * len(HEADER))
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        for row in pool.map(_row, jobs):
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        for row in pool.map(_row, runs):
             print(row, flush=True)
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m crane_rl.walk_table ARGS`` is ``crane walk-table ARGS``."""
+    from crane_rl.cli import main as cli_main
+
+    return cli_main(["walk-table", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

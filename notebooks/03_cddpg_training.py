@@ -11,7 +11,7 @@
 # Quick mode (default, < 90 s): one seed per method on training state 1 with a small budget.
 # `CRANE_QUICK=0` runs the Fig. 7–9 grid (2 methods × 4 states × 5 seeds, 5000 steps, 2 processes);
 # `CRANE_FIG7_DIR=<folder>` reuses a grid written by
-# `python -m crane_rl.training_experiment --out <folder>` (the runs are resumed, not retrained).
+# `crane train-grid --out <folder>` (the runs are resumed, not retrained).
 
 # %%
 import os

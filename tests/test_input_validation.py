@@ -48,6 +48,11 @@ BAD_CLI = [
     (["sim-bench", "--sim-time", "0"], "--sim-time"),
     (["ik-bench", "--targets", "0"], "--targets"),
     (["ik-bench", "--json", "/no/such/folder/x.json"], "--json"),
+    (["walk-table", "--controllers", "pd,lqr"], "--controllers"),
+    (["walk-table", "--seeds", "-1"], "--seeds"),
+    (["walk-table", "--steps", "0"], "--steps"),
+    (["train-grid", "--seeds", "0"], "--seeds"),
+    (["train-grid", "--workers", "99"], "--workers"),
 ]
 
 
@@ -218,3 +223,9 @@ def test_a_checkpoint_without_its_config_is_an_error_naming_the_key(tmp_path, ca
     assert main(["train", "--steps", "50", "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "missing config" in err, err
+
+
+def test_train_grid_runs_and_prints_the_ratio_table(capsys) -> None:
+    assert main(["train-grid", "--steps", "64", "--seeds", "1", "--states", "1", "--workers", "0"]) == 0
+    out = capsys.readouterr().out
+    assert "state" in out and "1" in out

@@ -1,0 +1,81 @@
+"""``crane walk-table``: every terrain of the tables × the chosen controllers at N steps, one markdown row per
+run (walked, foothold error, misplaced share, SAME, and the contact figures: pulls, smallest normal force,
+largest friction ratio, fastest joint). The README's walk table is its output.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from crane_dynamics.simulator import PHYSICS_CHECKS
+from crane_rl.cli import UsageError, help_text
+from crane_rl.commands.arguments import MAX_SEED, int_in
+from crane_rl.walker import WALKER_PRESETS
+from crane_rl.walking import CONTROLLERS, WALK_LIMITS
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "walk-table",
+        help="walk every terrain of the tables with each controller; print a markdown table",
+        description=help_text(__doc__),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    lo, hi = WALK_LIMITS["steps"]
+    parser.add_argument(
+        "--steps",
+        type=int_in(int(lo), int(hi)),
+        default=20,
+        help=f"touchdowns per run, {lo:g}..{hi:g} (default 20)",
+    )
+    parser.add_argument(
+        "--controllers",
+        default="pd,hf",
+        help=f"comma-separated, from {', '.join(CONTROLLERS)} (default pd,hf)",
+    )
+    parser.add_argument(
+        "--seeds", default="0", help="comma-separated seeds of the random-stones layouts, >= 0 (default 0)"
+    )
+    parser.add_argument("--jobs", type=int_in(1, 64), default=2, help="worker processes, 1..64 (default 2)")
+    parser.add_argument(
+        "--preset", choices=list(WALKER_PRESETS), default="default", help="walker preset (default: default)"
+    )
+    parser.add_argument(
+        "--physics-checks",
+        choices=list(PHYSICS_CHECKS),
+        default="stop",
+        help="stop: a pull, slip or over-speed ends the run; record: count them (default: stop)",
+    )
+    parser.set_defaults(run=run)
+
+
+def _list(option: str, text: str, parse, valid) -> list:
+    items = [item.strip() for item in text.split(",") if item.strip()]
+    try:
+        values = [parse(item) for item in items]
+    except ValueError:
+        values = []
+    if not values or not all(valid(v) for v in values):
+        raise UsageError(f"{option} {text!r}: expected a comma-separated list of {valid.__doc__}")
+    return values
+
+
+def run(args: argparse.Namespace) -> int:
+    def controller(name: str) -> bool:
+        """controllers from pd, hf, hfcddpg, hfcddpg-cl"""
+        return name in CONTROLLERS
+
+    def seed(value: int) -> bool:
+        """seeds in [0, 2**32 - 1]"""
+        return 0 <= value <= MAX_SEED
+
+    from crane_rl.walk_table import print_table
+
+    return print_table(
+        args.steps,
+        _list("--controllers", args.controllers, str, controller),
+        _list("--seeds", args.seeds, int, seed),
+        args.jobs,
+        args.preset,
+        args.physics_checks,
+    )
