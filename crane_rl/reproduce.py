@@ -9,6 +9,7 @@ the end of every run.
 from __future__ import annotations
 
 import json
+import sys
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -776,8 +777,11 @@ def reproduce(
         path = results_dir / f"{exp.name}.json"
         policy = residual_policy if exp.name in POLICY_EXPERIMENTS else None
         payload = _load(path, quick, policy)
+        log = not (progress and sys.stderr.isatty())  # a log file gets a line per experiment too
         if payload is None:
             t0 = time.perf_counter()
+            if log:
+                print(f"reproduce: {exp.name} started", file=sys.stderr, flush=True)
             results = exp.run(ctx)
             payload = {
                 "version": RESULT_VERSION,
@@ -788,6 +792,14 @@ def reproduce(
                 "results": results,
             }
             write_json(path, payload)
+            if log:
+                print(
+                    f"reproduce: {exp.name} finished in {payload['wall_time_s']:.1f} s",
+                    file=sys.stderr,
+                    flush=True,
+                )
+        elif log:
+            print(f"reproduce: {exp.name} kept from {path}", file=sys.stderr, flush=True)
         collected[exp.name] = payload
     write_report(out, quick, collected)
     return collected
