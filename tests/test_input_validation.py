@@ -53,6 +53,11 @@ BAD_CLI = [
     (["walk-table", "--steps", "0"], "--steps"),
     (["train-grid", "--seeds", "0"], "--seeds"),
     (["train-grid", "--workers", "99"], "--workers"),
+    (["walk", "--set", "stance_kpp=3"], "--set stance_kpp"),
+    (["walk", "--set", "stance_kp=3"], "--set stance_kp=3"),
+    (["walk", "--set", "contact_filter=maybe"], "--set contact_filter"),
+    (["walk", "--set", "no-equals-sign"], "--set"),
+    (["train", "--set", "gamma=2", "--out", "OUT"], "gamma"),
 ]
 
 
@@ -229,3 +234,16 @@ def test_train_grid_runs_and_prints_the_ratio_table(capsys) -> None:
     assert main(["train-grid", "--steps", "64", "--seeds", "1", "--states", "1", "--workers", "0"]) == 0
     out = capsys.readouterr().out
     assert "state" in out and "1" in out
+
+
+def test_set_overrides_the_named_settings_and_keeps_the_rest() -> None:
+    from crane_rl.commands.arguments import apply_overrides
+    from crane_rl.walker import WalkerConfig
+
+    base = WalkerConfig()
+    changed = apply_overrides(
+        base, [("stance_kp", "320,150"), ("contact_min_normal_force_n", "8"), ("smooth_swing", "false")]
+    )
+    assert changed.stance_kp == (320.0, 150.0) and changed.contact_min_normal_force_n == 8.0
+    assert changed.smooth_swing is False and changed.swing_kd == base.swing_kd
+    assert apply_overrides(base, None) is base

@@ -62,4 +62,60 @@ def writable_file(text: str) -> Path:
     return path
 
 
-__all__ = ["MAX_SEED", "float_in", "int_in", "seed", "writable_file"]
+def key_value(text: str) -> tuple[str, str]:
+    """An argparse ``type`` for ``--set KEY=VALUE``."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    return key.strip(), value.strip()
+
+
+def _convert(name: str, hint: str, text: str):
+    """``text`` as the field's type: float, int, bool, str or a tuple of floats ("1,2")."""
+    hint = hint.replace(" ", "")
+    try:
+        if hint == "bool":
+            if text.lower() not in ("true", "false", "1", "0"):
+                raise ValueError
+            return text.lower() in ("true", "1")
+        if hint == "int":
+            return int(text)
+        if hint == "float":
+            value = float(text)
+            if not math.isfinite(value):
+                raise ValueError
+            return value
+        if hint == "str":
+            return text
+        if hint.startswith("tuple[float"):
+            values = tuple(float(v) for v in text.split(","))
+            if not all(math.isfinite(v) for v in values):
+                raise ValueError
+            if "..." not in hint and len(values) != hint.count("float"):
+                raise ValueError
+            return values
+    except ValueError:
+        raise ValueError(f"--set {name}={text}: expected {hint}") from None
+    raise ValueError(f"--set {name}: a {hint} field cannot be set from the command line")
+
+
+def apply_overrides(config, pairs: list[tuple[str, str]] | None):
+    """``config`` (a dataclass) with ``--set KEY=VALUE`` pairs applied; the dataclass validates the values.
+
+    Raises:
+        ValueError: an unknown key (the message lists the valid ones) or a value of the wrong type.
+    """
+    import dataclasses
+
+    if not pairs:
+        return config
+    fields = {f.name: str(f.type) for f in dataclasses.fields(config)}
+    changes = {}
+    for key, text in pairs:
+        if key not in fields:
+            raise ValueError(f"--set {key}: no such setting; valid: {', '.join(sorted(fields))}")
+        changes[key] = _convert(key, fields[key], text)
+    return dataclasses.replace(config, **changes)
+
+
+__all__ = ["MAX_SEED", "apply_overrides", "float_in", "int_in", "key_value", "seed", "writable_file"]

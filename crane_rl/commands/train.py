@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 from crane_rl.cli import check_out_folder, help_text
-from crane_rl.commands.arguments import float_in, int_in, seed
+from crane_rl.commands.arguments import apply_overrides, float_in, int_in, key_value, seed
 from crane_rl.deviation_env import MAX_DEVIATION_RAD
 
 
@@ -56,6 +56,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help=f"largest initial deviation |e_max| [rad], each in (0, {MAX_DEVIATION_RAD}] (default 0.3 0.4; "
         "also the bound)",
     )
+    parser.add_argument(
+        "--set",
+        type=key_value,
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a training setting (repeatable; e.g. --set gamma=0.95 --set batch_size=128; the "
+        "fields of crane_rl.training.TrainConfig)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(run=run)
     return parser
@@ -71,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
     config = TrainConfig(
         method=args.method, state=args.state, seed=args.seed, total_steps=args.steps, env=env
     )
+    config = apply_overrides(config, args.set)
     result = train(config, out, progress=None if not args.quiet else False)
     keys = (
         "method",

@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 from crane_rl.cli import check_out_folder, help_text
-from crane_rl.commands.arguments import int_in, seed
+from crane_rl.commands.arguments import apply_overrides, int_in, key_value, seed
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -38,6 +38,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="touchdowns per training walk (2 start-up steps), 3..1000 (default 10)",
     )
     parser.add_argument("--out", type=Path, required=True, help="output folder (its parent must exist)")
+    parser.add_argument(
+        "--set",
+        type=key_value,
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a training setting (repeatable; the fields of "
+        "crane_rl.residual_training.ResidualTrainConfig)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(run=run)
     return parser
@@ -51,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     config = ResidualTrainConfig(
         seed=args.seed, total_decisions=args.decisions, episode_steps=args.episode_steps
     )
+    config = apply_overrides(config, args.set)
     result = train_residual(config, out, progress=None if not args.quiet else False)
     keys = ("seed", "decisions", "episodes", "falls_during_training", "first_fifth", "last_fifth")
     print(json.dumps({k: result.summary[k] for k in keys}))

@@ -19,7 +19,7 @@ import sys
 from crane_dynamics.simulator import PHYSICS_CHECKS
 from crane_dynamics.terrain import TERRAINS
 from crane_rl.cli import check_out_folder, help_text
-from crane_rl.commands.arguments import float_in, int_in, seed
+from crane_rl.commands.arguments import apply_overrides, float_in, int_in, key_value, seed
 from crane_rl.walker import WALKER_PRESETS
 from crane_rl.walking import CONTROLLERS, GAITS, WALK_LIMITS, WalkSpec, simulate_walk, write_walk
 
@@ -106,6 +106,14 @@ def add_parser(subparsers) -> None:
         help="stop: end the run when the stance foot would pull or slip or a joint overspeeds; record: "
         "count those samples and keep walking (default: stop)",
     )
+    parser.add_argument(
+        "--set",
+        type=key_value,
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a walker setting of the preset (repeatable; e.g. --set stance_kp=320,150 --set "
+        "contact_min_normal_force_n=8; the fields of crane_rl.walker.WalkerConfig)",
+    )
     parser.add_argument("--no-replay", action="store_true", help="skip replay.html")
     parser.add_argument(
         "--out", default=None, help="output folder (its parent must exist; default: write nothing)"
@@ -137,6 +145,7 @@ def run(args: argparse.Namespace) -> int:
         gait=args.gait,
         physics_checks=args.physics_checks,
         preset=args.preset,
+        walker=apply_overrides(WALKER_PRESETS[args.preset](), args.set) if args.set else None,
     )
     spec.validate()
     if args.out is not None:
