@@ -121,7 +121,6 @@ def test_fast_path_matches_skfuzzy_sugeno_inside_the_band(seed: int) -> None:
         q = rng.normal(size=4)
         v = rng.normal(size=4)
         np.testing.assert_allclose(hf.torque(q, v, q + e, v + de), lib, rtol=0, atol=LIB_TOL_NM)
-        np.testing.assert_allclose(hf.torque_numpy(q, v, q + e, v + de), lib, rtol=0, atol=LIB_TOL_NM)
         np.testing.assert_allclose(hf.evaluate(e, de), lib, rtol=0, atol=LIB_TOL_NM)
 
 
@@ -371,8 +370,6 @@ def test_invalid_inputs_are_rejected() -> None:
     for args in [(bad, ZERO4, ZERO4, ZERO4), (ZERO4, ZERO4, ZERO4, np.array([np.inf, 0, 0, 0]))]:
         with pytest.raises(ValueError, match="non-finite"):
             hf.torque(*args)
-        with pytest.raises(ValueError, match="non-finite"):
-            hf.torque_numpy(*args)
     with pytest.raises(ValueError, match="length 4"):
         hf.torque(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
     with pytest.raises(ValueError, match="non-finite"):

@@ -123,18 +123,9 @@ Defaults and tuning
 effort limit). Every parameter accepts a scalar or a per-joint (4,) array; :meth:`HFController.default_config`
 takes any of them as keyword overrides.
 
-Tuning, in two stages. (1) A seeded random search over the factors, ``e1`` and ``de_range`` on single-joint
-models built from the URDF (swing knee, swing hip, torso on the stance hip as an inverted pendulum, loaded
-stance knee; 1 Hz references with 0.05 rad jumps, impact velocity jumps, velocity noise, 1 kHz), scoring
-mean |e| against the PD with penalties on torque variation, maximum error and peak torque. It favoured a
-stiff centre (α ≈ 1.7-1.9), softer converging damping and a band of 0.05-0.1 rad. (2) The candidates were
-then run in the hybrid walking simulator (``TimedGait``, flat ground, 20 steps), which showed the rate-slope
-effect above: sign-scheduled stiffness raised torque variation 2-15x over the PD until the damping was
-compensated. With the defaults, 20 flat steps from the standing start: mean |e| per joint
-0.86/2.09/0.86/2.06° vs the PD's 1.30/2.70/1.30/2.75° (sum 5.86° vs 8.05°, -27%), peak torques 14.3/21.0/
-14.3/12.9 vs 17.2/21.0/17.2/18.1 N m, torque variation (mean |Δτ| per 1 ms step) 0.113/0.074 vs 0.110/0.079
-N m (hip/knee), i.e. no added chatter. With a 0.02 rad perturbed start (seed 1) HF walks the 20 steps and
-the PD falls; neither starts from seed 2.
+The defaults were tuned by a seeded random search on single-joint models built from the URDF and then
+checked in the walking simulator; what they give on the walks is measured in the README ("HF joint
+controller").
 
 Fast evaluation
 ---------------
@@ -144,10 +135,10 @@ No fuzzification happens at run time. The bilinear coefficients of every cell
 precomputed; a call maps ``e`` and ``ė`` to grid coordinates, clips them, splits them into cell index and
 fraction and evaluates one cell per joint. For four joints, numpy's per-call overhead (about 1 µs per ufunc
 on a small array) dominates, so :meth:`HFController.torque` does this on Python floats: about 10 µs per
-call for four joints, the cost of the PD controller, 4x faster than the numpy version and 25x faster than
-scikit-fuzzy (``tests/benchmarks/test_controller_benchmark.py``). :meth:`HFController.torque_numpy` is the
-same on preallocated numpy buffers and :meth:`HFController.evaluate` the vectorised version for arrays of
-errors. The tests check all three against scikit-fuzzy memberships with explicit Sugeno inference.
+call for four joints, the cost of the PD controller and 25x faster than scikit-fuzzy
+(``tests/benchmarks/test_controller_benchmark.py``). :meth:`HFController.evaluate` is the same law written
+readably on arrays of errors (for analysis and plots); the tests check the fast path against it and both
+against scikit-fuzzy memberships with explicit Sugeno inference.
 
 Example::
 
@@ -312,25 +303,10 @@ class HFController(JointController):
         half = (n - 1) / 2.0
         # Grid coordinates u = z * scale + offset in [0, n - 1]; z = (e (4), ė (4)).
         self._scale = np.concatenate([half / cfg.e1, half / cfg.de_range])
-        self._offset = np.full(2 * N_JOINTS, half)
-        self._top = float(n - 1)
-        self._last_cell = np.full(2 * N_JOINTS, n - 2, dtype=np.intp)
         # Linear continuation outside the universes, per grid unit: K / scale [N m per grid unit].
         self._slope = np.concatenate([cfg.kp, cfg.kd]) / self._scale
         self._coef = bilinear_cell_coefficients(self.rule_table).reshape(-1, 4).copy()
         self._cell_base = np.arange(N_JOINTS, dtype=np.intp) * (n - 1) * (n - 1)
-        self._cells_per_row = n - 1
-        self._neg_limits = -self.torque_limits_nm
-        # Preallocated work buffers for the 1 kHz fast path.
-        self._z = np.empty(2 * N_JOINTS)
-        self._u = np.empty(2 * N_JOINTS)
-        self._uc = np.empty(2 * N_JOINTS)
-        self._r = np.empty(2 * N_JOINTS)
-        self._idx = np.empty(2 * N_JOINTS, dtype=np.intp)
-        self._flat = np.empty(N_JOINTS, dtype=np.intp)
-        self._c = np.empty((N_JOINTS, 4))
-        self._tau = np.empty(N_JOINTS)
-        self._tmp = np.empty(N_JOINTS)
         # Python-float copies for the scalar fast path (the grid is 5 x 5, so the offset is 2 and the
         # last cell index 3, hard-coded there).
         self._coef_rows = [tuple(row) for row in self._coef.tolist()]
@@ -371,8 +347,8 @@ class HFController(JointController):
 
         This is the 1 kHz fast path. For four joints, per-call numpy overhead (about 1 µs per ufunc on
         small arrays) dominates, so the bilinear lookup runs on Python floats over precomputed per-cell
-        coefficients (about 4x faster than :meth:`torque_numpy`, on par with the PD controller); the
-        result is identical to :meth:`evaluate` to rounding.
+        coefficients (on par with the PD controller); the result is identical to :meth:`evaluate` to
+        rounding (tested).
 
         Args:
             q_rad: joint positions [rad], shape (4,).
@@ -415,48 +391,6 @@ class HFController(JointController):
             t = c0 + c1 * fu + fw * (c2 + c3 * fu) + ke * (u - uc) + kd * (w - wc)
             out.append(tmax if t > tmax else (-tmax if t < -tmax else t))
         return np.array(out)
-
-    def torque_numpy(self, q_rad, v_radps, q_ref_rad, v_ref_radps) -> np.ndarray:
-        """The same law as :meth:`torque`, as ~30 numpy ufunc calls on preallocated (8,) buffers.
-
-        Kept as the vectorised reference implementation and for the benchmark; slower than
-        :meth:`torque` for four joints.
-        """
-        z = self._z
-        np.subtract(q_ref_rad, q_rad, out=z[:N_JOINTS])
-        np.subtract(v_ref_radps, v_radps, out=z[N_JOINTS:])
-        if not np.isfinite(z).all():
-            raise ValueError(f"non-finite joint state or reference: e = {z[:N_JOINTS]}, de = {z[N_JOINTS:]}")
-        u, uc, r, idx = self._u, self._uc, self._r, self._idx
-        np.multiply(z, self._scale, out=u)
-        np.add(u, self._offset, out=u)
-        np.minimum(u, self._top, out=uc)
-        np.maximum(uc, 0.0, out=uc)
-        # Linear continuation beyond the universes (PD outside |e| >= e1, K_d beyond de_range).
-        np.subtract(u, uc, out=r)
-        np.multiply(r, self._slope, out=r)
-        np.copyto(idx, uc, casting="unsafe")  # uc >= 0, so truncation is floor
-        np.minimum(idx, self._last_cell, out=idx)
-        np.subtract(uc, idx, out=uc)  # uc now holds the in-cell fractions
-        flat = self._flat
-        np.multiply(idx[:N_JOINTS], self._cells_per_row, out=flat)
-        np.add(flat, idx[N_JOINTS:], out=flat)
-        np.add(flat, self._cell_base, out=flat)
-        c = self._c
-        np.take(self._coef, flat, axis=0, out=c, mode="clip")
-        fe, fd = uc[:N_JOINTS], uc[N_JOINTS:]
-        tau, tmp = self._tau, self._tmp
-        np.multiply(fe, c[:, 3], out=tau)
-        np.add(tau, c[:, 2], out=tau)
-        np.multiply(tau, fd, out=tau)
-        np.multiply(fe, c[:, 1], out=tmp)
-        np.add(tau, tmp, out=tau)
-        np.add(tau, c[:, 0], out=tau)
-        np.add(tau, r[:N_JOINTS], out=tau)
-        np.add(tau, r[N_JOINTS:], out=tau)
-        np.minimum(tau, self.torque_limits_nm, out=tau)
-        np.maximum(tau, self._neg_limits, out=tau)
-        return tau.copy()
 
     def evaluate(self, e_rad: np.ndarray, de_radps: np.ndarray, *, saturate: bool = True) -> np.ndarray:
         """The same law on arrays of errors (vectorised, allocating; for analysis, plots and tests).

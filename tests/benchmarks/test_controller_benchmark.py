@@ -61,7 +61,6 @@ def _implementations() -> dict[str, Torque]:
     hf = HFController.default_config()
     return {
         "hf_fast": hf.torque,
-        "hf_numpy_buffers": hf.torque_numpy,
         "hf_skfuzzy": skfuzzy_torque(hf.config),
         "pd": PDController().torque,
     }
