@@ -559,7 +559,7 @@ class HybridSimulator:
                     termination = failure.kind
                     break
                 if abs(swing[1] - ground) > 1e-6:
-                    kind = "riser_hit" if self.terrain.name == "stairs" else "edge_hit"
+                    kind = self.terrain.face_hit_event  # the terrain names its vertical faces
                     events.append(
                         Event(
                             kind,

@@ -44,6 +44,8 @@ class Terrain:
         heights_m: ``len(breaks_m) + 1`` heights [m]; ``-inf`` marks a gap.
         foothold_x_m: intended foothold x positions [m] in walking order (may be empty: free placement).
         params: the parameters the terrain was made with (for metrics and reports).
+        face_hit_event: the event kind of a swing foot that hits one of its vertical faces
+            (``"riser_hit"`` on stairs, ``"edge_hit"`` on stones and any other terrain).
     """
 
     name: str
@@ -51,6 +53,7 @@ class Terrain:
     heights_m: list[float]
     foothold_x_m: list[float] = field(default_factory=list)
     params: dict = field(default_factory=dict)
+    face_hit_event: str = "edge_hit"
 
     def __post_init__(self) -> None:
         if len(self.heights_m) != len(self.breaks_m) + 1:
@@ -157,7 +160,7 @@ def stairs(
         steps_down=steps_down,
         start_x_m=start_x_m,
     )
-    return Terrain("stairs", breaks, heights, holds, params)
+    return Terrain("stairs", breaks, heights, holds, params, face_hit_event="riser_hit")
 
 
 def stepping_stones(
