@@ -11,12 +11,27 @@ import sys
 from collections.abc import Sequence
 
 
+def interrupted(err: BaseException) -> bool:
+    """Whether ``err`` is a KeyboardInterrupt or was caused by one (its ``__cause__`` / ``__context__``)."""
+    seen = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, KeyboardInterrupt):
+            return True
+        seen.add(id(err))
+        err = err.__cause__ or err.__context__
+    return False
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         from crane_rl.cli import main as cli_main
 
         code = cli_main(argv)
-    except KeyboardInterrupt:
+    except BaseException as err:
+        # A Ctrl-C that lands inside a C extension's import can come out as another error (e.g. numpy's
+        # "PyCapsule_Import could not import module 'datetime'") whose cause is the KeyboardInterrupt.
+        if not interrupted(err):
+            raise
         print("crane: interrupted; finished results are kept", file=sys.stderr)
         code = 130
     if code == 130:

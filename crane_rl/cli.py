@@ -77,6 +77,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.run(args) or 0)
     except (CraneError, ValueError, FileNotFoundError, NotADirectoryError, PermissionError) as err:
+        from crane_rl.__main__ import interrupted
+
+        if interrupted(err):  # an error a Ctrl-C caused inside a library is the interrupt, not bad input
+            print(f"crane {args.command}: interrupted; finished results are kept", file=sys.stderr)
+            return 130
         print(f"crane {args.command}: error: {err}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`: not an error of the command

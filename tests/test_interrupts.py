@@ -13,10 +13,22 @@ import time
 import pytest
 
 
+def _interpreter_start_s() -> float:
+    """Wall time of a bare interpreter start here (site packages, .pth files): a Ctrl-C before its end lands
+    in Python's own start-up, before any line of crane runs, and is out of our hands."""
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "pass"], check=True)
+        times.append(time.perf_counter() - start)
+    return max(times)
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(os.name != "posix", reason="process-group signals")
-@pytest.mark.parametrize("delay_s", [0.3, 0.5, 8.0], ids=["early", "importing", "walking"])
-def test_ctrl_c_exits_130_with_one_line(delay_s: float, tmp_path) -> None:
+@pytest.mark.parametrize("after_start_s", [0.05, 0.4, 8.0], ids=["early", "importing", "walking"])
+def test_ctrl_c_exits_130_with_one_line(after_start_s: float, tmp_path) -> None:
+    delay_s = _interpreter_start_s() + after_start_s
     proc = subprocess.Popen(
         [sys.executable, "-m", "crane_rl", "walk", "--steps", "200", "--out", str(tmp_path / "walk")],
         stdout=subprocess.PIPE,
