@@ -41,7 +41,10 @@ def test_ctrl_c_exits_130_with_one_line(after_start_s: float, tmp_path) -> None:
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and "interrupted" in lines[0], err[-2000:]
+    # Ours is one line, the last; a library may have printed before it (e.g. matplotlib building its font
+    # cache on a fresh machine), but never a traceback.
+    assert lines and "interrupted" in lines[-1] and "Traceback" not in err, err[-2000:]
+    assert sum("interrupted" in line for line in lines) == 1, err[-2000:]
 
 
 def test_osqp_interrupt_is_a_keyboard_interrupt_not_a_solver_failure(monkeypatch) -> None:
