@@ -35,6 +35,9 @@ def test_ctrl_c_exits_130_with_one_line(after_start_s: float, tmp_path) -> None:
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        # A shell's background job (CI) inherits SIGINT ignored, and then Python installs no Ctrl-C
+        # handler at all; a terminal's foreground command has the default disposition: give it that.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     time.sleep(delay_s)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C sends: the whole process group
