@@ -58,6 +58,9 @@ MAX_DAMPING_FACTOR = 1e12
 #: An unconverged solve ending this close to its target [m] has reached it (``SolveStatus.REACHED``): at the
 #: straight knee or at a limit the error shrinks sublinearly and 100 iterations end 1e-9 to 3e-7 m away.
 DEFAULT_REACH_TOLERANCE_M = 1e-6
+#: A step below this [rad] is a stall; the saddle probe's size [rad] (see :func:`solve_ik`).
+DEFAULT_STALL_RAD = 1e-12
+DEFAULT_PROBE_RAD = 1e-3
 
 #: A start may lie this far outside its limits (rounding) before it is rejected [rad].
 START_LIMIT_TOLERANCE_RAD = 1e-12
@@ -243,8 +246,8 @@ def solve_ik(
     target_xz_m: np.ndarray,
     tolerance_m: float = 1e-9,
     max_iterations: int = 100,
-    stall_rad: float = 1e-12,
-    probe_rad: float = 1e-3,
+    stall_rad: float = DEFAULT_STALL_RAD,
+    probe_rad: float = DEFAULT_PROBE_RAD,
     paper_iteration: bool | None = None,
     reach_tolerance_m: float = DEFAULT_REACH_TOLERANCE_M,
 ) -> IKResult:
@@ -284,6 +287,33 @@ def solve_ik(
         )
     full_steps = method.paper_iteration if paper_iteration is None else paper_iteration
     q = check_start(q_start_rad, kinematics.n_joints, method.limits, kinematics.joint_names)
+    return _iterate(
+        kinematics,
+        method,
+        q,
+        target,
+        tolerance_m,
+        max_iterations,
+        stall_rad,
+        probe_rad,
+        full_steps,
+        reach_tolerance_m,
+    )
+
+
+def _iterate(
+    kinematics: FootKinematics,
+    method: IKMethod,
+    q: np.ndarray,
+    target: np.ndarray,
+    tolerance_m: float,
+    max_iterations: int,
+    stall_rad: float,
+    probe_rad: float,
+    full_steps: bool,
+    reach_tolerance_m: float,
+) -> IKResult:
+    """The iteration of :func:`solve_ik` from a validated start ``q`` (float (n,), inside the limits)."""
     foot, jac = kinematics.position_and_jacobian(q)
     error = target - foot
     err2 = float(error @ error)
@@ -439,10 +469,26 @@ class IKSolver:
 
     def solve(self, target_xz_m: np.ndarray, q_start_rad: np.ndarray | None = None) -> IKResult:
         """Solve for ``target`` [m] from the last solution (or ``q_start_rad`` [rad]); keeps the result."""
-        start = self.q_rad if q_start_rad is None else q_start_rad
-        result = solve_ik(
-            self.kinematics, self.method, start, target_xz_m, self.tolerance_m, self.max_iterations
-        )
+        if q_start_rad is None:
+            # The warm start is the solver's own last answer, validated and kept inside the box: the
+            # per-call validation is the target's only (issue: validation once per solver, not per call).
+            method = self.method
+            result = _iterate(
+                self.kinematics,
+                method,
+                self.q_rad,
+                check_target(target_xz_m),
+                self.tolerance_m,
+                self.max_iterations,
+                DEFAULT_STALL_RAD,
+                DEFAULT_PROBE_RAD,
+                method.paper_iteration,
+                DEFAULT_REACH_TOLERANCE_M,
+            )
+        else:
+            result = solve_ik(
+                self.kinematics, self.method, q_start_rad, target_xz_m, self.tolerance_m, self.max_iterations
+            )
         if result.status is not SolveStatus.DIVERGED:
             # The next warm start inside the box: a method that leaves it (the paper's Φ(q) DLS) would
             # otherwise make every later call fail with "start outside the limits".
