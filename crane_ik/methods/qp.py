@@ -151,8 +151,7 @@ class ProxsuiteBoxQP(BoxQPMethod):
 
     def solve_box_qp(self, hessian, linear, lower, upper):
         qp = self._qp
-        warm = self._set_up
-        if warm:
+        if self._set_up:
             qp.update(H=hessian, g=linear, l_box=lower, u_box=upper)
             qp.solve()
         else:
@@ -163,26 +162,12 @@ class ProxsuiteBoxQP(BoxQPMethod):
             qp.settings.initial_guess = self._proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             self._set_up = True
         status = qp.results.info.status
-        if status != self._proxqp.QPSolverOutput.PROXQP_SOLVED and warm:
-            # A warm start from a far-away answer (a target kilometres off) can exhaust the iterations on
-            # the next, ordinary QP: solve it once more from a fresh workspace.
-            self.reset()
-            return self._cold_solve(hessian, linear, lower, upper)
         if status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
+            # The workspace is dropped, so the next solve starts cold: solve_ik retries the step that way
+            # (a warm start from an answer kilometres off can exhaust the iterations on an ordinary QP).
             self.reset()
             raise SolverFailedError(f"ProxQP returned {status} on a strictly convex box QP")
         return qp.results.x.copy()
-
-    def _cold_solve(self, hessian, linear, lower, upper):
-        self._qp.init(H=hessian, g=linear, l_box=lower, u_box=upper)
-        self._qp.solve()
-        status = self._qp.results.info.status
-        if status != self._proxqp.QPSolverOutput.PROXQP_SOLVED:
-            self.reset()
-            raise SolverFailedError(f"ProxQP returned {status} on a strictly convex box QP (cold retry)")
-        self._qp.settings.initial_guess = self._proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        self._set_up = True
-        return self._qp.results.x.copy()
 
 
 class OsqpBoxQP(BoxQPMethod):
