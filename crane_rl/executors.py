@@ -38,18 +38,25 @@ class RunProgress:
     """Reports finished runs of one experiment: a tqdm bar with the last run's name on a terminal,
     otherwise (a log file) one line per run, ``desc: k/n label (12.3 s)``, on stderr."""
 
-    def __init__(self, desc: str | None, total: int) -> None:
-        self.desc, self.total, self.done = desc, total, 0
+    def __init__(
+        self, desc: str | None, items: Sequence[Any], label: Callable[[Any], str] | None = None
+    ) -> None:
+        self.desc, self.items, self.label = desc, items, label
+        self.total, self.done = len(items), 0
+        total = self.total
         self.bar = None
         if desc is not None and sys.stderr.isatty():
             from tqdm.auto import tqdm
 
             self.bar = tqdm(total=total, desc=desc, unit="run", leave=False)
 
-    def finished(self, label: str, seconds: float) -> None:
+    def finished(self, index: int, seconds: float) -> None:
+        """Item ``index`` finished after ``seconds`` of work."""
         self.done += 1
         if self.desc is None:
             return
+        item = self.items[index]
+        label = self.label(item) if self.label is not None else f"run {index + 1}"
         if self.bar is not None:
             self.bar.set_postfix_str(f"{label} ({seconds:.1f} s)", refresh=False)
             self.bar.update(1)
@@ -71,10 +78,6 @@ def _timed(fn: Callable[[Any], Any], item: Any) -> tuple[Any, float]:
     return result, time.perf_counter() - start
 
 
-def _name(label: Callable[[Any], str] | None, item: Any, index: int) -> str:
-    return label(item) if label is not None else f"run {index + 1}"
-
-
 class SerialExecutor:
     """Runs tasks one after the other in this process."""
 
@@ -85,13 +88,13 @@ class SerialExecutor:
         desc: str | None = None,
         label: Callable[[Any], str] | None = None,
     ) -> list[Any]:
-        progress = RunProgress(desc, len(items))
+        progress = RunProgress(desc, items, label)
         results = []
         try:
             for i, item in enumerate(items):
                 result, seconds = _timed(fn, item)
                 results.append(result)
-                progress.finished(_name(label, item, i), seconds)
+                progress.finished(i, seconds)
         finally:
             progress.close()
         return results
@@ -120,7 +123,7 @@ class LocalProcessExecutor:
             return SerialExecutor().map(fn, items, desc, label)
         ctx = multiprocessing.get_context("spawn")
         pool = ProcessPoolExecutor(max_workers=self.max_workers, mp_context=ctx)
-        progress = RunProgress(desc, len(items))
+        progress = RunProgress(desc, items, label)
         try:
             pending = {pool.submit(_timed, fn, item): i for i, item in enumerate(items)}
             results: list[Any] = [None] * len(items)
@@ -129,7 +132,7 @@ class LocalProcessExecutor:
                 for future in finished:
                     i = pending.pop(future)
                     results[i], seconds = future.result()
-                    progress.finished(_name(label, items[i], i), seconds)
+                    progress.finished(i, seconds)
         except BaseException:
             # Ctrl-C (or a failed task): drop the queued tasks and stop the workers now; a plain
             # shutdown would wait for every queued run of the grid before the interrupt got through.
@@ -185,14 +188,14 @@ class RayExecutor:
             refs = [remote_fn.remote(fn, item) for item in items]
             index = {ref: i for i, ref in enumerate(refs)}
             results: list[Any] = [None] * len(items)
-            progress = RunProgress(desc, len(items))
+            progress = RunProgress(desc, items, label)
             try:
                 waiting = list(refs)
                 while waiting:
                     finished, waiting = ray.wait(waiting, num_returns=1)
                     i = index[finished[0]]
                     results[i], seconds = ray.get(finished[0])
-                    progress.finished(_name(label, items[i], i), seconds)
+                    progress.finished(i, seconds)
             finally:
                 progress.close()
             return results

@@ -772,12 +772,12 @@ def reproduce(
     chosen = [e for e in EXPERIMENTS if only is None or e.name in only]
     collected: dict[str, dict] = {}
     bar = tqdm(chosen, desc="experiments", unit="exp", disable=None if progress else True)
+    log = not (progress and sys.stderr.isatty())  # a log file gets a line per experiment too
     for exp in bar:
         bar.set_postfix_str(exp.name)
         path = results_dir / f"{exp.name}.json"
         policy = residual_policy if exp.name in POLICY_EXPERIMENTS else None
         payload = _load(path, quick, policy)
-        log = not (progress and sys.stderr.isatty())  # a log file gets a line per experiment too
         if payload is None:
             t0 = time.perf_counter()
             if log:

@@ -371,6 +371,7 @@ def train(
 
     # --- 3. resume from the last checkpoint, if any ----------------------------------------------------
     env_step, n_updates, wall_prev, curve_rows = 0, 0, 0.0, []
+    ck = None  # the checkpoint resumed from
     if ckpt_path is not None and ckpt_path.exists():
         ck = load_checked(ckpt_path, CHECKPOINT_FORMAT, TRAIN_CHECKPOINT_KEYS)
         mismatch = config_mismatch(ck["config"], config.to_dict(), ("total_steps", "checkpoint_every_steps"))
@@ -394,7 +395,7 @@ def train(
     ep_start = np.full((config.num_envs, 2), np.nan)  # NaN row: the env's episode has not started
     updates_per_batch = config.frames_per_batch * config.updates_per_step
     update_credit = 0.0
-    if resumed_from:
+    if ck is not None:
         episodes = ck["episodes"]
         ep_reward = episodes["reward"].double().numpy().copy()
         ep_len = episodes["length"].long().numpy().copy()
@@ -441,7 +442,7 @@ def train(
             exploration_type=ExplorationType.RANDOM,
             auto_register_policy_transforms=False,
         )
-    if resumed_from:
+    if ck is not None:
         # After the collector's set-up (its first reset and policy probe draw numbers): the run continues
         # with the generator exactly where the checkpoint left it, so a resumed run is bit-identical.
         torch.set_rng_state(ck["torch_rng"])

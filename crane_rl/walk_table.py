@@ -16,7 +16,8 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 
 from crane_rl.paper import STAIR_HEIGHTS_M, STONE_SPACINGS_M
-from crane_rl.walking import WalkSpec, simulate_walk
+from crane_rl.walker import WalkerConfig
+from crane_rl.walking import WalkSpec, failure_reason, simulate_walk
 
 #: (terrain, height [m], step length [m]) of the issue's terrain list.
 TERRAIN_LIST = [
@@ -46,7 +47,7 @@ def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:
 
 
 def _row(args: tuple) -> str:
-    (name, height, length), controller, seed, steps, preset, checks = args
+    (name, height, length), controller, seed, steps, preset, checks, walker = args
     spec = WalkSpec(
         terrain=name,
         steps=steps,
@@ -56,11 +57,17 @@ def _row(args: tuple) -> str:
         step_length_m=length,
         preset=preset,
         physics_checks=checks,
+        walker=walker,
     )
     m = simulate_walk(spec).metrics
     label = name + (f" {height} m" if height else "") + (f" {length} m" if length else "")
     label += f" (seed {seed})" if name == "random-stones" else ""
-    fell = "no" if m["success"] else "yes (" + m["termination"] + ")"
+    # "fell?": a run that ended before its terrain did not fall, but did not walk the cell either.
+    fell = (
+        "no"
+        if m["success"]
+        else ("no" if m["termination"] == "steps_done" else "yes") + f" ({failure_reason(m)})"
+    )
     cells = [
         label,
         controller,
@@ -79,14 +86,21 @@ def _row(args: tuple) -> str:
 
 
 def print_table(
-    steps: int, controllers: list[str], seeds: list[int], jobs: int, preset: str, physics_checks: str
+    steps: int,
+    controllers: list[str],
+    seeds: list[int],
+    jobs: int,
+    preset: str,
+    physics_checks: str,
+    walker: WalkerConfig | None = None,
 ) -> int:
-    """Print the walk table (markdown) to stdout, one row per run as it finishes in order."""
+    """Print the walk table (markdown) to stdout, one row per run as it finishes in order; ``walker``
+    replaces the preset's configuration (``crane walk-table --set``)."""
     runs = []
     for terrain in TERRAIN_LIST:
         for controller in controllers:
             for seed in seeds if terrain[0] == "random-stones" else [0]:
-                runs.append((terrain, controller, seed, steps, preset, physics_checks))
+                runs.append((terrain, controller, seed, steps, preset, physics_checks, walker))
     print("| " + " | ".join(HEADER) + " |")
     print("|" + "---|" * len(HEADER))
     with ProcessPoolExecutor(max_workers=jobs) as pool:

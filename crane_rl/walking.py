@@ -325,6 +325,17 @@ def terrain_reach(result: SimResult, terrain: Terrain) -> dict:
     }
 
 
+def failure_reason(metrics: dict) -> str:
+    """Why a run is not a success: its termination, or that it ended before its terrain (metrics of
+    :func:`simulate_walk`)."""
+    if metrics["termination"] == "steps_done" and not metrics.get("reached_terrain", True):
+        return (
+            f"ended before the terrain: its first feature is at x = {metrics['terrain_start_x_m']:.2f} m, "
+            f"the farthest foothold at {metrics['farthest_foothold_x_m']:.2f} m"
+        )
+    return metrics["termination"]
+
+
 def run_walk(
     spec: WalkSpec, crane: CraneModel | None = None, progress: bool = False
 ) -> tuple[SimResult, dict]:

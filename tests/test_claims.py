@@ -118,7 +118,9 @@ def test_c6_follows_its_criterion(misplaced, verdict) -> None:
 
 
 def test_markdown_has_the_summary_table_and_a_quick_mode_note() -> None:
-    text = claims_markdown(judge_claims(_singularity(20.0, 4.7)), quick=True)
+    claims = judge_claims(_singularity(20.0, 4.7))
+    assert all(c["verdict"] in VERDICTS for c in claims)
+    text = claims_markdown(claims, quick=True)
     assert text.startswith("| claim | paper | verdict | measured |")
-    assert "**reproduced**" in text and "Quick mode" in text
-    assert all(v in VERDICTS for v in ("reproduced", "not run"))
+    assert text.count("| **C") == 6 and "| **C1** " in text and "**reproduced**" in text
+    assert "Quick mode" in text and "Quick mode" not in claims_markdown(claims, quick=False)

@@ -232,8 +232,11 @@ def test_a_checkpoint_without_its_config_is_an_error_naming_the_key(tmp_path, ca
 
 def test_train_grid_runs_and_prints_the_ratio_table(capsys) -> None:
     assert main(["train-grid", "--steps", "64", "--seeds", "1", "--states", "1", "--workers", "0"]) == 0
-    out = capsys.readouterr().out
-    assert "state" in out and "1" in out
+    lines = capsys.readouterr().out.strip().splitlines()
+    # The header and one row for state 1, with the paper's ratio 1.5 beside ours and both methods' runs.
+    assert lines[0].split()[:3] == ["state", "ratio", "D/C"] and len(lines) == 2
+    row = lines[1].split()
+    assert row[0] == "1" and row[3] == "1.5"
 
 
 def test_set_overrides_the_named_settings_and_keeps_the_rest() -> None:

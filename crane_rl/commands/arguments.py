@@ -99,6 +99,17 @@ def _convert(name: str, hint: str, text: str):
     raise ValueError(f"--set {name}: a {hint} field cannot be set from the command line")
 
 
+def add_set_option(parser: argparse.ArgumentParser, config: str, example: str) -> None:
+    """Register ``--set KEY=VALUE`` (repeatable) for the fields of the dataclass named ``config``."""
+    parser.add_argument(
+        "--set",
+        type=key_value,
+        action="append",
+        metavar="KEY=VALUE",
+        help=f"override a setting (repeatable; e.g. --set {example}; the fields of {config})",
+    )
+
+
 def apply_overrides(config, pairs: list[tuple[str, str]] | None):
     """``config`` (a dataclass) with ``--set KEY=VALUE`` pairs applied; the dataclass validates the values.
 
@@ -118,4 +129,13 @@ def apply_overrides(config, pairs: list[tuple[str, str]] | None):
     return dataclasses.replace(config, **changes)
 
 
-__all__ = ["MAX_SEED", "apply_overrides", "float_in", "int_in", "key_value", "seed", "writable_file"]
+__all__ = [
+    "MAX_SEED",
+    "add_set_option",
+    "apply_overrides",
+    "float_in",
+    "int_in",
+    "key_value",
+    "seed",
+    "writable_file",
+]

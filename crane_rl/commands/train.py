@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 from crane_rl.cli import check_out_folder, help_text
-from crane_rl.commands.arguments import apply_overrides, float_in, int_in, key_value, seed
+from crane_rl.commands.arguments import add_set_option, apply_overrides, float_in, int_in, seed
 from crane_rl.deviation_env import MAX_DEVIATION_RAD
 
 
@@ -56,14 +56,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help=f"largest initial deviation |e_max| [rad], each in (0, {MAX_DEVIATION_RAD}] (default 0.3 0.4; "
         "also the bound)",
     )
-    parser.add_argument(
-        "--set",
-        type=key_value,
-        action="append",
-        metavar="KEY=VALUE",
-        help="override a training setting (repeatable; e.g. --set gamma=0.95 --set batch_size=128; the "
-        "fields of crane_rl.training.TrainConfig)",
-    )
+    add_set_option(parser, "crane_rl.training.TrainConfig", "gamma=0.95")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(run=run)
     return parser

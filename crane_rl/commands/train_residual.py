@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 from crane_rl.cli import check_out_folder, help_text
-from crane_rl.commands.arguments import apply_overrides, int_in, key_value, seed
+from crane_rl.commands.arguments import add_set_option, apply_overrides, int_in, seed
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -38,14 +38,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="touchdowns per training walk (2 start-up steps), 3..1000 (default 10)",
     )
     parser.add_argument("--out", type=Path, required=True, help="output folder (its parent must exist)")
-    parser.add_argument(
-        "--set",
-        type=key_value,
-        action="append",
-        metavar="KEY=VALUE",
-        help="override a training setting (repeatable; the fields of "
-        "crane_rl.residual_training.ResidualTrainConfig)",
-    )
+    add_set_option(parser, "crane_rl.residual_training.ResidualTrainConfig", "noise_std_fraction=0.1")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(run=run)
     return parser

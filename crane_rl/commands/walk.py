@@ -19,9 +19,17 @@ import sys
 from crane_dynamics.simulator import PHYSICS_CHECKS
 from crane_dynamics.terrain import TERRAINS
 from crane_rl.cli import check_out_folder, help_text
-from crane_rl.commands.arguments import apply_overrides, float_in, int_in, key_value, seed
+from crane_rl.commands.arguments import add_set_option, apply_overrides, float_in, int_in, seed
 from crane_rl.walker import WALKER_PRESETS
-from crane_rl.walking import CONTROLLERS, GAITS, WALK_LIMITS, WalkSpec, simulate_walk, write_walk
+from crane_rl.walking import (
+    CONTROLLERS,
+    GAITS,
+    WALK_LIMITS,
+    WalkSpec,
+    failure_reason,
+    simulate_walk,
+    write_walk,
+)
 
 
 def _limits(name: str) -> str:
@@ -106,28 +114,12 @@ def add_parser(subparsers) -> None:
         help="stop: end the run when the stance foot would pull or slip or a joint overspeeds; record: "
         "count those samples and keep walking (default: stop)",
     )
-    parser.add_argument(
-        "--set",
-        type=key_value,
-        action="append",
-        metavar="KEY=VALUE",
-        help="override a walker setting of the preset (repeatable; e.g. --set stance_kp=320,150 --set "
-        "contact_min_normal_force_n=8; the fields of crane_rl.walker.WalkerConfig)",
-    )
+    add_set_option(parser, "crane_rl.walker.WalkerConfig, on top of --preset", "stance_kp=320,150")
     parser.add_argument("--no-replay", action="store_true", help="skip replay.html")
     parser.add_argument(
         "--out", default=None, help="output folder (its parent must exist; default: write nothing)"
     )
     parser.set_defaults(run=run)
-
-
-def _failure(metrics: dict) -> str:
-    if metrics["termination"] == "steps_done" and not metrics["reached_terrain"]:
-        return (
-            f"ended before the terrain: its first feature is at x = {metrics['terrain_start_x_m']:.2f} m, "
-            f"the farthest foothold at {metrics['farthest_foothold_x_m']:.2f} m; use more --steps"
-        )
-    return metrics["termination"]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -152,9 +144,11 @@ def run(args: argparse.Namespace) -> int:
         check_out_folder(args.out)
     walk = simulate_walk(spec, progress=sys.stderr.isatty())
     m = walk.metrics
+    outcome = "success"
+    if not m["success"]:
+        outcome = f"FAILED ({failure_reason(m)}{'' if m['reached_terrain'] else '; use more --steps'})"
     line = (
-        f"{spec.terrain} / {spec.controller}: "
-        f"{'success' if m['success'] else 'FAILED (' + _failure(m) + ')'}"
+        f"{spec.terrain} / {spec.controller}: {outcome}"
         f" - {m['steps']} steps, {m['distance_m']:.2f} m in {m['sim_time_s']:.2f} s"
         f" ({m['mean_speed_mps']:.2f} m/s), step {m['step_length_m']['last10_mean'] or 0:.3f} m,"
         f" period {m['period_s']['last10_mean'] or 0:.3f} s, limit violation"

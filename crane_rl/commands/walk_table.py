@@ -9,7 +9,7 @@ import argparse
 
 from crane_dynamics.simulator import PHYSICS_CHECKS
 from crane_rl.cli import UsageError, help_text
-from crane_rl.commands.arguments import MAX_SEED, int_in
+from crane_rl.commands.arguments import MAX_SEED, add_set_option, apply_overrides, int_in
 from crane_rl.walker import WALKER_PRESETS
 from crane_rl.walking import CONTROLLERS, WALK_LIMITS
 
@@ -46,6 +46,7 @@ def add_parser(subparsers) -> None:
         default="stop",
         help="stop: a pull, slip or over-speed ends the run; record: count them (default: stop)",
     )
+    add_set_option(parser, "crane_rl.walker.WalkerConfig, on top of --preset", "contact_friction_mu=0.6")
     parser.set_defaults(run=run)
 
 
@@ -78,4 +79,5 @@ def run(args: argparse.Namespace) -> int:
         args.jobs,
         args.preset,
         args.physics_checks,
+        apply_overrides(WALKER_PRESETS[args.preset](), args.set) if args.set else None,
     )
