@@ -126,6 +126,16 @@ class TimedGait:
         self._swing_thigh_start = joints[0] + joints[1 + hip_w]
         self._swing_knee_start = joints[1 + knee_w]
 
+    def compiled(self, sim: HybridSimulator):
+        """This gait's compiled form for the fast backend (``tick.c``'s parameters and a function giving
+        the per-step state), or None when its joint controller has none (only the plain PD has)."""
+        from crane_dynamics.fast.kernel import timed_gait_params
+
+        params = timed_gait_params(self, sim)
+        if params is None:
+            return None
+        return params, lambda: (self._swing_thigh_start, self._swing_knee_start)
+
     def reference(self, state: HybridState, sim: HybridSimulator) -> tuple[np.ndarray, np.ndarray]:
         """Joint references ``(q_ref, v_ref)`` for q1..q4 [rad, rad/s]."""
         cfg = self.config

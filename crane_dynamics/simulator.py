@@ -39,6 +39,9 @@ from crane_dynamics.model import CraneModel
 from crane_dynamics.terrain import Terrain
 
 INTEGRATORS = ("rk4", "semi-implicit-euler")
+#: ``"fast"``: compiled dynamics and, for a controller with a compiled form, compiled ticks
+#: (:mod:`crane_dynamics.fast`); ``"reference"``: Pinocchio called from this module's Python loop.
+BACKENDS = ("fast", "reference")
 #: What the simulator does when the stance foot would pull or slip or a joint overspeeds.
 PHYSICS_CHECKS = ("stop", "record")
 
@@ -67,6 +70,11 @@ class SimConfig:
             ``"record"`` computes and records the same force (``SimResult.grf``) without stopping: the
             pinned foot then acts as a glued pivot, and the metrics count the violating samples.
         min_normal_force_n: smallest normal force the stance foot may carry [N] (0: it may not pull).
+        backend: ``"reference"`` integrates with ``pin.aba`` in Python; ``"fast"`` with the compiled
+            dynamics generated from the same Pinocchio model (equal to ~1e-13), and runs the quiet control
+            periods of a controller that has a compiled form (:meth:`TimedGait.compiled
+            <crane_dynamics.gait.TimedGait.compiled>`) in C, handing every period where a guard could
+            fire back to the reference code (:mod:`crane_dynamics.fast`).
     """
 
     control_dt_s: float = 1e-3
@@ -83,8 +91,11 @@ class SimConfig:
     enforce_torque_limits: bool = True
     physics_checks: str = "stop"
     min_normal_force_n: float = 0.0
+    backend: str = "reference"
 
     def __post_init__(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ValueError(f"unknown backend {self.backend!r}; valid: {', '.join(BACKENDS)}")
         if not (math.isfinite(self.control_dt_s) and self.control_dt_s > 0):
             raise ValueError(f"control_dt_s must be > 0, got {self.control_dt_s}")
         if self.substeps < 1:
@@ -232,6 +243,64 @@ class SimResult:
         return np.array([imp.sample_index for imp in self.impacts], dtype=int)
 
 
+class _Samples:
+    """A rollout's samples, kept in blocks: one per period run in Python, one per compiled chunk."""
+
+    def __init__(self) -> None:
+        self._blocks: list[list[np.ndarray]] = [[] for _ in range(7)]  # t qp vp stance foot tau grf
+        self._n = 0
+
+    def __len__(self) -> int:
+        return self._n
+
+    def add(self, st: HybridState, tau: np.ndarray) -> None:
+        """One sample; its ground force is unknown (NaN) until :meth:`set_last_force`."""
+        values = (
+            np.array([st.t_s]),
+            st.qp.reshape(1, -1),
+            st.vp.reshape(1, -1),
+            np.array([st.stance], dtype=np.int8),
+            np.asarray(st.stance_foot_xz, dtype=float).reshape(1, 2),
+            np.asarray(tau, dtype=float).reshape(1, 4),
+            np.full((1, 2), np.nan),
+        )
+        for block, value in zip(self._blocks, values, strict=True):
+            block.append(value)
+        self._n += 1
+
+    def extend_compiled(self, ticks, n: int, stance: int, foot_xz: np.ndarray) -> None:
+        """``n`` samples committed by compiled ticks; the first tick's start force is the force of the
+        sample before them."""
+        self.set_last_force(ticks.force[0])
+        grf = np.empty((n, 2))
+        grf[:-1] = ticks.force[1:n]
+        grf[-1] = np.nan
+        values = (
+            ticks.t[:n].copy(),
+            ticks.qp[:n].copy(),
+            ticks.vp[:n].copy(),
+            np.full(n, stance, dtype=np.int8),
+            np.tile(np.asarray(foot_xz, dtype=float), (n, 1)),
+            ticks.tau[:n].copy(),
+            grf,
+        )
+        for block, value in zip(self._blocks, values, strict=True):
+            block.append(value)
+        self._n += n
+
+    def set_last_force(self, force: np.ndarray) -> None:
+        self._blocks[6][-1][-1] = force
+
+    def last_force(self) -> np.ndarray:
+        return self._blocks[6][-1][-1]
+
+    def last_state(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._blocks[1][-1][-1], self._blocks[2][-1][-1]
+
+    def arrays(self) -> list[np.ndarray]:
+        return [np.concatenate(block) for block in self._blocks]
+
+
 class HybridSimulator:
     """Integrates single support, locates touchdowns, applies impacts and relabels the legs.
 
@@ -258,14 +327,35 @@ class HybridSimulator:
         self._speed_limits = np.asarray(self.params.velocity_limits_radps, dtype=float)
         self._mass_kg = float(self.params.total_mass_kg)
         self.contact_data = crane.pinned.createData()
+        self._integrator_code = INTEGRATORS.index(self.config.integrator)
+        #: The compiled dynamics (:class:`crane_dynamics.fast.FastDynamics`) on the fast backend, else None.
+        self.fast_dynamics = None
+        if self.config.backend == "fast":
+            from crane_dynamics.fast.kernel import FastDynamics
+
+            self.fast_dynamics = FastDynamics(crane)
 
     def stance_force(self, qp: np.ndarray, vp: np.ndarray, tau: np.ndarray, stance: int) -> np.ndarray:
         """Ground force ``(f_x, f_z)`` [N] on the stance foot under joint torques ``tau`` (q1..q4) [N m]."""
-        return stance_force(self.pinned, self.contact_data, qp, vp, TORQUE_MAP[stance] @ tau, self._mass_kg)
+        return self._pinned_force(qp, vp, TORQUE_MAP[stance] @ tau)
+
+    def _pinned_force(self, qp: np.ndarray, vp: np.ndarray, tau_p: np.ndarray) -> np.ndarray:
+        if self.fast_dynamics is not None:
+            return self.fast_dynamics.aba(qp, vp, tau_p)[1]
+        return stance_force(self.pinned, self.contact_data, qp, vp, tau_p, self._mass_kg)
+
+    def _acceleration_and_force(self, qp, vp, tau_p) -> tuple[np.ndarray, np.ndarray]:
+        """Pinned accelerations and the stance foot's ground force under ``tau_p``."""
+        if self.fast_dynamics is not None:
+            return self.fast_dynamics.aba(qp, vp, tau_p)
+        ap = pin.aba(self.pinned, self.pinned_data, qp, vp, tau_p)
+        return ap, stance_force_from_acceleration(self.pinned, self.contact_data, qp, vp, ap, self._mass_kg)
 
     # -- continuous dynamics --------------------------------------------------------------------
     def acceleration(self, qp: np.ndarray, vp: np.ndarray, tau_p: np.ndarray) -> np.ndarray:
         """Pinned joint accelerations from ABA."""
+        if self.fast_dynamics is not None:
+            return self.fast_dynamics.aba(qp, vp, tau_p)[0]
         return pin.aba(self.pinned, self.pinned_data, qp, vp, tau_p)
 
     def integrate(
@@ -283,6 +373,8 @@ class HybridSimulator:
         """
         n = max(1, int(math.ceil(duration_s / self._h - 1e-9)))
         h = duration_s / n
+        if self.fast_dynamics is not None:
+            return self.fast_dynamics.integrate(qp, vp, tau_p, h, n, self._integrator_code, ap_start)
         step = self._rk4 if self.config.integrator == "rk4" else self._symplectic_euler
         for _ in range(n):
             qp, vp = step(qp, vp, tau_p, h, ap_start)
@@ -421,23 +513,13 @@ class HybridSimulator:
             from tqdm.auto import tqdm
 
             bar = tqdm(total=n_steps, desc="steps", unit="step", disable=None)
-        ts, qps, vps, stances, feet, taus, grfs = [], [], [], [], [], [], []
+        samples = _Samples()
         impacts: list[ImpactRecord] = []
         events: list[Event] = []
         tau_zero = np.zeros(4)
-
-        def record(st: HybridState, tau: np.ndarray) -> None:
-            ts.append(st.t_s)
-            qps.append(st.qp)
-            vps.append(st.vp)
-            stances.append(st.stance)
-            feet.append(st.stance_foot_xz)
-            taus.append(tau)
-            grfs.append(nan_force)
-
-        nan_force = np.full(2, np.nan)
         mu, f_min = cfg.friction_mu, cfg.min_normal_force_n
         stop_on_physics = cfg.physics_checks == "stop"
+        compiled = self._compiled_ticks(controller)
 
         def contact_event(t_s: float, force: np.ndarray, where: str) -> Event | None:
             kind = contact_violation(force, mu, f_min) if stop_on_physics else None
@@ -457,16 +539,12 @@ class HybridSimulator:
                 (float(force[0]), float(force[1])),
             )
 
-        def record_force(t_s: float, qp, vp, tau_p, where: str, ap=None) -> Event | None:
-            """Ground force of the last sample (stored in ``grfs``) and its contact event, if any;
-            ``ap``: the pinned accelerations under ``tau_p`` if known."""
-            if ap is None:
-                force = stance_force(self.pinned, self.contact_data, qp, vp, tau_p, self._mass_kg)
-            else:
-                force = stance_force_from_acceleration(
-                    self.pinned, self.contact_data, qp, vp, ap, self._mass_kg
-                )
-            grfs[-1] = force
+        def record_force(t_s: float, qp, vp, tau_p, where: str, force=None) -> Event | None:
+            """Ground force of the last sample (stored with it) and its contact event, if any;
+            ``force``: the force under ``tau_p`` if already known."""
+            if force is None:
+                force = self._pinned_force(qp, vp, tau_p)
+            samples.set_last_force(force)
             return contact_event(t_s, force, where)
 
         def speed_event(st: HybridState) -> Event | None:
@@ -484,7 +562,7 @@ class HybridSimulator:
                 f"joint q{j + 1} at {rates[j]:.2f} rad/s, over its limit {self._speed_limits[j]:g} rad/s",
             )
 
-        record(state, tau_zero)
+        samples.add(state, tau_zero)
         last_tau_p = None
         armed = False
         termination = "time_limit"
@@ -495,15 +573,25 @@ class HybridSimulator:
             events.append(failure)
             termination = failure.kind
         while failure is None and state.t_s < cfg.max_time_s - 1e-12:
+            if compiled is not None:
+                # The quiet periods in C; the first one where a guard could fire is run below.
+                ticks, gait_state = compiled
+                n = ticks.run(state, armed, gait_state(), 1 << 30)
+                if n:
+                    samples.extend_compiled(ticks, n, state.stance, state.stance_foot_xz)
+                    armed = bool(ticks.state.armed)
+                    last_tau_p = TORQUE_MAP[state.stance] @ ticks.tau[n - 1]
+                    if not state.t_s < cfg.max_time_s - 1e-12:
+                        break
             tau = np.asarray(controller.torque(state, self), dtype=float)
             if cfg.enforce_torque_limits:
                 tau = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)
             tau_p = TORQUE_MAP[state.stance] @ tau
             # Ground force at the start of the period, under the torque about to be held over it; the
             # accelerations are the integrator's first stage, computed once.
-            ap_start = pin.aba(self.pinned, self.pinned_data, state.qp, state.vp, tau_p)
+            ap_start, force_start = self._acceleration_and_force(state.qp, state.vp, tau_p)
             failure = record_force(
-                state.t_s, state.qp, state.vp, tau_p, "start of a control period", ap_start
+                state.t_s, state.qp, state.vp, tau_p, "start of a control period", force_start
             )
             if failure is not None:
                 events.append(failure)
@@ -536,7 +624,7 @@ class HybridSimulator:
                         state.step_start_s,
                         state.step_index,
                     )
-                    record(state, tau)
+                    samples.add(state, tau)
                     break
                 armed = gap > cfg.arm_height_m
             if armed and gap <= 0.0:
@@ -552,7 +640,7 @@ class HybridSimulator:
                     state.step_start_s,
                     state.step_index,
                 )
-                record(state, tau)
+                samples.add(state, tau)
                 failure = record_force(state.t_s, qp, vp, tau_p, "end of a control period, at touchdown")
                 if failure is not None:
                     events.append(failure)
@@ -591,8 +679,10 @@ class HybridSimulator:
                 state = HybridState(
                     qp_new, vp_new, new_stance, swing.copy(), state.t_s, state.t_s, state.step_index + 1
                 )
-                record(state, tau_zero)
-                impacts.append(ImpactRecord(state.t_s, len(ts) - 1, swing.copy(), ground, new_stance, imp))
+                samples.add(state, tau_zero)
+                impacts.append(
+                    ImpactRecord(state.t_s, len(samples) - 1, swing.copy(), ground, new_stance, imp)
+                )
                 failure = speed_event(state)
                 events.append(
                     Event(
@@ -620,7 +710,7 @@ class HybridSimulator:
                 continue
             # In place: the recorded arrays are fresh from integrate(), so earlier samples stay intact.
             state.qp, state.vp, state.t_s = qp, vp, state.t_s + dt
-            record(state, tau)
+            samples.add(state, tau)
             # Ground force at the end of the period, under the torque held over it (only to check it:
             # the sample's recorded force is the next period's start force).
             failure = (
@@ -638,22 +728,21 @@ class HybridSimulator:
                 break
         if bar is not None:
             bar.close()
-        post_impact_last = bool(impacts) and impacts[-1].sample_index == len(ts) - 1
-        if last_tau_p is not None and not post_impact_last and not np.isfinite(grfs[-1]).all():
+        post_impact_last = bool(impacts) and impacts[-1].sample_index == len(samples) - 1
+        if last_tau_p is not None and not post_impact_last and not np.isfinite(samples.last_force()).all():
             # The last sample ends a period and starts none: its force under the torque held over it.
-            grfs[-1] = stance_force(
-                self.pinned, self.contact_data, qps[-1], vps[-1], last_tau_p, self._mass_kg
-            )
+            samples.set_last_force(self._pinned_force(*samples.last_state(), last_tau_p))
         if termination == "time_limit":
             events.append(Event("time_limit", state.t_s, float(self.hip_xz(state)[0][0]), ""))
+        t, qp_all, vp_all, stance_all, feet, taus, grfs = samples.arrays()
         return SimResult(
-            t=np.array(ts),
-            qp=np.array(qps),
-            vp=np.array(vps),
-            stance=np.array(stances, dtype=np.int8),
-            stance_foot_xz=np.array(feet),
-            tau=np.array(taus),
-            grf=np.array(grfs).reshape(-1, 2),
+            t=t,
+            qp=qp_all,
+            vp=vp_all,
+            stance=stance_all,
+            stance_foot_xz=feet,
+            tau=taus,
+            grf=grfs,
             impacts=impacts,
             events=events,
             termination=termination,
@@ -661,6 +750,19 @@ class HybridSimulator:
             crane=self.crane,
             friction_mu=cfg.friction_mu,
         )
+
+    def _compiled_ticks(self, controller: GaitController):
+        """``(CompiledTicks, gait_state)`` when the fast backend can run ``controller`` in C, else None."""
+        if self.fast_dynamics is None:
+            return None
+        compiled = getattr(controller, "compiled", None)
+        spec = compiled(self) if compiled is not None else None
+        if spec is None:
+            return None
+        from crane_dynamics.fast.kernel import CompiledTicks
+
+        params, gait_state = spec
+        return CompiledTicks(self, params), gait_state
 
     def _check_failure(self, state: HybridState, swing: np.ndarray, lowest: float) -> Event | None:
         cfg = self.config

@@ -1,0 +1,318 @@
+"""ctypes view of the compiled fast backend: the dynamics, the integrator and the compiled ticks.
+
+:class:`FastDynamics` wraps the generated ``crane_aba`` / ``crane_rnea`` / ``crane_gravity`` /
+``crane_frames`` and ``crane_integrate`` for one model. :class:`CompiledTicks` runs the quiet ticks of a
+compiled controller (today the timed PD gait, :class:`TimedGaitKernel`) for a
+:class:`~crane_dynamics.simulator.HybridSimulator`; the structures mirror those of ``tick.c``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from crane_dynamics.coordinates import JOINT_FROM_PINNED_TORQUE, RELABEL_INV, TORQUE_MAP
+from crane_dynamics.fast.build import load_library
+from crane_dynamics.fast.codegen import frame_names, generate_source
+
+if TYPE_CHECKING:
+    from crane_dynamics.model import CraneModel
+    from crane_dynamics.simulator import HybridSimulator, HybridState
+
+_c_double_p = ctypes.POINTER(ctypes.c_double)
+_D4 = ctypes.c_double * 4
+_D5 = ctypes.c_double * 5
+
+#: Stop codes of ``WalkerState.stop``.
+STOP_NONE, STOP_MAX_TICKS, STOP_GUARD, STOP_TIME = 0, 1, 2, 3
+
+#: Within these margins of a bound the compiled loop hands the tick to the reference code, which
+#: decides (so both backends take the same decisions unless their states differ by more).
+FORCE_MARGIN_N = 1e-6
+LENGTH_MARGIN_M = 1e-9
+ANGLE_MARGIN_RAD = 1e-9
+SPEED_MARGIN_RADPS = 1e-9
+
+
+class SimParams(ctypes.Structure):
+    _fields_ = [
+        ("control_dt_s", ctypes.c_double),
+        ("substep_s", ctypes.c_double),
+        ("substeps", ctypes.c_int),
+        ("integrator", ctypes.c_int),
+        ("max_time_s", ctypes.c_double),
+        ("arm_height_m", ctypes.c_double),
+        ("min_hip_height_m", ctypes.c_double),
+        ("max_pitch_rad", ctypes.c_double),
+        ("miss_depth_m", ctypes.c_double),
+        ("scuff_depth_m", ctypes.c_double),
+        ("friction_mu", ctypes.c_double),
+        ("min_normal_force_n", ctypes.c_double),
+        ("enforce_torque_limits", ctypes.c_int),
+        ("stop_on_physics", ctypes.c_int),
+        ("torque_limit_nm", _D4),
+        ("speed_limit_radps", _D4),
+        ("lowest_support_m", ctypes.c_double),
+        ("force_margin_n", ctypes.c_double),
+        ("length_margin_m", ctypes.c_double),
+        ("angle_margin_rad", ctypes.c_double),
+        ("speed_margin_radps", ctypes.c_double),
+        ("relabel_inv", (ctypes.c_double * 25) * 2),
+        ("torque_map", (ctypes.c_double * 20) * 2),
+        ("joint_from_pinned", (ctypes.c_double * 20) * 2),
+        ("swing_foot_frame", ctypes.c_int),
+        ("stance_knee_frame", ctypes.c_int),
+        ("hip_frame", ctypes.c_int),
+        ("swing_knee_frame", ctypes.c_int),
+    ]
+
+
+class TerrainTable(ctypes.Structure):
+    _fields_ = [("breaks_m", _c_double_p), ("heights_m", _c_double_p), ("n_breaks", ctypes.c_int)]
+
+
+class TimedGaitParams(ctypes.Structure):
+    _fields_ = [
+        ("step_time_s", ctypes.c_double),
+        ("torso_lean_rad", ctypes.c_double),
+        ("stance_knee_rad", ctypes.c_double),
+        ("step_angle_rad", ctypes.c_double),
+        ("swing_knee_peak_rad", ctypes.c_double),
+        ("swing_knee_end_rad", ctypes.c_double),
+        ("target_speed_mps", ctypes.c_double),
+        ("speed_gain_rad_per_mps", ctypes.c_double),
+        ("gravity_compensation", ctypes.c_int),
+        ("kp", _D4),
+        ("kd", _D4),
+        ("pd_limit_nm", _D4),
+        ("shank_m", ctypes.c_double),
+        ("thigh_m", ctypes.c_double),
+    ]
+
+
+class WalkerState(ctypes.Structure):
+    _fields_ = [
+        ("qp", _D5),
+        ("vp", _D5),
+        ("t_s", ctypes.c_double),
+        ("step_start_s", ctypes.c_double),
+        ("stance_foot_xz", ctypes.c_double * 2),
+        ("swing_thigh_start_rad", ctypes.c_double),
+        ("swing_knee_start_rad", ctypes.c_double),
+        ("stance", ctypes.c_int),
+        ("armed", ctypes.c_int),
+        ("stop", ctypes.c_int),
+    ]
+
+
+def _ptr(array: np.ndarray):
+    return array.ctypes.data_as(_c_double_p)
+
+
+class FastDynamics:
+    """The compiled dynamics of one model's pinned chain.
+
+    Args:
+        crane: the model; its pinned chain must be planar (revolute-y joints), else
+            :class:`~crane_dynamics.exceptions.ModelError`.
+
+    Raises:
+        FastBackendError: no C compiler or a failed compile.
+    """
+
+    def __init__(self, crane: CraneModel):
+        source = generate_source(crane.pinned)
+        self.lib = load_library(source)
+        self.frame_names = frame_names(crane.pinned)
+        lib = self.lib
+        lib.crane_timed_pd_ticks.restype = ctypes.c_int
+        lib.crane_timed_pd_ticks_batch.restype = ctypes.c_int
+        lib.crane_integrate.argtypes = [
+            _c_double_p,
+            _c_double_p,
+            _c_double_p,
+            ctypes.c_double,
+            ctypes.c_int,
+            ctypes.c_int,
+            _c_double_p,
+        ]
+        self._a = np.zeros(5)
+        self._f = np.zeros(2)
+
+    def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Accelerations (5,) [rad/s²] and the stance foot's ground force ``(f_x, f_z)`` [N]."""
+        q, v, tau = (np.ascontiguousarray(x, dtype=float) for x in (q, v, tau))
+        a, f = np.empty(5), np.empty(2)
+        self.lib.crane_aba_force(_ptr(q), _ptr(v), _ptr(tau), _ptr(a), _ptr(f))
+        return a, f
+
+    def rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Inverse dynamics ``M a + h`` (5,) [N m]."""
+        q, v, a = (np.ascontiguousarray(x, dtype=float) for x in (q, v, a))
+        tau = np.empty(5)
+        self.lib.crane_rnea_torque(_ptr(q), _ptr(v), _ptr(a), _ptr(tau))
+        return tau
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Gravity torques (5,) [N m]."""
+        q = np.ascontiguousarray(q, dtype=float)
+        g = np.empty(5)
+        self.lib.crane_gravity_torque(_ptr(q), _ptr(g))
+        return g
+
+    def frames(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """``(x, z)`` [m] of each frame relative to the stance foot."""
+        q = np.ascontiguousarray(q, dtype=float)
+        xz = np.empty(2 * len(self.frame_names))
+        self.lib.crane_frame_positions(_ptr(q), _ptr(xz))
+        return {name: xz[2 * i : 2 * i + 2] for i, name in enumerate(self.frame_names)}
+
+    def integrate(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        step_s: float,
+        n_steps: int,
+        integrator: int,
+        a_start: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``n_steps`` steps of ``step_s`` [s] under constant pinned torques.
+
+        ``integrator``: 0 RK4, 1 semi-implicit Euler; ``a_start``: the accelerations at the start if known.
+        """
+        q = np.array(q, dtype=float)
+        v = np.array(v, dtype=float)
+        tau = np.ascontiguousarray(tau, dtype=float)
+        a = None if a_start is None else _ptr(np.ascontiguousarray(a_start, dtype=float))
+        self.lib.crane_integrate(_ptr(q), _ptr(v), _ptr(tau), step_s, n_steps, integrator, a)
+        return q, v
+
+
+def sim_params(sim: HybridSimulator, names: list[str]) -> SimParams:
+    """``tick.c``'s simulator parameters for ``sim``."""
+    cfg, p = sim.config, SimParams()
+    p.control_dt_s = cfg.control_dt_s
+    p.substeps = cfg.substeps
+    p.substep_s = cfg.control_dt_s / cfg.substeps
+    p.integrator = 0 if cfg.integrator == "rk4" else 1
+    p.max_time_s = cfg.max_time_s
+    p.arm_height_m = cfg.arm_height_m
+    p.min_hip_height_m = cfg.min_hip_height_m
+    p.max_pitch_rad = cfg.max_pitch_rad
+    p.miss_depth_m = cfg.miss_depth_m
+    p.scuff_depth_m = cfg.scuff_depth_m
+    p.friction_mu = cfg.friction_mu
+    p.min_normal_force_n = cfg.min_normal_force_n
+    p.enforce_torque_limits = int(cfg.enforce_torque_limits)
+    p.stop_on_physics = int(cfg.physics_checks == "stop")
+    p.torque_limit_nm[:] = [float(x) for x in sim.torque_limits_nm]
+    p.speed_limit_radps[:] = [float(x) for x in sim.params.velocity_limits_radps]
+    p.lowest_support_m = sim.terrain.lowest_support_m
+    p.force_margin_n, p.length_margin_m = FORCE_MARGIN_N, LENGTH_MARGIN_M
+    p.angle_margin_rad, p.speed_margin_radps = ANGLE_MARGIN_RAD, SPEED_MARGIN_RADPS
+    for s in (0, 1):
+        p.relabel_inv[s][:] = [float(x) for x in RELABEL_INV[s].ravel()]
+        p.torque_map[s][:] = [float(x) for x in TORQUE_MAP[s].ravel()]
+        p.joint_from_pinned[s][:] = [float(x) for x in JOINT_FROM_PINNED_TORQUE[s].ravel()]
+    index = {name: i for i, name in enumerate(names)}
+    p.swing_foot_frame = index["swing_foot"]
+    p.stance_knee_frame = index["stance_knee"]
+    p.hip_frame = index["hip"]
+    p.swing_knee_frame = index["swing_knee"]
+    return p
+
+
+class CompiledTicks:
+    """Quiet ticks of a compiled controller, run in chunks into reusable record buffers.
+
+    Args:
+        sim: the simulator (its model, terrain and config are read once).
+        controller_params: the controller's ``tick.c`` structure.
+        chunk: ticks per call at most.
+    """
+
+    def __init__(self, sim: HybridSimulator, controller_params: TimedGaitParams, chunk: int = 4096):
+        self.fast = sim.fast_dynamics
+        self.params = sim_params(sim, self.fast.frame_names)
+        self._breaks = np.ascontiguousarray(sim.terrain.breaks_m, dtype=float)
+        self._heights = np.ascontiguousarray(sim.terrain.heights_m, dtype=float)
+        self.terrain = TerrainTable(_ptr(self._breaks), _ptr(self._heights), len(self._breaks))
+        self.controller = controller_params
+        self.chunk = chunk
+        self.t = np.empty(chunk)
+        self.qp = np.empty((chunk, 5))
+        self.vp = np.empty((chunk, 5))
+        self.tau = np.empty((chunk, 4))
+        self.force = np.empty((chunk, 2))
+        self.state = WalkerState()
+        self._fn = self.fast.lib.crane_timed_pd_ticks
+        self._args = (_ptr(self.t), _ptr(self.qp), _ptr(self.vp), _ptr(self.tau), _ptr(self.force))
+
+    def run(self, state: HybridState, armed: bool, gait_state: tuple[float, float], max_ticks: int) -> int:
+        """Commit up to ``max_ticks`` quiet ticks from ``state`` (updated in place); returns how many.
+
+        The records of the committed ticks are ``self.t[:n]`` etc.; ``self.state.armed`` is the arming
+        flag after them.
+        """
+        st = self.state
+        st.qp[:] = state.qp.tolist()
+        st.vp[:] = state.vp.tolist()
+        st.t_s, st.step_start_s = state.t_s, state.step_start_s
+        st.stance_foot_xz[:] = [float(x) for x in state.stance_foot_xz]
+        st.swing_thigh_start_rad, st.swing_knee_start_rad = gait_state
+        st.stance, st.armed = state.stance, int(armed)
+        n = self._fn(
+            ctypes.byref(self.params),
+            ctypes.byref(self.terrain),
+            ctypes.byref(self.controller),
+            ctypes.byref(st),
+            min(max_ticks, self.chunk),
+            *self._args,
+        )
+        if n:
+            state.qp = self.qp[n - 1].copy()
+            state.vp = self.vp[n - 1].copy()
+            state.t_s = st.t_s
+        return n
+
+
+def timed_gait_params(gait, sim: HybridSimulator) -> TimedGaitParams | None:
+    """``tick.c``'s parameters of a :class:`~crane_dynamics.gait.TimedGait` tracked by a plain
+    :class:`~crane_dynamics.controllers.pd.PDController`; None for any other joint controller."""
+    from crane_dynamics.controllers.pd import PDController
+
+    if type(gait.joint_controller) is not PDController:
+        return None
+    cfg, pd, g = gait.config, gait.joint_controller, TimedGaitParams()
+    g.step_time_s = cfg.step_time_s
+    g.torso_lean_rad = cfg.torso_lean_rad
+    g.stance_knee_rad = cfg.stance_knee_rad
+    g.step_angle_rad = cfg.step_angle_rad
+    g.swing_knee_peak_rad = cfg.swing_knee_peak_rad
+    g.swing_knee_end_rad = cfg.swing_knee_end_rad
+    g.target_speed_mps = cfg.target_speed_mps
+    g.speed_gain_rad_per_mps = cfg.speed_gain_rad_per_mps
+    g.gravity_compensation = int(cfg.gravity_compensation)
+    g.kp[:] = [float(x) for x in pd.kp]
+    g.kd[:] = [float(x) for x in pd.kd]
+    g.pd_limit_nm[:] = [float(x) for x in pd.torque_limits_nm]
+    g.shank_m, g.thigh_m = sim.params.shank.length_m, sim.params.thigh.length_m
+    if not all(math.isfinite(x) for x in (*g.kp, *g.kd)):
+        return None
+    return g
+
+
+__all__ = [
+    "CompiledTicks",
+    "FastDynamics",
+    "STOP_GUARD",
+    "STOP_MAX_TICKS",
+    "STOP_NONE",
+    "STOP_TIME",
+    "sim_params",
+    "timed_gait_params",
+]
