@@ -70,11 +70,13 @@ class SimConfig:
             ``"record"`` computes and records the same force (``SimResult.grf``) without stopping: the
             pinned foot then acts as a glued pivot, and the metrics count the violating samples.
         min_normal_force_n: smallest normal force the stance foot may carry [N] (0: it may not pull).
-        backend: ``"reference"`` integrates with ``pin.aba`` in Python; ``"fast"`` with the compiled
-            dynamics generated from the same Pinocchio model (equal to ~1e-13), and runs the quiet control
-            periods of a controller that has a compiled form (:meth:`TimedGait.compiled
-            <crane_dynamics.gait.TimedGait.compiled>`) in C, handing every period where a guard could
-            fire back to the reference code (:mod:`crane_dynamics.fast`).
+        backend: ``"reference"`` runs every control period in this module's Python loop on ``pin.aba``;
+            ``"fast"`` runs the quiet periods of a controller that has a compiled form
+            (:meth:`TimedGait.compiled <crane_dynamics.gait.TimedGait.compiled>`, the PD timed gait) in C,
+            on dynamics generated from the same Pinocchio model (:mod:`crane_dynamics.fast`), and hands
+            every period where a guard could fire (touchdown, force, speed, fall, time limit) to the
+            reference loop, which decides. A controller without a compiled form runs the reference loop
+            unchanged, so its results are the reference backend's bit for bit.
     """
 
     control_dt_s: float = 1e-3
@@ -91,7 +93,7 @@ class SimConfig:
     enforce_torque_limits: bool = True
     physics_checks: str = "stop"
     min_normal_force_n: float = 0.0
-    backend: str = "reference"
+    backend: str = "fast"
 
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:
@@ -327,35 +329,23 @@ class HybridSimulator:
         self._speed_limits = np.asarray(self.params.velocity_limits_radps, dtype=float)
         self._mass_kg = float(self.params.total_mass_kg)
         self.contact_data = crane.pinned.createData()
-        self._integrator_code = INTEGRATORS.index(self.config.integrator)
-        #: The compiled dynamics (:class:`crane_dynamics.fast.FastDynamics`) on the fast backend, else None.
-        self.fast_dynamics = None
-        if self.config.backend == "fast":
-            from crane_dynamics.fast.kernel import FastDynamics
-
-            self.fast_dynamics = FastDynamics(crane)
+        self._fast_dynamics = None
 
     def stance_force(self, qp: np.ndarray, vp: np.ndarray, tau: np.ndarray, stance: int) -> np.ndarray:
         """Ground force ``(f_x, f_z)`` [N] on the stance foot under joint torques ``tau`` (q1..q4) [N m]."""
         return self._pinned_force(qp, vp, TORQUE_MAP[stance] @ tau)
 
     def _pinned_force(self, qp: np.ndarray, vp: np.ndarray, tau_p: np.ndarray) -> np.ndarray:
-        if self.fast_dynamics is not None:
-            return self.fast_dynamics.aba(qp, vp, tau_p)[1]
         return stance_force(self.pinned, self.contact_data, qp, vp, tau_p, self._mass_kg)
 
     def _acceleration_and_force(self, qp, vp, tau_p) -> tuple[np.ndarray, np.ndarray]:
         """Pinned accelerations and the stance foot's ground force under ``tau_p``."""
-        if self.fast_dynamics is not None:
-            return self.fast_dynamics.aba(qp, vp, tau_p)
         ap = pin.aba(self.pinned, self.pinned_data, qp, vp, tau_p)
         return ap, stance_force_from_acceleration(self.pinned, self.contact_data, qp, vp, ap, self._mass_kg)
 
     # -- continuous dynamics --------------------------------------------------------------------
     def acceleration(self, qp: np.ndarray, vp: np.ndarray, tau_p: np.ndarray) -> np.ndarray:
         """Pinned joint accelerations from ABA."""
-        if self.fast_dynamics is not None:
-            return self.fast_dynamics.aba(qp, vp, tau_p)[0]
         return pin.aba(self.pinned, self.pinned_data, qp, vp, tau_p)
 
     def integrate(
@@ -373,8 +363,6 @@ class HybridSimulator:
         """
         n = max(1, int(math.ceil(duration_s / self._h - 1e-9)))
         h = duration_s / n
-        if self.fast_dynamics is not None:
-            return self.fast_dynamics.integrate(qp, vp, tau_p, h, n, self._integrator_code, ap_start)
         step = self._rk4 if self.config.integrator == "rk4" else self._symplectic_euler
         for _ in range(n):
             qp, vp = step(qp, vp, tau_p, h, ap_start)
@@ -628,7 +616,10 @@ class HybridSimulator:
                     break
                 armed = gap > cfg.arm_height_m
             if armed and gap <= 0.0:
-                h, qp, vp = self._locate_touchdown(state, tau_p, dt, ap_start)
+                if compiled is None:
+                    h, qp, vp = self._locate_touchdown(state, tau_p, dt, ap_start)
+                else:
+                    h, qp, vp = compiled[0].locate_touchdown(state, tau_p, ap_start)
                 _, swing = self.clearance(qp, state.stance_foot_xz)
                 ground = self.terrain.height(swing[0])
                 state = HybridState(
@@ -751,18 +742,40 @@ class HybridSimulator:
             friction_mu=cfg.friction_mu,
         )
 
+    @property
+    def fast_dynamics(self):
+        """The compiled dynamics of this model (:class:`crane_dynamics.fast.FastDynamics`), built on first
+        use (generated C, compiled once per model and cached on disk).
+
+        Raises:
+            FastBackendError: no C compiler, or the compile failed.
+        """
+        if self._fast_dynamics is None:
+            from crane_dynamics.fast.kernel import FastDynamics
+
+            self._fast_dynamics = FastDynamics(self.crane)
+        return self._fast_dynamics
+
     def _compiled_ticks(self, controller: GaitController):
-        """``(CompiledTicks, gait_state)`` when the fast backend can run ``controller`` in C, else None."""
-        if self.fast_dynamics is None:
+        """``(CompiledTicks, gait_state)`` when the fast backend can run ``controller`` in C, else None.
+
+        Without a C compiler the rollout runs the reference loop (same results, slower) and says so once.
+        """
+        if self.config.backend != "fast":
             return None
         compiled = getattr(controller, "compiled", None)
         spec = compiled(self) if compiled is not None else None
         if spec is None:
             return None
+        from crane_dynamics.fast.build import FastBackendError, warn_unavailable
         from crane_dynamics.fast.kernel import CompiledTicks
 
-        params, gait_state = spec
-        return CompiledTicks(self, params), gait_state
+        try:
+            ticks = CompiledTicks(self, spec[0])
+        except FastBackendError as exc:
+            warn_unavailable(exc)
+            return None
+        return ticks, spec[1]
 
     def _check_failure(self, state: HybridState, swing: np.ndarray, lowest: float) -> Event | None:
         cfg = self.config

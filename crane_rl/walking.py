@@ -32,7 +32,7 @@ from crane_dynamics.gait import TIMED_START_POSE, TimedGait, standing_start
 from crane_dynamics.io import write_json, write_npz
 from crane_dynamics.metrics import trajectory_arrays, walk_metrics
 from crane_dynamics.model import CraneModel, default_crane
-from crane_dynamics.simulator import PHYSICS_CHECKS, HybridSimulator, SimConfig, SimResult
+from crane_dynamics.simulator import BACKENDS, PHYSICS_CHECKS, HybridSimulator, SimConfig, SimResult
 from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
 from crane_rl.walk_metrics import foothold_walk_metrics
 from crane_rl.walker import WALKER_PRESETS, FootholdGait, WalkerConfig, make_joint_controller
@@ -97,6 +97,7 @@ class WalkSpec:
             (:func:`crane_rl.walker.default_walker_config`, a stance foot that only pushes) or ``"legacy"``
             (:func:`crane_rl.walker.legacy_walker_config`, the walker of the tables measured before the
             ground force was checked; its stance foot pulls, so run it with ``physics_checks="record"``).
+        backend: the simulator backend, ``"fast"`` or ``"reference"`` (:class:`SimConfig`).
     """
 
     terrain: str = "flat"
@@ -113,8 +114,11 @@ class WalkSpec:
     policy: str | None = None
     physics_checks: str = "stop"
     preset: str = "default"
+    backend: str = "fast"
 
     def validate(self) -> None:
+        if self.backend not in BACKENDS:
+            raise ValueError(f"unknown backend {self.backend!r}; valid backends: {', '.join(BACKENDS)}")
         if self.terrain not in TERRAINS:
             raise ValueError(f"unknown terrain {self.terrain!r}; valid terrains: {', '.join(TERRAINS)}")
         if self.controller not in CONTROLLERS:
@@ -261,6 +265,7 @@ def simulate_walk(
             integrator=spec.integrator,
             max_time_s=2.0 * spec.steps + 5.0,
             physics_checks=spec.physics_checks,
+            backend=spec.backend,
         ),
     )
     import inspect

@@ -1,6 +1,7 @@
 """Golden-trajectory regression of two short seeded rollouts, in the loco-mujoco manner.
 
-``flat_pd``: the simulator's baseline timed gait (PD), 3 steps; ``stairs_hf_walker``: the product walker
+``flat_pd``: the simulator's baseline timed gait (PD), 3 steps, on the default (fast) backend and on the
+reference backend (``flat_pd_reference``), against the same file; ``stairs_hf_walker``: the product walker
 (the paper's chain with HF) over the first 0.02 m riser, 6 steps. Every 20th sample (20 ms apart within a
 step) of ``t``, floating ``q`` and ``v`` (and the walker's ``tau``), plus every touchdown's time and foot x,
 are compared with ``tests/data/golden_<name>.npz``.
@@ -52,14 +53,14 @@ def _subsample(result) -> dict[str, np.ndarray]:
     }
 
 
-def timed_rollout() -> dict[str, np.ndarray]:
+def timed_rollout(backend: str = "fast") -> dict[str, np.ndarray]:
     """The simulator's own baseline gait (PD, time-based references): a stable reference."""
     from crane_dynamics.gait import TimedGait, timed_gait_start
     from crane_dynamics.model import default_crane
     from crane_dynamics.simulator import HybridSimulator, SimConfig
     from crane_dynamics.terrain import flat
 
-    sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=2.0 * STEPS + 5.0))
+    sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=2.0 * STEPS + 5.0, backend=backend))
     result = sim.run(TimedGait(), timed_gait_start(sim), n_steps=STEPS)
     assert result.termination == "steps_done", result.termination
     return _subsample(result)
@@ -79,6 +80,12 @@ def walker_rollout() -> dict[str, np.ndarray]:
 GOLDENS = {
     "flat_pd": (
         timed_rollout,
+        DATA / "golden_flat_pd.npz",
+        ATOL,
+        ("impact_t", "impact_foot_x", "t", "q", "v"),
+    ),
+    "flat_pd_reference": (
+        lambda: timed_rollout("reference"),
         DATA / "golden_flat_pd.npz",
         ATOL,
         ("impact_t", "impact_foot_x", "t", "q", "v"),
@@ -119,7 +126,7 @@ def _regenerate(names: list[str]) -> None:
 
 if __name__ == "__main__":
     if sys.argv[1:2] == ["--regenerate"]:
-        _regenerate(sys.argv[2:] or list(GOLDENS))
+        _regenerate(sys.argv[2:] or ["flat_pd", "stairs_hf_walker"])
     else:
         print(__doc__)
         sys.exit(2)

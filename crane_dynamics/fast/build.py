@@ -16,6 +16,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+import warnings
 from pathlib import Path
 
 from crane_dynamics.exceptions import CraneError
@@ -26,6 +27,7 @@ CFLAGS = ("-O2", "-ffp-contract=off", "-fno-fast-math", "-shared", "-fPIC", "-st
 ABI_VERSION = 1
 
 _loaded: dict[str, ctypes.CDLL] = {}
+_warned = False
 
 
 class FastBackendError(CraneError, RuntimeError):
@@ -60,28 +62,45 @@ def load_library(dynamics_source: str) -> ctypes.CDLL:
     if key in _loaded:
         return _loaded[key]
     target = cache_dir() / f"crane_fast_{key}.so"
-    if not target.exists():
-        target.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
-            (Path(tmp) / "pinned_dynamics.c").write_text(dynamics_source)
-            (Path(tmp) / "tick.c").write_text(tick)
-            out = Path(tmp) / "lib.so"
-            proc = subprocess.run(
-                [cc, *CFLAGS, "-o", str(out), str(Path(tmp) / "tick.c"), "-lm"],
-                capture_output=True,
-                text=True,
-            )
-            if proc.returncode != 0:
-                raise FastBackendError(
-                    f"compiling the fast backend failed ({cc}, exit {proc.returncode}):\n"
-                    f"{proc.stderr[-2000:]}"
-                )
-            os.replace(out, target)
-    lib = ctypes.CDLL(str(target))
+    try:
+        if not target.exists():
+            _compile(cc, tick, dynamics_source, target)
+        lib = ctypes.CDLL(str(target))
+    except OSError as exc:
+        raise FastBackendError(f"the fast backend could not be built in {target.parent}: {exc}") from exc
     if lib.crane_abi_version() != ABI_VERSION:
         raise FastBackendError(f"{target} reports ABI {lib.crane_abi_version()}, expected {ABI_VERSION}")
     _loaded[key] = lib
     return lib
 
 
-__all__ = ["FastBackendError", "cache_dir", "load_library"]
+def _compile(cc: str, tick: str, dynamics_source: str, target: Path) -> None:
+    """Build into a temporary folder beside ``target``, then rename (atomic for concurrent builders)."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+        (Path(tmp) / "pinned_dynamics.c").write_text(dynamics_source)
+        (Path(tmp) / "tick.c").write_text(tick)
+        out = Path(tmp) / "lib.so"
+        proc = subprocess.run(
+            [cc, *CFLAGS, "-o", str(out), str(Path(tmp) / "tick.c"), "-lm"], capture_output=True, text=True
+        )
+        if proc.returncode != 0:
+            raise FastBackendError(
+                f"compiling the fast backend failed ({cc}, exit {proc.returncode}):\n{proc.stderr[-2000:]}"
+            )
+        os.replace(out, target)
+
+
+def warn_unavailable(error: FastBackendError) -> None:
+    """Say once per process that the fast backend is unavailable and the reference loop runs instead."""
+    global _warned
+    if not _warned:
+        _warned = True
+        warnings.warn(
+            f"{error}; running the reference backend instead (same results, slower)",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+
+
+__all__ = ["FastBackendError", "cache_dir", "load_library", "warn_unavailable"]

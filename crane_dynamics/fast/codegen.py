@@ -23,6 +23,7 @@ placements to 1e-12 at random states, and check that the committed file is what 
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -285,7 +286,11 @@ def _function(name: str, signature: str, inputs: dict[str, int], body) -> str:
 
 def generate_source(model: pin.Model) -> str:
     """C source of ``crane_aba``, ``crane_rnea``, ``crane_gravity`` and ``crane_frames`` for ``model``."""
-    chain = planar_chain(model)
+    return _generate(planar_chain(model))
+
+
+@functools.lru_cache(maxsize=8)
+def _generate(chain: PlanarChain) -> str:
     n = len(chain.bodies)
     zeros = [0.0] * n
     frame_names = ", ".join(name for name, _, _ in chain.frames)

@@ -250,6 +250,8 @@ class CompiledTicks:
         self.force = np.empty((chunk, 2))
         self.state = WalkerState()
         self._fn = self.fast.lib.crane_timed_pd_ticks
+        self._locate = self.fast.lib.crane_locate_touchdown
+        self._locate.restype = ctypes.c_double
         self._args = (_ptr(self.t), _ptr(self.qp), _ptr(self.vp), _ptr(self.tau), _ptr(self.force))
 
     def run(self, state: HybridState, armed: bool, gait_state: tuple[float, float], max_ticks: int) -> int:
@@ -279,6 +281,22 @@ class CompiledTicks:
             state.t_s = st.t_s
         return n
 
+    def locate_touchdown(
+        self, state: HybridState, tau_p: np.ndarray, ap_start: np.ndarray
+    ) -> tuple[float, np.ndarray, np.ndarray]:
+        """:meth:`HybridSimulator._locate_touchdown <crane_dynamics.simulator.HybridSimulator>` in C:
+        the step ``h`` [s] to the touchdown and the state there."""
+        q0, v0 = (np.ascontiguousarray(x, dtype=float) for x in (state.qp, state.vp))
+        tau_p, ap_start = (np.ascontiguousarray(x, dtype=float) for x in (tau_p, ap_start))
+        foot = np.ascontiguousarray(state.stance_foot_xz, dtype=float)
+        q, v = np.empty(5), np.empty(5)
+        h = self._locate(
+            ctypes.byref(self.params),
+            ctypes.byref(self.terrain),
+            *(_ptr(x) for x in (q0, v0, tau_p, ap_start, foot, q, v)),
+        )
+        return float(h), q, v
+
 
 def timed_gait_params(gait, sim: HybridSimulator) -> TimedGaitParams | None:
     """``tick.c``'s parameters of a :class:`~crane_dynamics.gait.TimedGait` tracked by a plain
@@ -306,7 +324,60 @@ def timed_gait_params(gait, sim: HybridSimulator) -> TimedGaitParams | None:
     return g
 
 
+class BatchedTicks:
+    """``n`` walkers of one compiled controller stepped together, one call per control period.
+
+    The kernel a batched environment steps: each call commits at most ``ticks`` quiet periods per
+    walker; a walker whose next period needs the reference code (a touchdown, a guard) commits none
+    and says so in ``states[i].stop``.
+
+    Args:
+        sim: the simulator (model, terrain, config).
+        controller_params: the controller's ``tick.c`` structure (:func:`timed_gait_params`).
+        initial: the start state of every walker; ``gait_state`` the controller's per-step state.
+        n: number of walkers.
+    """
+
+    def __init__(
+        self, sim, controller_params, initial, gait_state: tuple[float, float], n: int, ticks: int = 1
+    ):
+        self.fast = sim.fast_dynamics
+        self.params = sim_params(sim, self.fast.frame_names)
+        self._breaks = np.ascontiguousarray(sim.terrain.breaks_m, dtype=float)
+        self._heights = np.ascontiguousarray(sim.terrain.heights_m, dtype=float)
+        self.terrain = TerrainTable(_ptr(self._breaks), _ptr(self._heights), len(self._breaks))
+        self.controller = controller_params
+        self.n, self.ticks = n, ticks
+        self.states = (WalkerState * n)()
+        for st in self.states:
+            st.qp[:] = initial.qp.tolist()
+            st.vp[:] = initial.vp.tolist()
+            st.t_s, st.step_start_s = initial.t_s, initial.step_start_s
+            st.stance_foot_xz[:] = [float(x) for x in initial.stance_foot_xz]
+            st.swing_thigh_start_rad, st.swing_knee_start_rad = gait_state
+            st.stance, st.armed = initial.stance, 0
+        self.t = np.empty((n, ticks))
+        self.qp = np.empty((n, ticks, 5))
+        self.vp = np.empty((n, ticks, 5))
+        self.tau = np.empty((n, ticks, 4))
+        self.force = np.empty((n, ticks, 2))
+        self._args = (
+            ctypes.byref(self.params),
+            ctypes.byref(self.terrain),
+            ctypes.byref(self.controller),
+            self.states,
+            ticks,
+            *(_ptr(x) for x in (self.t, self.qp, self.vp, self.tau, self.force)),
+        )
+        self._fn = self.fast.lib.crane_timed_pd_ticks_batch
+
+    def step(self) -> int:
+        """One call: every walker advances up to ``ticks`` periods; returns the periods committed."""
+        return self._fn(self.n, *self._args)
+
+
 __all__ = [
+    "BatchedTicks",
     "CompiledTicks",
     "FastDynamics",
     "STOP_GUARD",

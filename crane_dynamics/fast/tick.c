@@ -117,6 +117,44 @@ void crane_integrate(double *q, double *v, const double *tau, double h, int n, i
     }
 }
 
+static void integrate_duration(const SimParams *p, double *q, double *v, const double *tau, double duration,
+                               const double *a_start)
+{
+    int n = (int)ceil(duration / p->substep_s - 1e-9);
+    if (n < 1) n = 1;
+    crane_integrate(q, v, tau, duration / n, n, p->integrator, a_start);
+}
+
+static double swing_clearance(const TerrainTable *terrain, const SimParams *p, const double *q, const double *foot)
+{
+    double frames[2 * CRANE_NFRAMES];
+    crane_frames(q, frames);
+    const double sx = foot[0] + frames[2 * p->swing_foot_frame];
+    const double sz = foot[1] + frames[2 * p->swing_foot_frame + 1];
+    return sz - terrain_height(terrain, sx);
+}
+
+/* HybridSimulator._locate_touchdown: bisection on the step length, the smallest h in (0, dt] with a
+ * clearance <= 0; writes the state at h and returns h. */
+double crane_locate_touchdown(const SimParams *p, const TerrainTable *terrain, const double *q0, const double *v0,
+                              const double *tau_p, const double *a_start, const double *foot, double *q_out,
+                              double *v_out)
+{
+    double lo = 0.0, hi = p->control_dt_s;
+    for (int k = 0; k < 60; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        if (mid <= lo || mid >= hi) break;
+        memcpy(q_out, q0, NQ * sizeof(double));
+        memcpy(v_out, v0, NQ * sizeof(double));
+        integrate_duration(p, q_out, v_out, tau_p, mid, a_start);
+        if (swing_clearance(terrain, p, q_out, foot) > 0.0) lo = mid; else hi = mid;
+    }
+    memcpy(q_out, q0, NQ * sizeof(double));
+    memcpy(v_out, v0, NQ * sizeof(double));
+    integrate_duration(p, q_out, v_out, tau_p, hi, a_start);
+    return hi;
+}
+
 static void matvec(const double *m, int rows, int cols, const double *x, double *y)
 {
     for (int r = 0; r < rows; ++r) {

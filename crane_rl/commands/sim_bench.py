@@ -1,13 +1,32 @@
-"""``crane sim-bench``: real-time factor of the 1 kHz closed loop and its per-step cost split."""
+"""``crane sim-bench``: the 1 kHz closed loop per control period on each backend, MuJoCo as the outside
+anchor, the compiled walkers batched, and the reference loop's cost split.
+
+Rows: the PD timed gait on flat ground (``pd-timed``) on the reference and fast backends and, when the
+``mujoco`` package is installed (the bench extra), MuJoCo's RK4 on the same pinned chain with a numpy PD;
+the paper's foothold walker with HF (``hf-foothold``, flat ground) on both backends (it has no compiled
+form yet, so the fast backend runs its reference loop). Batch: n compiled PD walkers stepped one control
+period per call. Times are wall-clock on this machine: compare ratios within one run.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 
-from crane_dynamics.benchmark import format_timing, measure_closed_loop
+from crane_dynamics.benchmark import (
+    WalkerTiming,
+    format_rows,
+    format_timing,
+    measure_batch,
+    measure_closed_loop,
+    measure_mujoco_pd,
+    measure_timed_walk,
+)
 from crane_dynamics.io import write_json
 from crane_rl.cli import help_text
 from crane_rl.commands.arguments import float_in, writable_file
+
+BATCH_SIZES = (1, 8, 64, 256)
 
 
 def add_parser(subparsers) -> None:
@@ -24,9 +43,41 @@ def add_parser(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
+def measure_foothold_walk(backend: str, sim_time_s: float) -> WalkerTiming:
+    """The foothold walker with HF on flat ground, about ``sim_time_s`` [s] of walking."""
+    from crane_rl.walking import WalkSpec, simulate_walk
+
+    steps = max(1, math.ceil(sim_time_s / 0.5))
+    result = simulate_walk(WalkSpec(terrain="flat", controller="hf", steps=steps, backend=backend)).result
+    return WalkerTiming("hf-foothold", backend, float(result.t[-1]), result.wall_time_s, len(result.t) - 1)
+
+
 def run(args: argparse.Namespace) -> int:
-    rows = [measure_closed_loop(args.sim_time, integ) for integ in ("rk4", "semi-implicit-euler")]
-    print(format_timing(rows))
+    rows = [measure_timed_walk(backend, args.sim_time) for backend in ("reference", "fast")]
+    mujoco_row = measure_mujoco_pd(args.sim_time)
+    if mujoco_row is not None:
+        rows.append(mujoco_row)
+    rows += [measure_foothold_walk(backend, args.sim_time) for backend in ("reference", "fast")]
+    batch = [measure_batch(n) for n in BATCH_SIZES]
+    split = [measure_closed_loop(args.sim_time, integ) for integ in ("rk4", "semi-implicit-euler")]
+    print(format_rows(rows, batch))
+    ref, fast = rows[0], rows[1]
+    print(f"\npd-timed: fast {ref.us_per_step / fast.us_per_step:.1f}x the reference backend", end="")
+    if mujoco_row is not None:
+        print(f", {mujoco_row.us_per_step / fast.us_per_step:.1f}x MuJoCo", end="")
+    gain = batch[0]["us_per_walker_step"] / batch[2]["us_per_walker_step"]
+    print(f"; batch n=64 {gain:.1f}x cheaper per walker-step than n=1")
+    if mujoco_row is None:
+        print("(no MuJoCo row: pip install mujoco, or the bench extra)")
+    print("\nreference loop, per control period:")
+    print(format_timing(split))
     if args.json:
-        write_json(args.json, {"rows": [r.as_dict() for r in rows]})
+        write_json(
+            args.json,
+            {
+                "rows": [r.as_dict() for r in rows],
+                "batch": batch,
+                "reference_split": [r.as_dict() for r in split],
+            },
+        )
     return 0

@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from crane_dynamics.simulator import PHYSICS_CHECKS
+from crane_dynamics.simulator import BACKENDS, PHYSICS_CHECKS
 from crane_dynamics.terrain import TERRAINS
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, apply_overrides, float_in, int_in, seed
@@ -100,6 +100,13 @@ def add_parser(subparsers) -> None:
         "--integrator", choices=["rk4", "semi-implicit-euler"], default="rk4", help="(default rk4)"
     )
     parser.add_argument(
+        "--backend",
+        choices=list(BACKENDS),
+        default="fast",
+        help="fast: the PD timed gait's control periods in compiled C (the other controllers run the "
+        "reference loop, so their results are the same); reference: every period in Python (default fast)",
+    )
+    parser.add_argument(
         "--preset",
         choices=list(WALKER_PRESETS),
         default="default",
@@ -136,6 +143,7 @@ def run(args: argparse.Namespace) -> int:
         integrator=args.integrator,
         gait=args.gait,
         physics_checks=args.physics_checks,
+        backend=args.backend,
         preset=args.preset,
         walker=apply_overrides(WALKER_PRESETS[args.preset](), args.set) if args.set else None,
     )

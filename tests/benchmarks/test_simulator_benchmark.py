@@ -22,18 +22,37 @@ def sim_and_state():
     return sim, timed_gait_start(sim)
 
 
+@pytest.mark.parametrize("backend", ["reference", "fast"])
 @pytest.mark.parametrize("integrator", ["rk4", "semi-implicit-euler"])
-def test_closed_loop_one_second(benchmark, integrator):
+def test_closed_loop_one_second(benchmark, integrator, backend):
     """One simulated second of 1 kHz PD walking on flat ground."""
     benchmark.group = "closed loop, 1 s simulated"
-    sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=1.0, integrator=integrator))
+    config = SimConfig(max_time_s=1.0, integrator=integrator, backend=backend)
+    sim = HybridSimulator(default_crane(), flat(), config)
     initial = timed_gait_start(sim)
     result = benchmark(lambda: sim.run(TimedGait(), initial))
     # Touchdowns are located off the 1 ms grid, so the last sample lies within one period past 1 s.
     assert 1.0 - 1e-9 <= result.t[-1] < 1.0 + 1e-3
-    timing = measure_closed_loop(1.0, integrator)
-    benchmark.extra_info.update(timing.as_dict())
-    print("\n" + format_timing([timing]))
+    if backend == "reference":
+        timing = measure_closed_loop(1.0, integrator)
+        benchmark.extra_info.update(timing.as_dict())
+        print("\n" + format_timing([timing]))
+
+
+@pytest.mark.parametrize("n", [1, 64])
+def test_batched_compiled_walkers(benchmark, n):
+    """n compiled PD walkers, one control period per call (``crane sim-bench`` prints the ratio)."""
+    from crane_dynamics.fast.kernel import BatchedTicks
+
+    benchmark.group = "batched walkers, one period"
+    sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=10.0))
+    initial = timed_gait_start(sim)
+    gait = TimedGait()
+    gait.reset(initial, sim)
+    params, gait_state = gait.compiled(sim)
+    batch = BatchedTicks(sim, params, initial, gait_state(), n)
+    committed = benchmark(batch.step)
+    assert 0 <= committed <= n
 
 
 @pytest.mark.parametrize("piece", ["rk4_step", "controller", "clearance"])

@@ -1,0 +1,174 @@
+"""The fast backend against the reference loop: tick by tick from the same state, and whole walks."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from crane_dynamics.fast import build
+from crane_dynamics.fast.kernel import CompiledTicks
+from crane_dynamics.gait import TimedGait, timed_gait_start
+from crane_dynamics.model import default_crane
+from crane_dynamics.simulator import HybridSimulator, HybridState, SimConfig
+from crane_dynamics.terrain import flat, make_terrain
+
+TICK_TOL = 1e-9
+
+TERRAINS = {
+    "flat": flat,
+    "stairs-up-down": lambda: make_terrain(
+        "stairs", height_m=0.02, steps_up=2, landing_treads=1, steps_down=2
+    ),
+    "stones": lambda: make_terrain("stones", step_length_m=0.35, count=6, width_m=0.12, first_x_m=0.5),
+}
+
+
+@pytest.fixture(scope="module")
+def crane():
+    return default_crane()
+
+
+def _walk(crane, terrain, backend: str, steps: int = 8, **config):
+    sim = HybridSimulator(crane, terrain, SimConfig(max_time_s=6.0, backend=backend, **config))
+    return sim, sim.run(TimedGait(), timed_gait_start(sim), n_steps=steps)
+
+
+@pytest.mark.parametrize("terrain", list(TERRAINS))
+def test_compiled_ticks_match_the_reference_tick_by_tick(crane, terrain):
+    """From every recorded state of a reference walk, one compiled tick gives the reference's next sample
+    (state, torque and the start force) to 1e-9; a tick it declines is one where a guard is near."""
+    sim, ref = _walk(crane, TERRAINS[terrain](), "reference")
+    gait = TimedGait()
+    ticks = CompiledTicks(sim, gait.compiled(sim)[0])
+    impact_at = {imp.sample_index for imp in ref.impacts}
+    armed, committed, declined, step_start, step_index = False, 0, 0, 0.0, 0
+    gait.reset(HybridState(ref.qp[0], ref.vp[0], int(ref.stance[0]), ref.stance_foot_xz[0]), sim)
+    for i in range(len(ref.t) - 1):
+        state = HybridState(
+            ref.qp[i].copy(),
+            ref.vp[i].copy(),
+            int(ref.stance[i]),
+            ref.stance_foot_xz[i].copy(),
+            ref.t[i],
+            step_start,
+            step_index,
+        )
+        if i in impact_at:  # post-impact sample: a new step starts here
+            step_start, step_index, armed = ref.t[i], step_index + 1, False
+            state.step_start_s, state.step_index = step_start, step_index
+            gait.on_touchdown(state, sim)
+        if i + 1 in impact_at:  # the tick that touches down is the reference's by design
+            continue
+        n = ticks.run(state, armed, (gait._swing_thigh_start, gait._swing_knee_start), 1)
+        if n == 0:
+            declined += 1
+        else:
+            committed += 1
+            np.testing.assert_allclose(ticks.qp[0], ref.qp[i + 1], rtol=0, atol=TICK_TOL)
+            np.testing.assert_allclose(ticks.vp[0], ref.vp[i + 1], rtol=0, atol=TICK_TOL)
+            np.testing.assert_allclose(ticks.tau[0], ref.tau[i + 1], rtol=0, atol=TICK_TOL * 50)
+            np.testing.assert_allclose(ticks.force[0], ref.grf[i], rtol=0, atol=TICK_TOL * 100)
+            assert ticks.t[0] == pytest.approx(ref.t[i + 1], abs=1e-12)
+        gap = sim.clearance(ref.qp[i + 1], ref.stance_foot_xz[i + 1])[0]
+        armed = armed or gap > sim.config.arm_height_m
+    assert committed > 0.97 * (len(ref.t) - 1), (committed, declined)
+    print(f"{terrain}: {committed} ticks compared, {declined} declined")
+
+
+@pytest.mark.parametrize("terrain", list(TERRAINS))
+def test_whole_pd_walks_agree(crane, terrain):
+    _, ref = _walk(crane, TERRAINS[terrain](), "reference")
+    _, fast = _walk(crane, TERRAINS[terrain](), "fast")
+    assert fast.termination == ref.termination
+    assert fast.steps == ref.steps and len(fast.t) == len(ref.t)
+    np.testing.assert_allclose([i.t_s for i in fast.impacts], [i.t_s for i in ref.impacts], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.qp, ref.qp, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.vp, ref.vp, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(fast.grf, ref.grf, rtol=0, atol=1e-7)
+    assert [e.kind for e in fast.events] == [e.kind for e in ref.events]
+
+
+def test_a_failing_walk_fails_the_same_way(crane):
+    """A gait too fast for its step ends with the same event at the same time on both backends."""
+    terrain = make_terrain("stairs", height_m=0.06, steps_up=3, landing_treads=1, steps_down=0)
+    _, ref = _walk(crane, terrain, "reference", steps=10)
+    _, fast = _walk(crane, terrain, "fast", steps=10)
+    assert ref.fell, ref.termination
+    assert (fast.termination, len(fast.t)) == (ref.termination, len(ref.t))
+    assert fast.events[-1].t_s == pytest.approx(ref.events[-1].t_s, abs=1e-9)
+
+
+def test_record_mode_records_the_same_forces(crane):
+    _, ref = _walk(crane, flat(), "reference", steps=4, physics_checks="record")
+    _, fast = _walk(crane, flat(), "fast", steps=4, physics_checks="record")
+    assert len(fast.t) == len(ref.t)
+    np.testing.assert_allclose(fast.grf, ref.grf, rtol=0, atol=1e-7)
+
+
+def test_time_limit_is_the_reference_one(crane):
+    sim_cfg = dict(max_time_s=1.2345)
+    results = []
+    for backend in ("reference", "fast"):
+        sim = HybridSimulator(crane, flat(), SimConfig(backend=backend, **sim_cfg))
+        results.append(sim.run(TimedGait(), timed_gait_start(sim)))
+    assert results[0].termination == results[1].termination == "time_limit"
+    assert results[0].t[-1] == pytest.approx(results[1].t[-1], abs=1e-12)
+    assert len(results[0].t) == len(results[1].t)
+
+
+def test_fast_is_the_default_and_a_controller_without_compiled_form_runs_the_reference(crane):
+    """HF has no compiled form yet: the fast backend runs the reference loop, bit for bit."""
+    from crane_dynamics.controllers.hf import HFController
+
+    assert SimConfig().backend == "fast"
+    out = []
+    for backend in ("reference", "fast"):
+        sim = HybridSimulator(crane, flat(), SimConfig(max_time_s=1.0, backend=backend))
+        gait = TimedGait(joint_controller=HFController())
+        out.append(sim.run(gait, timed_gait_start(sim), n_steps=2))
+    assert np.array_equal(out[0].qp, out[1].qp) and np.array_equal(out[0].t, out[1].t)
+
+
+def test_without_a_compiler_the_reference_runs_with_one_warning(crane, monkeypatch):
+    monkeypatch.setenv("CC", "no-such-cc-for-crane")
+    monkeypatch.setattr(build, "_loaded", {})
+    monkeypatch.setattr(build, "_warned", False)
+    sim = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.5, backend="fast"))
+    with pytest.warns(RuntimeWarning, match="needs a C compiler.*reference backend instead"):
+        fast = sim.run(TimedGait(), timed_gait_start(sim))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # said once
+        HybridSimulator(crane, flat(), SimConfig(max_time_s=0.1, backend="fast")).run(
+            TimedGait(), timed_gait_start(sim)
+        )
+    sim_ref = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.5, backend="reference"))
+    ref = sim_ref.run(TimedGait(), timed_gait_start(sim_ref))
+    assert np.array_equal(fast.qp, ref.qp)
+
+
+def test_unknown_backend_is_refused():
+    with pytest.raises(ValueError, match="unknown backend 'gpu'; valid: fast, reference"):
+        SimConfig(backend="gpu")
+
+
+def test_sim_bench_json_has_the_rows(tmp_path):
+    import json
+
+    from crane_rl.cli import main
+
+    out = tmp_path / "bench.json"
+    assert main(["sim-bench", "--sim-time", "0.3", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    pairs = {(r["walker"], r["backend"]) for r in data["rows"]}
+    assert {
+        ("pd-timed", "reference"),
+        ("pd-timed", "fast"),
+        ("hf-foothold", "reference"),
+        ("hf-foothold", "fast"),
+    } <= pairs
+    for row in data["rows"]:
+        assert row["us_per_step"] > 0 and row["realtime_factor"] > 0, row
+    assert [b["n"] for b in data["batch"]] == [1, 8, 64, 256]
+    assert all(b["us_per_walker_step"] > 0 and b["walker_steps"] > 0 for b in data["batch"])
