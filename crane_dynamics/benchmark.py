@@ -138,8 +138,7 @@ def measure_batch(n: int, calls: int = 200) -> dict:
 
     sim, initial, gait = _make("rk4", 10.0, "fast")
     gait.reset(initial, sim)
-    params, gait_state = gait.compiled(sim)
-    batch = BatchedTicks(sim, params, initial, gait_state(), n)
+    batch = BatchedTicks(sim, gait.compiled(sim), initial, n)
     batch.step()  # warm-up
     committed = 0
     t0 = time.perf_counter()

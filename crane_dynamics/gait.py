@@ -127,14 +127,13 @@ class TimedGait:
         self._swing_knee_start = joints[1 + knee_w]
 
     def compiled(self, sim: HybridSimulator):
-        """This gait's compiled form for the fast backend (``tick.c``'s parameters and a function giving
-        the per-step state), or None when its joint controller has none (only the plain PD has)."""
-        from crane_dynamics.fast.kernel import timed_gait_params
+        """This gait's compiled form for the fast backend
+        (:class:`~crane_dynamics.fast.kernel.CompiledTimedGait`), or None when its joint controller has
+        none (PD and HF have one)."""
+        from crane_dynamics.fast.kernel import CompiledTimedGait, timed_gait_params
 
         params = timed_gait_params(self, sim)
-        if params is None:
-            return None
-        return params, lambda: (self._swing_thigh_start, self._swing_knee_start)
+        return None if params is None else CompiledTimedGait(self, params)
 
     def reference(self, state: HybridState, sim: HybridSimulator) -> tuple[np.ndarray, np.ndarray]:
         """Joint references ``(q_ref, v_ref)`` for q1..q4 [rad, rad/s]."""

@@ -331,6 +331,16 @@ class HybridSimulator:
         self.contact_data = crane.pinned.createData()
         self._fast_dynamics = None
 
+    @property
+    def thigh_length_m(self) -> float:
+        """Thigh length [m] (hip to knee)."""
+        return self._lt
+
+    @property
+    def shank_length_m(self) -> float:
+        """Shank length [m] (knee to foot)."""
+        return self._ls
+
     def stance_force(self, qp: np.ndarray, vp: np.ndarray, tau: np.ndarray, stance: int) -> np.ndarray:
         """Ground force ``(f_x, f_z)`` [N] on the stance foot under joint torques ``tau`` (q1..q4) [N m]."""
         return self._pinned_force(qp, vp, TORQUE_MAP[stance] @ tau)
@@ -563,12 +573,11 @@ class HybridSimulator:
         while failure is None and state.t_s < cfg.max_time_s - 1e-12:
             if compiled is not None:
                 # The quiet periods in C; the first one where a guard could fire is run below.
-                ticks, gait_state = compiled
-                n = ticks.run(state, armed, gait_state(), 1 << 30)
+                n = compiled.run(state, armed, 1 << 30)
                 if n:
-                    samples.extend_compiled(ticks, n, state.stance, state.stance_foot_xz)
-                    armed = bool(ticks.state.armed)
-                    last_tau_p = TORQUE_MAP[state.stance] @ ticks.tau[n - 1]
+                    samples.extend_compiled(compiled, n, state.stance, state.stance_foot_xz)
+                    armed = bool(compiled.state.armed)
+                    last_tau_p = TORQUE_MAP[state.stance] @ compiled.tau[n - 1]
                     if not state.t_s < cfg.max_time_s - 1e-12:
                         break
             tau = np.asarray(controller.torque(state, self), dtype=float)
@@ -619,7 +628,7 @@ class HybridSimulator:
                 if compiled is None:
                     h, qp, vp = self._locate_touchdown(state, tau_p, dt, ap_start)
                 else:
-                    h, qp, vp = compiled[0].locate_touchdown(state, tau_p, ap_start)
+                    h, qp, vp = compiled.locate_touchdown(state, tau_p, ap_start)
                 _, swing = self.clearance(qp, state.stance_foot_xz)
                 ground = self.terrain.height(swing[0])
                 state = HybridState(
@@ -757,7 +766,8 @@ class HybridSimulator:
         return self._fast_dynamics
 
     def _compiled_ticks(self, controller: GaitController):
-        """``(CompiledTicks, gait_state)`` when the fast backend can run ``controller`` in C, else None.
+        """A :class:`~crane_dynamics.fast.kernel.CompiledTicks` when the fast backend can run
+        ``controller`` in C (it has a ``compiled(sim)`` form), else None.
 
         Without a C compiler the rollout runs the reference loop (same results, slower) and says so once.
         """
@@ -771,11 +781,10 @@ class HybridSimulator:
         from crane_dynamics.fast.kernel import CompiledTicks
 
         try:
-            ticks = CompiledTicks(self, spec[0])
+            return CompiledTicks(self, spec)
         except FastBackendError as exc:
             warn_unavailable(exc)
             return None
-        return ticks, spec[1]
 
     def _check_failure(self, state: HybridState, swing: np.ndarray, lowest: float) -> Event | None:
         cfg = self.config

@@ -870,6 +870,13 @@ class FootholdGait:
         else:
             self._start_step(state, sim)
 
+    def compiled(self, sim: HybridSimulator):
+        """This walker's compiled form for the simulator's fast backend
+        (:class:`crane_rl.walker_compiled.CompiledFootholdGait`), or None when it has none."""
+        from crane_rl.walker_compiled import compile_foothold_gait
+
+        return compile_foothold_gait(self, sim)
+
     def torque(self, state: HybridState, sim: HybridSimulator) -> np.ndarray:
         if state.step_index < self.config.startup_steps:
             tau = self._startup.torque(state, sim)
@@ -928,7 +935,7 @@ class FootholdGait:
         if previous is not None and self._speeds:
             feedback = cfg.touchdown_speed_gain_s * (previous.desired_speed_mps - self._speeds[-1])
             offset += min(max(feedback, -cfg.touchdown_offset_max_m), cfg.touchdown_offset_max_m)
-        lt, ls = sim._lt, sim._ls
+        lt, ls = sim.thigh_length_m, sim.shank_length_m
         dz = float(target[1]) - float(state.stance_foot_xz[1])
         self._knee_extra = min(cfg.step_down_knee_rad_per_m * max(-dz, 0.0), cfg.step_down_knee_max_rad)
         knee_td = cfg.stance_knee_rad + self._knee_extra
@@ -983,7 +990,7 @@ class FootholdGait:
         else:
             foot_vz = dz * s_dot
         rx, rz = x - hx, z - hz
-        reach = cfg.max_reach_fraction * (sim._lt + sim._ls)
+        reach = cfg.max_reach_fraction * (sim.thigh_length_m + sim.shank_length_m)
         dist = math.hypot(rx, rz)
         if dist > reach:
             rx, rz = rx * reach / dist, rz * reach / dist
@@ -1062,7 +1069,7 @@ class FootholdGait:
         return fx, fz
 
     def _ik_lengths(self, sim: HybridSimulator) -> tuple[float, float]:
-        return sim._lt, sim._ls
+        return sim.thigh_length_m, sim.shank_length_m
 
     # -- results -------------------------------------------------------------------------------------------
     def reference_log(self) -> dict[str, np.ndarray]:

@@ -30,18 +30,28 @@ def crane():
     return default_crane()
 
 
-def _walk(crane, terrain, backend: str, steps: int = 8, **config):
+def _gait(controller: str = "pd") -> TimedGait:
+    if controller == "hf":
+        from crane_dynamics.controllers.hf import HFController
+
+        return TimedGait(joint_controller=HFController())
+    return TimedGait()
+
+
+def _walk(crane, terrain, backend: str, steps: int = 8, controller: str = "pd", **config):
     sim = HybridSimulator(crane, terrain, SimConfig(max_time_s=6.0, backend=backend, **config))
-    return sim, sim.run(TimedGait(), timed_gait_start(sim), n_steps=steps)
+    return sim, sim.run(_gait(controller), timed_gait_start(sim), n_steps=steps)
 
 
-@pytest.mark.parametrize("terrain", list(TERRAINS))
-def test_compiled_ticks_match_the_reference_tick_by_tick(crane, terrain):
+@pytest.mark.parametrize(
+    "terrain, controller", [(t, "pd") for t in TERRAINS] + [("flat", "hf"), ("stairs-up-down", "hf")]
+)
+def test_compiled_ticks_match_the_reference_tick_by_tick(crane, terrain, controller):
     """From every recorded state of a reference walk, one compiled tick gives the reference's next sample
     (state, torque and the start force) to 1e-9; a tick it declines is one where a guard is near."""
-    sim, ref = _walk(crane, TERRAINS[terrain](), "reference")
-    gait = TimedGait()
-    ticks = CompiledTicks(sim, gait.compiled(sim)[0])
+    sim, ref = _walk(crane, TERRAINS[terrain](), "reference", controller=controller)
+    gait = _gait(controller)
+    ticks = CompiledTicks(sim, gait.compiled(sim))
     impact_at = {imp.sample_index for imp in ref.impacts}
     armed, committed, declined, step_start, step_index = False, 0, 0, 0.0, 0
     gait.reset(HybridState(ref.qp[0], ref.vp[0], int(ref.stance[0]), ref.stance_foot_xz[0]), sim)
@@ -61,7 +71,7 @@ def test_compiled_ticks_match_the_reference_tick_by_tick(crane, terrain):
             gait.on_touchdown(state, sim)
         if i + 1 in impact_at:  # the tick that touches down is the reference's by design
             continue
-        n = ticks.run(state, armed, (gait._swing_thigh_start, gait._swing_knee_start), 1)
+        n = ticks.run(state, armed, 1)
         if n == 0:
             declined += 1
         else:
@@ -74,13 +84,13 @@ def test_compiled_ticks_match_the_reference_tick_by_tick(crane, terrain):
         gap = sim.clearance(ref.qp[i + 1], ref.stance_foot_xz[i + 1])[0]
         armed = armed or gap > sim.config.arm_height_m
     assert committed > 0.97 * (len(ref.t) - 1), (committed, declined)
-    print(f"{terrain}: {committed} ticks compared, {declined} declined")
+    print(f"{terrain} {controller}: {committed} ticks compared, {declined} declined")
 
 
-@pytest.mark.parametrize("terrain", list(TERRAINS))
-def test_whole_pd_walks_agree(crane, terrain):
-    _, ref = _walk(crane, TERRAINS[terrain](), "reference")
-    _, fast = _walk(crane, TERRAINS[terrain](), "fast")
+@pytest.mark.parametrize("terrain, controller", [(t, "pd") for t in TERRAINS] + [("flat", "hf")])
+def test_whole_timed_walks_agree(crane, terrain, controller):
+    _, ref = _walk(crane, TERRAINS[terrain](), "reference", controller=controller)
+    _, fast = _walk(crane, TERRAINS[terrain](), "fast", controller=controller)
     assert fast.termination == ref.termination
     assert fast.steps == ref.steps and len(fast.t) == len(ref.t)
     np.testing.assert_allclose([i.t_s for i in fast.impacts], [i.t_s for i in ref.impacts], rtol=0, atol=1e-9)
@@ -119,14 +129,21 @@ def test_time_limit_is_the_reference_one(crane):
 
 
 def test_fast_is_the_default_and_a_controller_without_compiled_form_runs_the_reference(crane):
-    """HF has no compiled form yet: the fast backend runs the reference loop, bit for bit."""
-    from crane_dynamics.controllers.hf import HFController
+    """A user's own joint controller has no compiled form: the fast backend runs the reference loop, bit
+    for bit."""
+    from crane_dynamics.controllers.pd import PDController
+    from crane_dynamics.gait import default_walking_pd
+
+    class MyPD(PDController):
+        pass
 
     assert SimConfig().backend == "fast"
     out = []
     for backend in ("reference", "fast"):
         sim = HybridSimulator(crane, flat(), SimConfig(max_time_s=1.0, backend=backend))
-        gait = TimedGait(joint_controller=HFController())
+        pd = default_walking_pd()
+        gait = TimedGait(joint_controller=MyPD(kp=pd.kp, kd=pd.kd))
+        assert gait.compiled(sim) is None
         out.append(sim.run(gait, timed_gait_start(sim), n_steps=2))
     assert np.array_equal(out[0].qp, out[1].qp) and np.array_equal(out[0].t, out[1].t)
 

@@ -1,11 +1,11 @@
 """Compile the fast backend's C once per source and load it with ctypes.
 
-The library is built from ``tick.c`` and the dynamics generated for the model in use
-(:func:`~crane_dynamics.fast.codegen.generate_source`), by the C compiler ``$CC`` (default ``cc``) with
-``-O2 -ffp-contract=off`` (no fused multiply-adds, so results do not depend on the CPU), in about a
-second. It is cached under ``$CRANE_CACHE_DIR`` (default ``~/.cache/crane``) in a file named by the hash
-of its sources and flags, written under a temporary name and renamed, so concurrent processes never load a
-half-written library.
+The library is built from ``tick.c`` (which includes ``foothold.c``) and the dynamics generated for the
+model in use (:func:`~crane_dynamics.fast.codegen.generate_source`) by the C compiler ``$CC`` (default
+``cc``) with ``-O2 -ffp-contract=off`` (no fused multiply-adds, so results do not depend on the CPU), in
+about a second. It is cached under ``$CRANE_CACHE_DIR`` (default ``~/.cache/crane``) in a file named by
+the hash of its sources and flags, written under a temporary name and renamed, so concurrent processes
+never load a half-written library.
 """
 
 from __future__ import annotations
@@ -21,7 +21,9 @@ from pathlib import Path
 
 from crane_dynamics.exceptions import CraneError
 
-TICK_SOURCE = Path(__file__).with_name("tick.c")
+#: The hand-written sources (tick.c includes the others and the generated pinned_dynamics.c).
+HAND_WRITTEN = ("tick.c", "foothold.c")
+SOURCE_DIR = Path(__file__).parent
 CFLAGS = ("-O2", "-ffp-contract=off", "-fno-fast-math", "-shared", "-fPIC", "-std=c11", "-D_DEFAULT_SOURCE")
 #: ABI of tick.c's structures; the Python side checks the library reports the same.
 ABI_VERSION = 1
@@ -56,15 +58,17 @@ def load_library(dynamics_source: str) -> ctypes.CDLL:
     Raises:
         FastBackendError: no compiler, or the compile failed (its message is included).
     """
-    tick = TICK_SOURCE.read_text()
+    sources = {name: (SOURCE_DIR / name).read_text() for name in HAND_WRITTEN}
     cc = _compiler()
-    key = hashlib.sha256("\0".join([tick, dynamics_source, cc, *CFLAGS]).encode()).hexdigest()[:20]
+    key = hashlib.sha256("\0".join([*sources.values(), dynamics_source, cc, *CFLAGS]).encode()).hexdigest()[
+        :20
+    ]
     if key in _loaded:
         return _loaded[key]
     target = cache_dir() / f"crane_fast_{key}.so"
     try:
         if not target.exists():
-            _compile(cc, tick, dynamics_source, target)
+            _compile(cc, sources, dynamics_source, target)
         lib = ctypes.CDLL(str(target))
     except OSError as exc:
         raise FastBackendError(f"the fast backend could not be built in {target.parent}: {exc}") from exc
@@ -74,12 +78,13 @@ def load_library(dynamics_source: str) -> ctypes.CDLL:
     return lib
 
 
-def _compile(cc: str, tick: str, dynamics_source: str, target: Path) -> None:
+def _compile(cc: str, sources: dict[str, str], dynamics_source: str, target: Path) -> None:
     """Build into a temporary folder beside ``target``, then rename (atomic for concurrent builders)."""
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
         (Path(tmp) / "pinned_dynamics.c").write_text(dynamics_source)
-        (Path(tmp) / "tick.c").write_text(tick)
+        for name, text in sources.items():
+            (Path(tmp) / name).write_text(text)
         out = Path(tmp) / "lib.so"
         proc = subprocess.run(
             [cc, *CFLAGS, "-o", str(out), str(Path(tmp) / "tick.c"), "-lm"], capture_output=True, text=True

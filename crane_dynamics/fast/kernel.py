@@ -2,14 +2,14 @@
 
 :class:`FastDynamics` wraps the generated ``crane_aba`` / ``crane_rnea`` / ``crane_gravity`` /
 ``crane_frames`` and ``crane_integrate`` for one model. :class:`CompiledTicks` runs the quiet ticks of a
-compiled controller (today the timed PD gait, :class:`TimedGaitKernel`) for a
+compiled controller (the timed gait, :class:`CompiledTimedGait`; the foothold walker,
+:class:`crane_rl.walker_compiled.CompiledFootholdGait`) for a
 :class:`~crane_dynamics.simulator.HybridSimulator`; the structures mirror those of ``tick.c``.
 """
 
 from __future__ import annotations
 
 import ctypes
-import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -74,6 +74,22 @@ class TerrainTable(ctypes.Structure):
     _fields_ = [("breaks_m", _c_double_p), ("heights_m", _c_double_p), ("n_breaks", ctypes.c_int)]
 
 
+class JointCtrl(ctypes.Structure):
+    """``tick.c``'s joint controller: PD (kind 0) or HF's bilinear fast path (kind 1)."""
+
+    _fields_ = [
+        ("kind", ctypes.c_int),
+        ("kp", _D4),
+        ("kd", _D4),
+        ("limit_nm", _D4),
+        ("scale_e", _D4),
+        ("scale_de", _D4),
+        ("slope_e", _D4),
+        ("slope_de", _D4),
+        ("coef", ((ctypes.c_double * 4) * 16) * 4),
+    ]
+
+
 class TimedGaitParams(ctypes.Structure):
     _fields_ = [
         ("step_time_s", ctypes.c_double),
@@ -85,11 +101,72 @@ class TimedGaitParams(ctypes.Structure):
         ("target_speed_mps", ctypes.c_double),
         ("speed_gain_rad_per_mps", ctypes.c_double),
         ("gravity_compensation", ctypes.c_int),
-        ("kp", _D4),
-        ("kd", _D4),
-        ("pd_limit_nm", _D4),
+        ("ctrl", JointCtrl),
         ("shank_m", ctypes.c_double),
         ("thigh_m", ctypes.c_double),
+    ]
+
+
+class FootholdParams(ctypes.Structure):
+    """``foothold.c``'s constant walker parameters (filled by :mod:`crane_rl.walker_compiled`)."""
+
+    _fields_ = [
+        ("startup", TimedGaitParams),
+        ("stance_ctrl", JointCtrl * 2),
+        ("startup_steps", ctypes.c_int),
+        ("xfrac", ctypes.c_double),
+        ("apex_phase", ctypes.c_double),
+        ("descent_m_per_phase", ctypes.c_double),
+        ("smooth_swing", ctypes.c_int),
+        ("lift_phase", ctypes.c_double),
+        ("lift_time_s", ctypes.c_double),
+        ("max_reach_fraction", ctypes.c_double),
+        ("jacobian_damping", ctypes.c_double),
+        ("stance_knee_rad", ctypes.c_double),
+        ("step_down_knee_end_phase", ctypes.c_double),
+        ("step_down_knee_release", ctypes.c_double),
+        ("transition_time_s", ctypes.c_double),
+        ("feedforward_filter_s", ctypes.c_double),
+        ("gravity_compensation", ctypes.c_int),
+        ("thigh_m", ctypes.c_double),
+        ("shank_m", ctypes.c_double),
+        ("ik_closed_form", ctypes.c_int),
+        ("ik_max_iterations", ctypes.c_int),
+        ("ik_damping", ctypes.c_double),
+        ("ik_lm_damping", ctypes.c_double),
+        ("ik_tolerance_m", ctypes.c_double),
+        ("ik_stall_rad", ctypes.c_double),
+        ("ik_lower", (ctypes.c_double * 2) * 2),
+        ("ik_upper", (ctypes.c_double * 2) * 2),
+        ("filter_on", ctypes.c_int),
+        ("filter_min_normal_force_n", ctypes.c_double),
+        ("filter_mu", ctypes.c_double),
+        ("filter_speed_fraction", ctypes.c_double),
+    ]
+
+
+class FootholdState(ctypes.Structure):
+    """``foothold.c``'s per-call walker state: the step's plan and what changes tick by tick."""
+
+    _fields_ = [
+        ("step_index", ctypes.c_int),
+        ("start_x", ctypes.c_double),
+        ("start_z", ctypes.c_double),
+        ("target_x", ctypes.c_double),
+        ("target_z", ctypes.c_double),
+        ("apex_z", ctypes.c_double),
+        ("hip_x0", ctypes.c_double),
+        ("hip_travel", ctypes.c_double),
+        ("lean_rad", ctypes.c_double),
+        ("knee_extra", ctypes.c_double),
+        ("has_lp", ctypes.c_int),
+        ("lp_x", ctypes.c_double),
+        ("lp_z", ctypes.c_double),
+        ("has_offset", ctypes.c_int),
+        ("delta", _D4),
+        ("eps", _D4),
+        ("ik_q", ctypes.c_double * 2),
+        ("handover", ctypes.c_int),
     ]
 
 
@@ -128,8 +205,7 @@ class FastDynamics:
         self.lib = load_library(source)
         self.frame_names = frame_names(crane.pinned)
         lib = self.lib
-        lib.crane_timed_pd_ticks.restype = ctypes.c_int
-        lib.crane_timed_pd_ticks_batch.restype = ctypes.c_int
+        lib.crane_timed_ticks_batch.restype = ctypes.c_int
         lib.crane_integrate.argtypes = [
             _c_double_p,
             _c_double_p,
@@ -226,59 +302,129 @@ def sim_params(sim: HybridSimulator, names: list[str]) -> SimParams:
     return p
 
 
+def joint_ctrl(controller) -> JointCtrl | None:
+    """``tick.c``'s form of a :class:`~crane_dynamics.controllers.pd.PDController` or
+    :class:`~crane_dynamics.controllers.hf.HFController` (exact types); None for any other."""
+    from crane_dynamics.controllers.hf import HFController
+    from crane_dynamics.controllers.pd import PDController
+
+    c = JointCtrl()
+    if type(controller) is PDController:
+        c.kind = 0
+        c.kp[:] = [float(x) for x in controller.kp]
+        c.kd[:] = [float(x) for x in controller.kd]
+        c.limit_nm[:] = [float(x) for x in controller.torque_limits_nm]
+        return c
+    if type(controller) is HFController:
+        c.kind = 1
+        for j, (se, sd, ke, kd, tmax, base) in enumerate(controller._joint_params):
+            c.scale_e[j], c.scale_de[j], c.slope_e[j], c.slope_de[j], c.limit_nm[j] = se, sd, ke, kd, tmax
+            for cell in range(16):
+                c.coef[j][cell][:] = list(controller._coef_rows[base + cell])
+        return c
+    return None
+
+
+def timed_gait_params(gait, sim: HybridSimulator) -> TimedGaitParams | None:
+    """``tick.c``'s parameters of a :class:`~crane_dynamics.gait.TimedGait` whose joint controller has a
+    compiled form (PD, HF); None otherwise."""
+    ctrl = joint_ctrl(gait.joint_controller)
+    if ctrl is None:
+        return None
+    cfg, g = gait.config, TimedGaitParams()
+    g.step_time_s = cfg.step_time_s
+    g.torso_lean_rad = cfg.torso_lean_rad
+    g.stance_knee_rad = cfg.stance_knee_rad
+    g.step_angle_rad = cfg.step_angle_rad
+    g.swing_knee_peak_rad = cfg.swing_knee_peak_rad
+    g.swing_knee_end_rad = cfg.swing_knee_end_rad
+    g.target_speed_mps = cfg.target_speed_mps
+    g.speed_gain_rad_per_mps = cfg.speed_gain_rad_per_mps
+    g.gravity_compensation = int(cfg.gravity_compensation)
+    g.ctrl = ctrl
+    g.shank_m, g.thigh_m = sim.params.shank.length_m, sim.params.thigh.length_m
+    return g
+
+
+class CompiledTimedGait:
+    """The compiled form of a :class:`~crane_dynamics.gait.TimedGait` (``crane_timed_ticks``)."""
+
+    kernel = "crane_timed_ticks"
+    logs = False
+
+    def __init__(self, gait, params: TimedGaitParams) -> None:
+        self.gait = gait
+        self.params = params
+        self.cstate = None
+
+    def pack(self, state: HybridState, walker: WalkerState) -> None:
+        walker.swing_thigh_start_rad = self.gait._swing_thigh_start
+        walker.swing_knee_start_rad = self.gait._swing_knee_start
+
+    def unpack(self, ticks: CompiledTicks, n: int, start: HybridState) -> None:
+        """Nothing changes in the timed gait within a step."""
+
+
 class CompiledTicks:
     """Quiet ticks of a compiled controller, run in chunks into reusable record buffers.
 
     Args:
         sim: the simulator (its model, terrain and config are read once).
-        controller_params: the controller's ``tick.c`` structure.
+        compiled: the controller's compiled form (:class:`CompiledTimedGait`,
+            :class:`crane_rl.walker_compiled.CompiledFootholdGait`): its kernel name, ``tick.c``
+            parameters, per-call state and how it syncs the Python controller after a chunk.
         chunk: ticks per call at most.
     """
 
-    def __init__(self, sim: HybridSimulator, controller_params: TimedGaitParams, chunk: int = 4096):
+    def __init__(self, sim: HybridSimulator, compiled, chunk: int = 4096):
         self.fast = sim.fast_dynamics
         self.params = sim_params(sim, self.fast.frame_names)
         self._breaks = np.ascontiguousarray(sim.terrain.breaks_m, dtype=float)
         self._heights = np.ascontiguousarray(sim.terrain.heights_m, dtype=float)
         self.terrain = TerrainTable(_ptr(self._breaks), _ptr(self._heights), len(self._breaks))
-        self.controller = controller_params
+        self.compiled = compiled
         self.chunk = chunk
         self.t = np.empty(chunk)
         self.qp = np.empty((chunk, 5))
         self.vp = np.empty((chunk, 5))
         self.tau = np.empty((chunk, 4))
         self.force = np.empty((chunk, 2))
+        self.q_ref = np.empty((chunk, 4))
+        self.phase = np.empty(chunk)
         self.state = WalkerState()
-        self._fn = self.fast.lib.crane_timed_pd_ticks
+        self._fn = getattr(self.fast.lib, compiled.kernel)
+        self._fn.restype = ctypes.c_int
+        head = [ctypes.byref(self.params), ctypes.byref(self.terrain), ctypes.byref(compiled.params)]
+        if compiled.cstate is not None:
+            head.append(ctypes.byref(compiled.cstate))
+        self._head = tuple(head) + (ctypes.byref(self.state),)
+        records = [_ptr(self.t), _ptr(self.qp), _ptr(self.vp), _ptr(self.tau), _ptr(self.force)]
+        if compiled.logs:
+            records += [_ptr(self.q_ref), _ptr(self.phase)]
+        self._records = tuple(records)
         self._locate = self.fast.lib.crane_locate_touchdown
         self._locate.restype = ctypes.c_double
-        self._args = (_ptr(self.t), _ptr(self.qp), _ptr(self.vp), _ptr(self.tau), _ptr(self.force))
 
-    def run(self, state: HybridState, armed: bool, gait_state: tuple[float, float], max_ticks: int) -> int:
+    def run(self, state: HybridState, armed: bool, max_ticks: int) -> int:
         """Commit up to ``max_ticks`` quiet ticks from ``state`` (updated in place); returns how many.
 
         The records of the committed ticks are ``self.t[:n]`` etc.; ``self.state.armed`` is the arming
-        flag after them.
+        flag after them; the Python controller is synced with what the compiled one changed.
         """
         st = self.state
         st.qp[:] = state.qp.tolist()
         st.vp[:] = state.vp.tolist()
         st.t_s, st.step_start_s = state.t_s, state.step_start_s
         st.stance_foot_xz[:] = [float(x) for x in state.stance_foot_xz]
-        st.swing_thigh_start_rad, st.swing_knee_start_rad = gait_state
         st.stance, st.armed = state.stance, int(armed)
-        n = self._fn(
-            ctypes.byref(self.params),
-            ctypes.byref(self.terrain),
-            ctypes.byref(self.controller),
-            ctypes.byref(st),
-            min(max_ticks, self.chunk),
-            *self._args,
-        )
+        self.compiled.pack(state, st)
+        start = state.copy()
+        n = self._fn(*self._head, min(max_ticks, self.chunk), *self._records)
         if n:
             state.qp = self.qp[n - 1].copy()
             state.vp = self.vp[n - 1].copy()
             state.t_s = st.t_s
+            self.compiled.unpack(self, n, start)
         return n
 
     def locate_touchdown(
@@ -298,32 +444,6 @@ class CompiledTicks:
         return float(h), q, v
 
 
-def timed_gait_params(gait, sim: HybridSimulator) -> TimedGaitParams | None:
-    """``tick.c``'s parameters of a :class:`~crane_dynamics.gait.TimedGait` tracked by a plain
-    :class:`~crane_dynamics.controllers.pd.PDController`; None for any other joint controller."""
-    from crane_dynamics.controllers.pd import PDController
-
-    if type(gait.joint_controller) is not PDController:
-        return None
-    cfg, pd, g = gait.config, gait.joint_controller, TimedGaitParams()
-    g.step_time_s = cfg.step_time_s
-    g.torso_lean_rad = cfg.torso_lean_rad
-    g.stance_knee_rad = cfg.stance_knee_rad
-    g.step_angle_rad = cfg.step_angle_rad
-    g.swing_knee_peak_rad = cfg.swing_knee_peak_rad
-    g.swing_knee_end_rad = cfg.swing_knee_end_rad
-    g.target_speed_mps = cfg.target_speed_mps
-    g.speed_gain_rad_per_mps = cfg.speed_gain_rad_per_mps
-    g.gravity_compensation = int(cfg.gravity_compensation)
-    g.kp[:] = [float(x) for x in pd.kp]
-    g.kd[:] = [float(x) for x in pd.kd]
-    g.pd_limit_nm[:] = [float(x) for x in pd.torque_limits_nm]
-    g.shank_m, g.thigh_m = sim.params.shank.length_m, sim.params.thigh.length_m
-    if not all(math.isfinite(x) for x in (*g.kp, *g.kd)):
-        return None
-    return g
-
-
 class BatchedTicks:
     """``n`` walkers of one compiled controller stepped together, one call per control period.
 
@@ -333,20 +453,18 @@ class BatchedTicks:
 
     Args:
         sim: the simulator (model, terrain, config).
-        controller_params: the controller's ``tick.c`` structure (:func:`timed_gait_params`).
-        initial: the start state of every walker; ``gait_state`` the controller's per-step state.
+        compiled: the timed gait's compiled form (``TimedGait.compiled(sim)``).
+        initial: the start state of every walker.
         n: number of walkers.
     """
 
-    def __init__(
-        self, sim, controller_params, initial, gait_state: tuple[float, float], n: int, ticks: int = 1
-    ):
+    def __init__(self, sim, compiled: CompiledTimedGait, initial, n: int, ticks: int = 1):
         self.fast = sim.fast_dynamics
         self.params = sim_params(sim, self.fast.frame_names)
         self._breaks = np.ascontiguousarray(sim.terrain.breaks_m, dtype=float)
         self._heights = np.ascontiguousarray(sim.terrain.heights_m, dtype=float)
         self.terrain = TerrainTable(_ptr(self._breaks), _ptr(self._heights), len(self._breaks))
-        self.controller = controller_params
+        self.controller = compiled.params
         self.n, self.ticks = n, ticks
         self.states = (WalkerState * n)()
         for st in self.states:
@@ -354,8 +472,8 @@ class BatchedTicks:
             st.vp[:] = initial.vp.tolist()
             st.t_s, st.step_start_s = initial.t_s, initial.step_start_s
             st.stance_foot_xz[:] = [float(x) for x in initial.stance_foot_xz]
-            st.swing_thigh_start_rad, st.swing_knee_start_rad = gait_state
             st.stance, st.armed = initial.stance, 0
+            compiled.pack(initial, st)
         self.t = np.empty((n, ticks))
         self.qp = np.empty((n, ticks, 5))
         self.vp = np.empty((n, ticks, 5))
@@ -369,7 +487,7 @@ class BatchedTicks:
             ticks,
             *(_ptr(x) for x in (self.t, self.qp, self.vp, self.tau, self.force)),
         )
-        self._fn = self.fast.lib.crane_timed_pd_ticks_batch
+        self._fn = self.fast.lib.crane_timed_ticks_batch
 
     def step(self) -> int:
         """One call: every walker advances up to ``ticks`` periods; returns the periods committed."""
@@ -379,6 +497,11 @@ class BatchedTicks:
 __all__ = [
     "BatchedTicks",
     "CompiledTicks",
+    "CompiledTimedGait",
+    "FootholdParams",
+    "FootholdState",
+    "JointCtrl",
+    "joint_ctrl",
     "FastDynamics",
     "STOP_GUARD",
     "STOP_MAX_TICKS",

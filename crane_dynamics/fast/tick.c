@@ -39,11 +39,20 @@ typedef struct {
     int n_breaks;
 } TerrainTable;
 
+/* A joint-level controller: PD (kind 0) or the HF law's bilinear fast path (kind 1,
+ * crane_dynamics/controllers/hf.py HFController.torque). */
+typedef struct {
+    int kind;
+    double kp[4], kd[4], limit_nm[4];
+    double scale_e[4], scale_de[4], slope_e[4], slope_de[4];
+    double coef[4][16][4];
+} JointCtrl;
+
 typedef struct {
     double step_time_s, torso_lean_rad, stance_knee_rad, step_angle_rad, swing_knee_peak_rad;
     double swing_knee_end_rad, target_speed_mps, speed_gain_rad_per_mps;
     int gravity_compensation;
-    double kp[4], kd[4], pd_limit_nm[4];
+    JointCtrl ctrl;
     double shank_m, thigh_m;
 } TimedGaitParams;
 
@@ -173,13 +182,45 @@ static void minimum_jerk(double s, double *b, double *db)
     *db = 30.0 * s2 * ((1.0 - s) * (1.0 - s));
 }
 
-/* TimedGait.reference + PDController.torque + gravity_compensation (crane_dynamics/gait.py). */
-static void timed_pd_torque(const SimParams *p, const TimedGaitParams *g, const WalkerState *st, double *tau)
+static void joint_torque(const JointCtrl *c, const double *q, const double *v, const double *q_ref,
+                         const double *v_ref, double *tau)
+{
+    for (int j = 0; j < 4; ++j) {
+        double t;
+        if (c->kind == 0) {
+            t = c->kp[j] * (q_ref[j] - q[j]) + c->kd[j] * (v_ref[j] - v[j]);
+        } else {
+            const double u = (q_ref[j] - q[j]) * c->scale_e[j] + 2.0;
+            const double w = (v_ref[j] - v[j]) * c->scale_de[j] + 2.0;
+            const double uc = u < 0.0 ? 0.0 : (u > 4.0 ? 4.0 : u);
+            const double wc = w < 0.0 ? 0.0 : (w > 4.0 ? 4.0 : w);
+            int i = (int)uc, k = (int)wc;
+            if (i > 3) i = 3;
+            if (k > 3) k = 3;
+            const double fu = uc - i, fw = wc - k;
+            const double *cf = c->coef[j][4 * i + k];
+            t = cf[0] + cf[1] * fu + fw * (cf[2] + cf[3] * fu) + c->slope_e[j] * (u - uc) + c->slope_de[j] * (w - wc);
+        }
+        const double lim = c->limit_nm[j];
+        tau[j] = t > lim ? lim : (t < -lim ? -lim : t);
+    }
+}
+
+static void add_gravity_compensation(const SimParams *p, const WalkerState *st, double *tau)
+{
+    double grav[NQ], gj[4];
+    crane_gravity(st->qp, grav);
+    grav[0] = 0.0;
+    matvec(p->joint_from_pinned[st->stance], 4, NQ, grav, gj);
+    for (int j = 0; j < 4; ++j) tau[j] = tau[j] + gj[j];
+}
+
+/* TimedGait.reference (crane_dynamics/gait.py). */
+static void timed_reference(const SimParams *p, const TimedGaitParams *g, const WalkerState *st,
+                            const double *joints, const double *rates, double *q_ref, double *v_ref)
 {
     static const int legs[2][2] = {{0, 1}, {2, 3}};
-    double joints[NQ], rates[NQ], q_ref[4], v_ref[4];
-    matvec(p->relabel_inv[st->stance], NQ, NQ, st->qp, joints);
-    matvec(p->relabel_inv[st->stance], NQ, NQ, st->vp, rates);
+    (void)p;
     const double pitch = joints[0], pitch_rate = rates[0];
     const int hip_s = legs[st->stance][0], knee_s = legs[st->stance][1];
     const int hip_w = legs[1 - st->stance][0], knee_w = legs[1 - st->stance][1];
@@ -209,18 +250,18 @@ static void timed_pd_torque(const SimParams *p, const TimedGaitParams *g, const 
     v_ref[hip_w] = thigh_rate_ref - pitch_rate;
     q_ref[knee_w] = knee_ref;
     v_ref[knee_w] = knee_rate_ref;
-    for (int j = 0; j < 4; ++j) {
-        double t = g->kp[j] * (q_ref[j] - joints[1 + j]) + g->kd[j] * (v_ref[j] - rates[1 + j]);
-        const double lim = g->pd_limit_nm[j];
-        tau[j] = t < -lim ? -lim : (t > lim ? lim : t);
-    }
-    if (g->gravity_compensation) {
-        double grav[NQ], gj[4];
-        crane_gravity(st->qp, grav);
-        grav[0] = 0.0;
-        matvec(p->joint_from_pinned[st->stance], 4, NQ, grav, gj);
-        for (int j = 0; j < 4; ++j) tau[j] = tau[j] + gj[j];
-    }
+}
+
+/* TimedGait.torque: reference, joint controller, gravity compensation; q_ref out for the log. */
+static void timed_torque(const SimParams *p, const TimedGaitParams *g, const WalkerState *st, double *tau,
+                         double *q_ref)
+{
+    double joints[NQ], rates[NQ], v_ref[4];
+    matvec(p->relabel_inv[st->stance], NQ, NQ, st->qp, joints);
+    matvec(p->relabel_inv[st->stance], NQ, NQ, st->vp, rates);
+    timed_reference(p, g, st, joints, rates, q_ref, v_ref);
+    joint_torque(&g->ctrl, joints + 1, rates + 1, q_ref, v_ref, tau);
+    if (g->gravity_compensation) add_gravity_compensation(p, st, tau);
 }
 
 /* 1 when a ground force is inside the margin of a violation (the reference code decides). */
@@ -263,21 +304,33 @@ static int fall_near(const SimParams *p, const TerrainTable *terrain, const doub
     return 0;
 }
 
-/* Up to max_ticks quiet ticks of the timed PD gait from *st (updated in place). Per committed tick k:
- * rec_t[k], rec_qp[5k..], rec_vp[5k..], rec_tau[4k..] (the sample at its end and the joint torque held
- * over it) and rec_force[2k..], the ground force at its start. Returns the number committed; st->stop
- * says why it stopped. */
-int crane_timed_pd_ticks(const SimParams *p, const TerrainTable *terrain, const TimedGaitParams *g,
-                         WalkerState *st, int max_ticks, double *rec_t, double *rec_qp, double *rec_vp,
-                         double *rec_tau, double *rec_force)
+/* A compiled controller: the joint torque (4) for the state, its log (q_ref, phase), and whether the
+ * tick must go to the reference code instead (non-zero). It may change its own state `cstate`, a copy
+ * that the loop keeps only when the tick is committed. */
+typedef int (*controller_fn)(const SimParams *p, const void *params, const WalkerState *st, void *cstate,
+                             double *tau, double *q_ref, double *phase);
+
+#define CSTATE_MAX 1024
+
+/* Up to max_ticks quiet ticks from *st (updated in place). Per committed tick k: rec_t[k], rec_qp[5k..],
+ * rec_vp[5k..], rec_tau[4k..] (the sample at its end and the joint torque held over it), rec_force[2k..]
+ * (the ground force at its start), rec_qref[4k..] and rec_phase[k] (the controller's log, if not NULL).
+ * Returns the number committed; st->stop says why it stopped. */
+static int run_ticks(const SimParams *p, const TerrainTable *terrain, controller_fn controller, const void *params,
+                     void *cstate, int cstate_size, WalkerState *st, int max_ticks, double *rec_t, double *rec_qp,
+                     double *rec_vp, double *rec_tau, double *rec_force, double *rec_qref, double *rec_phase)
 {
     double tau[4], tau_p[NQ], a_start[NQ], f_start[2], f[2], q[NQ], v[NQ], frames[2 * CRANE_NFRAMES], a_end[NQ];
+    double q_ref[4], phase;
+    unsigned char scratch[CSTATE_MAX];
     const double dt = p->control_dt_s;
     int k = 0;
     st->stop = STOP_MAX_TICKS;
+    if (cstate_size > CSTATE_MAX) { st->stop = STOP_GUARD; return 0; }
     for (; k < max_ticks; ++k) {
         if (!(st->t_s < p->max_time_s - 1e-12 - 1e-9)) { st->stop = STOP_TIME; break; }
-        timed_pd_torque(p, g, st, tau);
+        if (cstate_size) memcpy(scratch, cstate, cstate_size);
+        if (controller(p, params, st, scratch, tau, q_ref, &phase)) { st->stop = STOP_GUARD; break; }
         if (p->enforce_torque_limits)
             for (int j = 0; j < 4; ++j) {
                 const double lim = p->torque_limit_nm[j];
@@ -288,10 +341,9 @@ int crane_timed_pd_ticks(const SimParams *p, const TerrainTable *terrain, const 
         if (force_near_violation(p, f_start)) { st->stop = STOP_GUARD; break; }
         memcpy(q, st->qp, sizeof q);
         memcpy(v, st->vp, sizeof v);
-        if (p->integrator == 0) {
-            for (int s = 0; s < p->substeps; ++s) rk4(q, v, tau_p, p->substep_s, s == 0 ? a_start : 0);
-        } else {
-            for (int s = 0; s < p->substeps; ++s) euler(q, v, tau_p, p->substep_s, s == 0 ? a_start : 0);
+        for (int s = 0; s < p->substeps; ++s) {
+            if (p->integrator == 0) rk4(q, v, tau_p, p->substep_s, s == 0 ? a_start : 0);
+            else euler(q, v, tau_p, p->substep_s, s == 0 ? a_start : 0);
         }
         double sum = 0.0;
         for (int i = 0; i < NQ; ++i) sum += q[i] + v[i];
@@ -314,7 +366,10 @@ int crane_timed_pd_ticks(const SimParams *p, const TerrainTable *terrain, const 
         if (speed_near_limit(p, v, st->stance)) { st->stop = STOP_GUARD; break; }
         if (fall_near(p, terrain, q, st->stance_foot_xz, frames)) { st->stop = STOP_GUARD; break; }
         /* Commit. */
+        if (cstate_size) memcpy(cstate, scratch, cstate_size);
         memcpy(rec_force + 2 * k, f_start, sizeof f_start);
+        if (rec_qref) memcpy(rec_qref + 4 * k, q_ref, sizeof q_ref);
+        if (rec_phase) rec_phase[k] = phase;
         memcpy(st->qp, q, sizeof q);
         memcpy(st->vp, v, sizeof v);
         st->t_s = st->t_s + dt;
@@ -327,16 +382,35 @@ int crane_timed_pd_ticks(const SimParams *p, const TerrainTable *terrain, const 
     return k;
 }
 
+static int timed_controller(const SimParams *p, const void *params, const WalkerState *st, void *cstate,
+                            double *tau, double *q_ref, double *phase)
+{
+    (void)cstate;
+    timed_torque(p, (const TimedGaitParams *)params, st, tau, q_ref);
+    *phase = NAN;
+    return 0;
+}
+
+int crane_timed_ticks(const SimParams *p, const TerrainTable *terrain, const TimedGaitParams *g, WalkerState *st,
+                      int max_ticks, double *rec_t, double *rec_qp, double *rec_vp, double *rec_tau,
+                      double *rec_force)
+{
+    return run_ticks(p, terrain, timed_controller, g, 0, 0, st, max_ticks, rec_t, rec_qp, rec_vp, rec_tau, rec_force,
+                     0, 0);
+}
+
 /* The same for n walkers side by side (one call steps each for up to max_ticks quiet ticks). */
-int crane_timed_pd_ticks_batch(int n, const SimParams *p, const TerrainTable *terrain,
-                               const TimedGaitParams *g, WalkerState *states, int max_ticks, double *rec_t,
-                               double *rec_qp, double *rec_vp, double *rec_tau, double *rec_force)
+int crane_timed_ticks_batch(int n, const SimParams *p, const TerrainTable *terrain, const TimedGaitParams *g,
+                            WalkerState *states, int max_ticks, double *rec_t, double *rec_qp, double *rec_vp,
+                            double *rec_tau, double *rec_force)
 {
     int total = 0;
     for (int w = 0; w < n; ++w) {
-        total += crane_timed_pd_ticks(p, terrain, g, states + w, max_ticks, rec_t + (long)w * max_ticks,
-                                      rec_qp + (long)w * max_ticks * NQ, rec_vp + (long)w * max_ticks * NQ,
-                                      rec_tau + (long)w * max_ticks * 4, rec_force + (long)w * max_ticks * 2);
+        total += crane_timed_ticks(p, terrain, g, states + w, max_ticks, rec_t + (long)w * max_ticks,
+                                   rec_qp + (long)w * max_ticks * NQ, rec_vp + (long)w * max_ticks * NQ,
+                                   rec_tau + (long)w * max_ticks * 4, rec_force + (long)w * max_ticks * 2);
     }
     return total;
 }
+
+#include "foothold.c"

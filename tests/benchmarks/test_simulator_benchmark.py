@@ -49,8 +49,7 @@ def test_batched_compiled_walkers(benchmark, n):
     initial = timed_gait_start(sim)
     gait = TimedGait()
     gait.reset(initial, sim)
-    params, gait_state = gait.compiled(sim)
-    batch = BatchedTicks(sim, params, initial, gait_state(), n)
+    batch = BatchedTicks(sim, gait.compiled(sim), initial, n)
     committed = benchmark(batch.step)
     assert 0 <= committed <= n
 

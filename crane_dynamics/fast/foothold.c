@@ -1,0 +1,374 @@
+/* The foothold walker's control law (crane_rl/walker.py FootholdGait) for the compiled ticks: start-up
+ * steps on the timed reference, then foothold steps: hip state and its low-pass, swing phase, swing-foot
+ * point (swing_point), reach clip, the swing leg's IK (the box-QP iteration of crane_ik.solve, or the
+ * closed form), the velocity feed-forward, the stance knee's step-down blend, the post-impact transition,
+ * the joint controllers, gravity compensation and the contact filter's feasibility check. Included by
+ * tick.c. A tick goes back to the reference code when the IK would need its saddle probe or fails, or
+ * when the contact filter would change the torque. */
+
+typedef struct {
+    TimedGaitParams startup;
+    JointCtrl stance_ctrl[2];
+    int startup_steps;
+    double xfrac, apex_phase, descent_m_per_phase;
+    int smooth_swing;
+    double lift_phase, lift_time_s, max_reach_fraction, jacobian_damping;
+    double stance_knee_rad, step_down_knee_end_phase, step_down_knee_release;
+    double transition_time_s, feedforward_filter_s;
+    int gravity_compensation;
+    double thigh_m, shank_m;
+    int ik_closed_form, ik_max_iterations;
+    double ik_damping, ik_lm_damping, ik_tolerance_m, ik_stall_rad;
+    double ik_lower[2][2], ik_upper[2][2];
+    int filter_on;
+    double filter_min_normal_force_n, filter_mu, filter_speed_fraction;
+} FootholdParams;
+
+typedef struct {
+    int step_index;
+    double start_x, start_z, target_x, target_z, apex_z, hip_x0, hip_travel, lean_rad, knee_extra;
+    int has_lp;
+    double lp_x, lp_z;
+    int has_offset;
+    double delta[4], eps[4];
+    double ik_q[2];
+    int handover; /* why the last declined tick went back: 1 IK, 2 contact filter */
+} FootholdState;
+
+static void swing_point(const FootholdParams *c, const FootholdState *w, double s, double s_z, double *x,
+                        double *z, double *dx, double *dz)
+{
+    const double x0 = w->start_x, z0 = w->start_z, xt = w->target_x, zt = w->target_z;
+    const double xf = c->xfrac;
+    double u = s / xf;
+    u = u < 0.0 ? 0.0 : (u > 1.0 ? 1.0 : u);
+    if (c->smooth_swing) {
+        *x = x0 + (xt - x0) * u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+        *dx = (0.0 < s && s < xf) ? (xt - x0) * 30.0 * u * u * ((1.0 - u) * (1.0 - u)) / xf : 0.0;
+    } else {
+        *x = x0 + (xt - x0) * u * u * (3.0 - 2.0 * u);
+        *dx = (0.0 < s && s < xf) ? (xt - x0) * 6.0 * u * (1.0 - u) / xf : 0.0;
+    }
+    const double sa = c->apex_phase, top = w->apex_z;
+    if (s_z < sa && c->smooth_swing) {
+        const double ww = (s_z > 0.0 ? s_z : 0.0) / sa;
+        *z = z0 + (top - z0) * 0.5 * (1.0 - cos(M_PI * ww));
+        *dz = (top - z0) * 0.5 * M_PI * sin(M_PI * ww) / sa;
+    } else if (s_z < sa) {
+        const double ww = (s_z > 0.0 ? s_z : 0.0) / sa;
+        *z = z0 + (top - z0) * sin(0.5 * M_PI * ww);
+        *dz = (top - z0) * 0.5 * M_PI * cos(0.5 * M_PI * ww) / sa;
+    } else if (s_z <= 1.0 && c->smooth_swing) {
+        const double ww = (s_z - sa) / (1.0 - sa);
+        const double end_slope = -c->descent_m_per_phase * (1.0 - sa);
+        const double w2 = ww * ww, w3 = ww * ww * ww;
+        *z = top + (zt - top) * (3.0 * w2 - 2.0 * w3) + end_slope * (w3 - w2);
+        *dz = ((zt - top) * (6.0 * ww - 6.0 * w2) + end_slope * (3.0 * w2 - 2.0 * ww)) / (1.0 - sa);
+    } else if (s_z <= 1.0) {
+        const double ww = (s_z - sa) / (1.0 - sa);
+        *z = top + (zt - top) * ww * ww * (3.0 - 2.0 * ww);
+        *dz = (zt - top) * 6.0 * ww * (1.0 - ww) / (1.0 - sa);
+    } else {
+        *z = zt - c->descent_m_per_phase * (s_z - 1.0);
+        *dz = -c->descent_m_per_phase;
+    }
+}
+
+/* Swing foot relative to the hip (world axes) and its Jacobian for hip angle qh (relative to the torso)
+ * and knee qk at torso pitch: crane_ik.kinematics.crane_swing_foot_from_hip. */
+static void leg_fk(const FootholdParams *c, double pitch, const double *q, double *p, double J[2][2])
+{
+    const double phi = pitch + q[0], psi = phi + q[1];
+    const double s1 = sin(phi), c1 = cos(phi), s2 = sin(psi), c2 = cos(psi);
+    const double lt = c->thigh_m, ls = c->shank_m;
+    p[0] = -lt * s1 - ls * s2;
+    p[1] = -lt * c1 - ls * c2;
+    J[0][0] = -lt * c1 - ls * c2;
+    J[0][1] = -ls * c2;
+    J[1][0] = lt * s1 + ls * s2;
+    J[1][1] = ls * s2;
+}
+
+/* argmin 1/2 x'Hx + f'x over lo <= x <= hi for a 2x2 positive definite H (exact: the interior optimum,
+ * else the best of the four edges, each a clipped 1-D minimum). */
+static void box_qp2(const double H[2][2], const double *f, const double *lo, const double *hi, double *x)
+{
+    const double det = H[0][0] * H[1][1] - H[0][1] * H[1][0];
+    x[0] = (-f[0] * H[1][1] + f[1] * H[0][1]) / det;
+    x[1] = (-f[1] * H[0][0] + f[0] * H[1][0]) / det;
+    if (x[0] >= lo[0] && x[0] <= hi[0] && x[1] >= lo[1] && x[1] <= hi[1]) return;
+    double best = INFINITY;
+    for (int i = 0; i < 2; ++i) {
+        const int o = 1 - i;
+        for (int side = 0; side < 2; ++side) {
+            double y[2];
+            y[i] = side ? hi[i] : lo[i];
+            double yo = -(f[o] + H[o][i] * y[i]) / H[o][o];
+            y[o] = yo < lo[o] ? lo[o] : (yo > hi[o] ? hi[o] : yo);
+            const double obj = 0.5 * (H[0][0] * y[0] * y[0] + 2.0 * H[0][1] * y[0] * y[1] + H[1][1] * y[1] * y[1])
+                               + f[0] * y[0] + f[1] * y[1];
+            if (obj < best) { best = obj; x[0] = y[0]; x[1] = y[1]; }
+        }
+    }
+}
+
+/* crane_ik.solve._is_stationary for 2 joints. */
+static int ik_stationary(const double J[2][2], const double *e, const double *q, const double *lo, const double *hi,
+                         double err)
+{
+    double d[2], fro = 0.0, m = 0.0;
+    for (int j = 0; j < 2; ++j) {
+        d[j] = J[0][j] * e[0] + J[1][j] * e[1];
+        const int at_lo = q[j] - lo[j] <= 1e-12, at_hi = hi[j] - q[j] <= 1e-12;
+        if ((at_lo && d[j] < 0.0) || (at_hi && d[j] > 0.0)) d[j] = 0.0;
+        if (fabs(d[j]) > m) m = fabs(d[j]);
+    }
+    for (int r = 0; r < 2; ++r)
+        for (int j = 0; j < 2; ++j) fro += J[r][j] * J[r][j];
+    return m <= 1e-9 * (sqrt(fro) * err);
+}
+
+/* IKSolver.solve with a box-QP method (crane_ik.solve._iterate, not the paper's full steps): q (2) is
+ * the warm start in, the answer out (kept inside the box). Returns 0, or 1 when the reference code must
+ * decide (a saddle probe, a non-finite step). */
+static int ik_solve(const FootholdParams *c, int leg, double pitch, const double *target, double *q_io)
+{
+    const double *lo = c->ik_lower[leg], *hi = c->ik_upper[leg];
+    double q[2] = {q_io[0], q_io[1]}, foot[2], J[2][2], e[2];
+    leg_fk(c, pitch, q, foot, J);
+    e[0] = target[0] - foot[0];
+    e[1] = target[1] - foot[1];
+    double err2 = e[0] * e[0] + e[1] * e[1], nu = 1.0;
+    const double tol2 = c->ik_tolerance_m * c->ik_tolerance_m;
+    int iterations = 0;
+    for (;;) {
+        if (err2 <= tol2) break;
+        if (iterations >= c->ik_max_iterations) break;
+        const double lam2 = nu * (c->ik_damping * c->ik_damping + c->ik_lm_damping * err2);
+        double H[2][2], f[2], lower[2], upper[2], step[2];
+        H[0][0] = J[0][0] * J[0][0] + J[1][0] * J[1][0] + lam2;
+        H[0][1] = J[0][0] * J[0][1] + J[1][0] * J[1][1];
+        H[1][0] = H[0][1];
+        H[1][1] = J[0][1] * J[0][1] + J[1][1] * J[1][1] + lam2;
+        f[0] = -(J[0][0] * e[0] + J[1][0] * e[1]);
+        f[1] = -(J[0][1] * e[0] + J[1][1] * e[1]);
+        for (int j = 0; j < 2; ++j) { lower[j] = lo[j] - q[j]; upper[j] = hi[j] - q[j]; }
+        box_qp2(H, f, lower, upper, step);
+        for (int j = 0; j < 2; ++j) step[j] = step[j] < lower[j] ? lower[j] : (step[j] > upper[j] ? upper[j] : step[j]);
+        iterations++;
+        const double step2 = step[0] * step[0] + step[1] * step[1];
+        if (!isfinite(step2)) return 1;
+        const double largest = sqrt(step2);
+        if (nu > 1e12 || largest <= c->ik_stall_rad || (largest <= 1e-6 && ik_stationary(J, e, q, lo, hi, sqrt(err2))))
+            return 1; /* the saddle probe and the unreachable verdict stay with the reference code */
+        double q_new[2] = {q[0] + step[0], q[1] + step[1]}, foot_new[2], J_new[2][2], e_new[2];
+        leg_fk(c, pitch, q_new, foot_new, J_new);
+        e_new[0] = target[0] - foot_new[0];
+        e_new[1] = target[1] - foot_new[1];
+        const double err2_new = e_new[0] * e_new[0] + e_new[1] * e_new[1];
+        if (!isfinite(err2_new)) return 1;
+        const double actual = err2 - err2_new;
+        if (actual <= 0.0) { nu *= 4.0; continue; }
+        if (actual < 0.75 * err2) {
+            const double r0 = e[0] - (J[0][0] * step[0] + J[0][1] * step[1]);
+            const double r1 = e[1] - (J[1][0] * step[0] + J[1][1] * step[1]);
+            const double predicted = err2 - (r0 * r0 + r1 * r1);
+            if (predicted > 0.0) {
+                const double ratio = actual / predicted;
+                if (ratio < 0.25) nu *= 4.0;
+                else if (ratio > 0.75) nu = 0.25 * nu > 1.0 ? 0.25 * nu : 1.0;
+            }
+        } else {
+            nu = 0.25 * nu > 1.0 ? 0.25 * nu : 1.0;
+        }
+        q[0] = q_new[0];
+        q[1] = q_new[1];
+        memcpy(J, J_new, sizeof J);
+        e[0] = e_new[0];
+        e[1] = e_new[1];
+        err2 = err2_new;
+    }
+    /* The walker uses the answer as it is; the caller keeps its clip to the box as the next warm start. */
+    q_io[0] = q[0];
+    q_io[1] = q[1];
+    return 0;
+}
+
+/* ClosedFormLegIK.solve. */
+static void ik_closed_form(const FootholdParams *c, double pitch, const double *rel, double *q)
+{
+    const double lt = c->thigh_m, ls = c->shank_m;
+    double d = hypot(rel[0], rel[1]);
+    if (d > lt + ls - 1e-9) d = lt + ls - 1e-9;
+    double cc = (lt * lt + ls * ls - d * d) / (2.0 * lt * ls);
+    cc = cc < -1.0 ? -1.0 : (cc > 1.0 ? 1.0 : cc);
+    const double knee = M_PI - acos(cc);
+    const double psi = atan2(-rel[0], -rel[1]);
+    const double thigh = psi - atan2(ls * sin(knee), lt + ls * cos(knee));
+    q[0] = thigh - pitch;
+    q[1] = knee;
+}
+
+/* ContactTorqueFilter: 1 when the command breaks a row (then the filter's QP, in Python, decides). */
+static int contact_filter_changes(const SimParams *p, const FootholdParams *c, const WalkerState *st, double *tau)
+{
+    double tau_p[NQ], ap[NQ], f[2], rate[NQ], acc[NQ];
+    for (int j = 0; j < 4; ++j) {
+        const double lim = p->torque_limit_nm[j];
+        tau[j] = tau[j] < -lim ? -lim : (tau[j] > lim ? lim : tau[j]);
+    }
+    matvec(p->torque_map[st->stance], NQ, 4, tau, tau_p);
+    crane_aba(st->qp, st->vp, tau_p, ap, f);
+    const double mu = c->filter_mu, margin = 1e-7;
+    if (!(f[1] >= c->filter_min_normal_force_n - 1e-9 + margin)) return 1;
+    if (f[0] - mu * f[1] > 1e-9 - margin) return 1;
+    if (-f[0] - mu * f[1] > 1e-9 - margin) return 1;
+    matvec(p->relabel_inv[st->stance], NQ, NQ, st->vp, rate);
+    matvec(p->relabel_inv[st->stance], NQ, NQ, ap, acc);
+    for (int j = 0; j < 4; ++j) {
+        const double v_max = c->filter_speed_fraction * p->speed_limit_radps[j];
+        const double v_end = rate[1 + j] + p->control_dt_s * acc[1 + j];
+        if (fabs(v_end) > v_max + 1e-12 - margin) return 1;
+    }
+    return 0;
+}
+
+static int foothold_controller(const SimParams *p, const void *params, const WalkerState *st, void *cstate,
+                               double *tau, double *q_ref_log, double *phase)
+{
+    static const int legs[2][2] = {{0, 1}, {2, 3}};
+    const FootholdParams *c = (const FootholdParams *)params;
+    FootholdState *w = (FootholdState *)cstate;
+    w->handover = 0;
+    if (w->step_index < c->startup_steps) {
+        timed_torque(p, &c->startup, st, tau, q_ref_log);
+        *phase = NAN;
+    } else {
+        double joints[NQ], rates[NQ], q_ref[4], v_ref[4];
+        matvec(p->relabel_inv[st->stance], NQ, NQ, st->qp, joints);
+        matvec(p->relabel_inv[st->stance], NQ, NQ, st->vp, rates);
+        const double pitch = joints[0], pitch_rate = rates[0];
+        const int hip_s = legs[st->stance][0], knee_s = legs[st->stance][1];
+        const int hip_w = legs[1 - st->stance][0], knee_w = legs[1 - st->stance][1];
+        /* hip_from_pinned */
+        const double a = st->qp[0], ab = st->qp[0] + st->qp[1], da = st->vp[0], dab = st->vp[0] + st->vp[1];
+        const double ls = c->startup.shank_m, lt = c->startup.thigh_m;
+        const double hx = ls * sin(a) + lt * sin(ab) + st->stance_foot_xz[0];
+        const double hz = ls * cos(a) + lt * cos(ab) + st->stance_foot_xz[1];
+        const double vx_m = ls * cos(a) * da + lt * cos(ab) * dab;
+        const double vz_m = -ls * sin(a) * da - lt * sin(ab) * dab;
+        double vx, vz;
+        if (c->feedforward_filter_s == 0.0 || !w->has_lp) {
+            vx = vx_m;
+            vz = vz_m;
+        } else {
+            double alpha = p->control_dt_s / c->feedforward_filter_s;
+            if (alpha > 1.0) alpha = 1.0;
+            vx = w->lp_x + alpha * (vx_m - w->lp_x);
+            vz = w->lp_z + alpha * (vz_m - w->lp_z);
+        }
+        w->has_lp = 1;
+        w->lp_x = vx;
+        w->lp_z = vz;
+        const double s = (hx - w->hip_x0) / w->hip_travel, s_dot = vx / w->hip_travel;
+        const double t_in = st->t_s - st->step_start_s;
+        double timed = t_in / c->lift_time_s;
+        timed = c->lift_phase * (timed < 1.0 ? timed : 1.0);
+        const double s_z = s > timed ? s : timed;
+        double x, z, dx, dz;
+        swing_point(c, w, s, s_z, &x, &z, &dx, &dz);
+        const double foot_vx = dx * s_dot;
+        double foot_vz;
+        if (s_z > s) foot_vz = dz * (t_in < c->lift_time_s ? c->lift_phase / c->lift_time_s : 0.0);
+        else foot_vz = dz * s_dot;
+        double rel[2] = {x - hx, z - hz};
+        const double reach = c->max_reach_fraction * (lt + ls);
+        const double dist = hypot(rel[0], rel[1]);
+        if (dist > reach) {
+            rel[0] = rel[0] * reach / dist;
+            rel[1] = rel[1] * reach / dist;
+        }
+        double leg_q[2];
+        if (c->ik_closed_form) {
+            ik_closed_form(c, pitch, rel, leg_q);
+        } else {
+            leg_q[0] = w->ik_q[0];
+            leg_q[1] = w->ik_q[1];
+            if (ik_solve(c, 1 - st->stance, pitch, rel, leg_q)) { w->handover = 1; return 1; }
+            const int leg = 1 - st->stance;
+            for (int j = 0; j < 2; ++j) {
+                const double lo = c->ik_lower[leg][j], hi = c->ik_upper[leg][j];
+                w->ik_q[j] = leg_q[j] < lo ? lo : (leg_q[j] > hi ? hi : leg_q[j]);
+            }
+        }
+        const double hip_rel = leg_q[0], knee = leg_q[1];
+        const double phi = hip_rel + pitch;
+        const double c1 = cos(phi), s1 = sin(phi), c12 = cos(phi + knee), s12 = sin(phi + knee);
+        const double j11 = -lt * c1 - ls * c12, j12 = -ls * c12;
+        const double j21 = lt * s1 + ls * s12, j22 = ls * s12;
+        const double ex = foot_vx - vx, ez = foot_vz - vz;
+        const double lam = c->jacobian_damping;
+        const double a11 = j11 * j11 + j21 * j21 + lam, a12 = j11 * j12 + j21 * j22, a22 = j12 * j12 + j22 * j22 + lam;
+        const double b1 = j11 * ex + j21 * ez, b2 = j12 * ex + j22 * ez;
+        const double det = a11 * a22 - a12 * a12;
+        const double dphi = (a22 * b1 - a12 * b2) / det, dknee = (a11 * b2 - a12 * b1) / det;
+        q_ref[hip_s] = joints[1 + hip_s] + (pitch - w->lean_rad);
+        v_ref[hip_s] = rates[1 + hip_s] + pitch_rate;
+        const double end = c->step_down_knee_end_phase, extra = w->knee_extra;
+        double knee_bend, knee_rate;
+        if (s < end || c->step_down_knee_release == 0.0) {
+            double blend = s / end;
+            blend = blend < 0.0 ? 0.0 : (blend > 1.0 ? 1.0 : blend);
+            knee_bend = extra * blend * blend * (3.0 - 2.0 * blend);
+            knee_rate = (0.0 < s && s < end) ? extra * 6.0 * blend * (1.0 - blend) * s_dot / end : 0.0;
+        } else {
+            const double span = 1.0 - end > 1e-9 ? 1.0 - end : 1e-9;
+            double blend = (s - end) / span;
+            if (blend > 1.0) blend = 1.0;
+            const double drop = extra * c->step_down_knee_release;
+            knee_bend = extra - drop * blend * blend * (3.0 - 2.0 * blend);
+            knee_rate = s < 1.0 ? -drop * 6.0 * blend * (1.0 - blend) * s_dot / span : 0.0;
+        }
+        q_ref[knee_s] = c->stance_knee_rad + knee_bend;
+        v_ref[knee_s] = knee_rate;
+        q_ref[hip_w] = hip_rel;
+        v_ref[hip_w] = dphi - pitch_rate;
+        q_ref[knee_w] = knee;
+        v_ref[knee_w] = dknee;
+        /* FootholdGait._transition */
+        const double duration = c->transition_time_s;
+        if (duration > 0.0) {
+            if (!w->has_offset) {
+                for (int j = 0; j < 4; ++j) {
+                    w->delta[j] = joints[1 + j] - q_ref[j];
+                    w->eps[j] = rates[1 + j] - v_ref[j];
+                }
+                w->has_offset = 1;
+            }
+            const double u = t_in / duration;
+            if (u < 1.0) {
+                const double u2 = u * u, u3 = u * u * u;
+                const double h00 = 2.0 * u3 - 3.0 * u2 + 1.0, h10 = (u3 - 2.0 * u2 + u) * duration;
+                const double d00 = (6.0 * u2 - 6.0 * u) / duration, d10 = 3.0 * u2 - 4.0 * u + 1.0;
+                for (int j = 0; j < 4; ++j) {
+                    q_ref[j] = q_ref[j] + h00 * w->delta[j] + h10 * w->eps[j];
+                    v_ref[j] = v_ref[j] + d00 * w->delta[j] + d10 * w->eps[j];
+                }
+            }
+        }
+        joint_torque(&c->stance_ctrl[st->stance], joints + 1, rates + 1, q_ref, v_ref, tau);
+        if (c->gravity_compensation) add_gravity_compensation(p, st, tau);
+        memcpy(q_ref_log, q_ref, sizeof q_ref);
+        *phase = s;
+    }
+    if (c->filter_on && contact_filter_changes(p, c, st, tau)) { w->handover = 2; return 1; }
+    return 0;
+}
+
+int crane_foothold_ticks(const SimParams *p, const TerrainTable *terrain, const FootholdParams *c, FootholdState *w,
+                         WalkerState *st, int max_ticks, double *rec_t, double *rec_qp, double *rec_vp,
+                         double *rec_tau, double *rec_force, double *rec_qref, double *rec_phase)
+{
+    return run_ticks(p, terrain, foothold_controller, c, w, (int)sizeof *w, st, max_ticks, rec_t, rec_qp, rec_vp,
+                     rec_tau, rec_force, rec_qref, rec_phase);
+}

@@ -1,0 +1,145 @@
+"""The foothold walker's compiled form for the simulator's fast backend (``crane_dynamics/fast/foothold.c``).
+
+:class:`CompiledFootholdGait` packs a :class:`~crane_rl.walker.FootholdGait`'s configuration into
+``foothold.c``'s parameters once, its per-step plan and per-tick state (hip-velocity low-pass, post-impact
+offset, the IK's warm start) before each compiled chunk, and writes back what the chunk changed, with the
+walker's log (``q_ref``, phase, joints per control call) and the contact filter's call count. A walker
+has a compiled form when it has no reference correction (HFCDDPG's corrector is Python), its joint
+controllers are PD or HF, and its IK is ``closed-form`` or ``qp-daqp`` (an exact box QP, which
+``foothold.c`` solves exactly too). Whatever the compiled code cannot decide (an IK saddle probe, a
+contact filter that would change the torque, every guard of the simulator) runs in the walker's Python.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from crane_dynamics.coordinates import RELABEL_INV
+from crane_dynamics.fast.kernel import FootholdParams, FootholdState, joint_ctrl, timed_gait_params
+from crane_ik.solve import DEFAULT_STALL_RAD
+
+
+class CompiledFootholdGait:
+    """``foothold.c``'s view of one :class:`~crane_rl.walker.FootholdGait` (built by its ``compiled``)."""
+
+    kernel = "crane_foothold_ticks"
+    logs = True
+
+    def __init__(self, gait, params: FootholdParams) -> None:
+        self.gait = gait
+        self.params = params
+        self.cstate = FootholdState()
+
+    def pack(self, state, walker) -> None:
+        gait, w = self.gait, self.cstate
+        walker.swing_thigh_start_rad = gait._startup._swing_thigh_start
+        walker.swing_knee_start_rad = gait._startup._swing_knee_start
+        w.step_index = state.step_index
+        plan = gait._plan
+        if plan is not None:
+            w.start_x, w.start_z = float(plan.start_xz[0]), float(plan.start_xz[1])
+            w.target_x, w.target_z = float(plan.target_xz[0]), float(plan.target_xz[1])
+            w.apex_z, w.hip_x0, w.hip_travel = plan.apex_z_m, plan.hip_x0_m, plan.hip_travel_m
+        w.lean_rad, w.knee_extra = gait.lean_rad, gait._knee_extra
+        lp = gait._hip_velocity_lp
+        w.has_lp = int(lp is not None)
+        if lp is not None:
+            w.lp_x, w.lp_z = lp
+        offset = gait._offset
+        w.has_offset = int(offset is not None)
+        if offset is not None:
+            w.delta[:] = offset[0].tolist()
+            w.eps[:] = offset[1].tolist()
+        solvers = getattr(gait._ik, "_solvers", None)
+        if solvers is not None:
+            w.ik_q[:] = solvers[1 - state.stance].q_rad.tolist()
+
+    def unpack(self, ticks, n: int, start) -> None:
+        gait, w = self.gait, self.cstate
+        starts_t = np.concatenate([[start.t_s], ticks.t[: n - 1]])
+        starts_qp = np.vstack([start.qp[None, :], ticks.qp[: n - 1]])
+        joints = starts_qp @ RELABEL_INV[start.stance].T
+        gait.log_t.extend(starts_t.tolist())
+        gait.log_q_ref.extend(ticks.q_ref[:n].copy())
+        gait.log_q.extend(joints[:, 1:])
+        gait.log_phase.extend(ticks.phase[:n].tolist())
+        gait.log_stance.extend([start.stance] * n)
+        if state_is_foothold(gait, start):
+            gait._hip_velocity_lp = (w.lp_x, w.lp_z) if w.has_lp else None
+            if w.has_offset:
+                gait._offset = (np.array(w.delta[:]), np.array(w.eps[:]))
+            solvers = getattr(gait._ik, "_solvers", None)
+            if solvers is not None:
+                solvers[1 - start.stance].q_rad = np.array(w.ik_q[:])
+        if gait.contact_filter is not None:
+            gait.contact_filter.calls += n
+
+
+def state_is_foothold(gait, state) -> bool:
+    """Whether ``state`` is in a foothold step (past the timed start-up)."""
+    return state.step_index >= gait.config.startup_steps
+
+
+def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
+    """The compiled form of ``gait`` in ``sim``, or None when it has none (see the module docstring)."""
+    from crane_ik.methods.qp import DaqpBoxQP
+    from crane_rl.walker import CraneIKLegIK
+
+    cfg = gait.config
+    if gait.reference_correction is not None or cfg.ik_method not in ("closed-form", "qp-daqp"):
+        return None
+    ctrls = [joint_ctrl(c) for c in gait.joint_controllers]
+    startup = timed_gait_params(gait._startup, sim)
+    if startup is None or any(c is None for c in ctrls):
+        return None
+    p = FootholdParams()
+    p.startup = startup
+    p.stance_ctrl[0], p.stance_ctrl[1] = ctrls
+    p.startup_steps = cfg.startup_steps
+    for name in (
+        "xfrac",
+        "apex_phase",
+        "descent_m_per_phase",
+        "lift_phase",
+        "lift_time_s",
+        "max_reach_fraction",
+        "jacobian_damping",
+        "stance_knee_rad",
+        "step_down_knee_end_phase",
+        "step_down_knee_release",
+        "transition_time_s",
+        "feedforward_filter_s",
+    ):
+        setattr(p, name, float(getattr(cfg, name)))
+    p.smooth_swing = int(cfg.smooth_swing)
+    p.gravity_compensation = int(cfg.gravity_compensation)
+    p.thigh_m, p.shank_m = sim.thigh_length_m, sim.shank_length_m
+    p.ik_closed_form = int(cfg.ik_method == "closed-form")
+    if not p.ik_closed_form:
+        if gait._ik is None or not isinstance(gait._ik, CraneIKLegIK):
+            return None
+        for leg, solver in enumerate(gait._ik._solvers):
+            method = solver.method
+            if type(method) is not DaqpBoxQP or method.paper_iteration:
+                return None
+            p.ik_lower[leg][:] = method.limits.lower_rad.tolist()
+            p.ik_upper[leg][:] = method.limits.upper_rad.tolist()
+        solver = gait._ik._solvers[0]
+        p.ik_max_iterations = solver.max_iterations
+        p.ik_tolerance_m = solver.tolerance_m
+        p.ik_damping, p.ik_lm_damping = solver.method.damping, solver.method.lm_damping
+        p.ik_stall_rad = DEFAULT_STALL_RAD
+    flt = gait.contact_filter
+    p.filter_on = int(flt is not None)
+    if flt is not None:
+        p.filter_min_normal_force_n = flt.config.min_normal_force_n
+        p.filter_mu = flt.config.friction_mu
+        p.filter_speed_fraction = flt.config.speed_fraction
+    if not all(math.isfinite(x) for x in (p.thigh_m, p.shank_m)):
+        return None
+    return CompiledFootholdGait(gait, p)
+
+
+__all__ = ["CompiledFootholdGait", "compile_foothold_gait"]
