@@ -580,6 +580,8 @@ class HybridSimulator:
                     last_tau_p = TORQUE_MAP[state.stance] @ compiled.tau[n - 1]
                     if not state.t_s < cfg.max_time_s - 1e-12:
                         break
+                if compiled.state.stop == compiled.STOP_MAX_TICKS:
+                    continue  # the chunk was full: the next period is quiet as far as anyone knows
             tau = np.asarray(controller.torque(state, self), dtype=float)
             if cfg.enforce_torque_limits:
                 tau = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)

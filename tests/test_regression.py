@@ -2,9 +2,9 @@
 
 ``flat_pd``: the simulator's baseline timed gait (PD), 3 steps, on the default (fast) backend and on the
 reference backend (``flat_pd_reference``), against the same file; ``stairs_hf_walker``: the product walker
-(the paper's chain with HF) over the first 0.02 m riser, 6 steps. Every 20th sample (20 ms apart within a
-step) of ``t``, floating ``q`` and ``v`` (and the walker's ``tau``), plus every touchdown's time and foot x,
-are compared with ``tests/data/golden_<name>.npz``.
+(the paper's chain with HF) over the first 0.02 m riser, 6 steps, also on both backends. Every 20th
+sample (20 ms apart within a step) of ``t``, floating ``q`` and ``v`` (and the walker's ``tau``), plus every
+touchdown's time and foot x, are compared with ``tests/data/golden_<name>.npz``.
 
 Tolerance 1e-8 (absolute, SI units): the run is deterministic, so on one machine it reproduces bit for
 bit. Across machines, BLAS/libm/compiler differences change results at rounding level; a probe that
@@ -66,12 +66,13 @@ def timed_rollout(backend: str = "fast") -> dict[str, np.ndarray]:
     return _subsample(result)
 
 
-def walker_rollout() -> dict[str, np.ndarray]:
+def walker_rollout(backend: str = "fast") -> dict[str, np.ndarray]:
     """The product walker: ``crane walk --terrain stairs --height 0.02 --steps 6 --controller hf`` (the
     paper's chain: footholds, swing path, QP IK, HF, contact filter, start-up and the first riser)."""
     from crane_rl.walking import WalkSpec, simulate_walk
 
-    run = simulate_walk(WalkSpec(terrain="stairs", height_m=0.02, steps=6, controller="hf", seed=0))
+    spec = WalkSpec(terrain="stairs", height_m=0.02, steps=6, controller="hf", seed=0, backend=backend)
+    run = simulate_walk(spec)
     assert run.result.termination == "steps_done", run.result.termination
     return _subsample(run.result)
 
@@ -92,6 +93,12 @@ GOLDENS = {
     ),
     "stairs_hf_walker": (
         walker_rollout,
+        DATA / "golden_stairs_hf_walker.npz",
+        WALKER_ATOL,
+        ("impact_t", "impact_foot_x", "t", "q", "v", "tau"),
+    ),
+    "stairs_hf_walker_reference": (
+        lambda: walker_rollout("reference"),
         DATA / "golden_stairs_hf_walker.npz",
         WALKER_ATOL,
         ("impact_t", "impact_foot_x", "t", "q", "v", "tau"),

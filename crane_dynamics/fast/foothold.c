@@ -372,3 +372,36 @@ int crane_foothold_ticks(const SimParams *p, const TerrainTable *terrain, const 
     return run_ticks(p, terrain, foothold_controller, c, w, (int)sizeof *w, st, max_ticks, rec_t, rec_qp, rec_vp,
                      rec_tau, rec_force, rec_qref, rec_phase);
 }
+
+/* Entry points of the pieces above, for the tests (each against its Python or library counterpart). */
+void crane_box_qp2(const double *H, const double *f, const double *lo, const double *hi, double *x)
+{
+    const double Hm[2][2] = {{H[0], H[1]}, {H[2], H[3]}};
+    box_qp2(Hm, f, lo, hi, x);
+}
+
+int crane_leg_ik(const FootholdParams *c, int leg, double pitch, const double *target, double *q_io)
+{
+    return ik_solve(c, leg, pitch, target, q_io);
+}
+
+void crane_leg_fk(const FootholdParams *c, double pitch, const double *q, double *p, double *J)
+{
+    double Jm[2][2];
+    leg_fk(c, pitch, q, p, Jm);
+    J[0] = Jm[0][0];
+    J[1] = Jm[0][1];
+    J[2] = Jm[1][0];
+    J[3] = Jm[1][1];
+}
+
+void crane_swing_point(const FootholdParams *c, const FootholdState *w, double s, double s_z, double *out)
+{
+    swing_point(c, w, s, s_z, out, out + 1, out + 2, out + 3);
+}
+
+void crane_joint_torque(const JointCtrl *c, const double *q, const double *v, const double *q_ref,
+                        const double *v_ref, double *tau)
+{
+    joint_torque(c, q, v, q_ref, v_ref, tau);
+}

@@ -368,6 +368,9 @@ class CompiledTimedGait:
 class CompiledTicks:
     """Quiet ticks of a compiled controller, run in chunks into reusable record buffers.
 
+    ``state.stop`` after :meth:`run`: ``STOP_MAX_TICKS`` (the chunk was full), ``STOP_GUARD`` (the next
+    period is for the reference code) or ``STOP_TIME`` (the time limit is near).
+
     Args:
         sim: the simulator (its model, terrain and config are read once).
         compiled: the controller's compiled form (:class:`CompiledTimedGait`,
@@ -377,6 +380,8 @@ class CompiledTicks:
     """
 
     def __init__(self, sim: HybridSimulator, compiled, chunk: int = 4096):
+        self.STOP_MAX_TICKS = STOP_MAX_TICKS
+        self.sim = sim
         self.fast = sim.fast_dynamics
         self.params = sim_params(sim, self.fast.frame_names)
         self._breaks = np.ascontiguousarray(sim.terrain.breaks_m, dtype=float)

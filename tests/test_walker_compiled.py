@@ -1,0 +1,228 @@
+"""The foothold walker's compiled form (``crane_dynamics/fast/foothold.c``) against its Python: the
+pieces, every IK call of a recorded walk, every tick from the same state, and whole walks."""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+import pytest
+
+from crane_dynamics.coordinates import TORQUE_MAP
+from crane_dynamics.fast.kernel import CompiledTicks, FootholdState, JointCtrl, joint_ctrl
+from crane_dynamics.simulator import HybridSimulator, SimConfig
+from crane_ik.kinematics import crane_swing_foot_from_hip
+from crane_rl.walker import CraneIKLegIK, swing_point
+from crane_rl.walking import WalkSpec, simulate_walk
+
+_P = ctypes.POINTER(ctypes.c_double)
+
+
+def _ptr(x: np.ndarray):
+    return x.ctypes.data_as(_P)
+
+
+@pytest.fixture(scope="module")
+def walked():
+    """A short reference walk (the walker after it, its simulator) and the walker's compiled form."""
+    run = simulate_walk(WalkSpec(terrain="stairs", controller="hf", steps=3, backend="reference"))
+    sim = HybridSimulator(run.result.crane, run.terrain, SimConfig())
+    compiled = run.controller.compiled(sim)
+    assert compiled is not None
+    return run, sim, compiled, sim.fast_dynamics.lib
+
+
+def test_box_qp_is_daqps_answer(walked):
+    import daqp
+
+    lib = walked[3]
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for _ in range(3000):
+        jac = rng.normal(size=(2, 2)) * rng.choice([1e-3, 1.0, 10.0])
+        hessian = np.ascontiguousarray(jac.T @ jac + rng.uniform(1e-8, 1e-2) * np.eye(2))
+        linear = rng.normal(size=2) * rng.choice([1e-3, 1.0])
+        lower = -rng.uniform(0.0, 1.0, 2) * rng.choice([1e-3, 1.0])
+        upper = rng.uniform(0.0, 1.0, 2) * rng.choice([1e-3, 1.0])
+        x = np.empty(2)
+        lib.crane_box_qp2(_ptr(hessian), _ptr(linear), _ptr(lower), _ptr(upper), _ptr(x))
+        ref, _, flag, _ = daqp.solve(
+            hessian, linear, np.zeros((0, 2)), upper, lower, np.zeros(2, dtype=np.int32)
+        )
+        assert flag > 0
+        assert np.all(x >= lower) and np.all(x <= upper)
+        worst = max(worst, float(np.max(np.abs(x - ref))) / max(1.0, float(np.max(np.abs(ref)))))
+    assert worst <= 1e-9, worst
+
+
+@pytest.mark.parametrize("leg", [0, 1])
+def test_leg_kinematics_match_pinocchio(walked, leg):
+    compiled, lib = walked[2], walked[3]
+    kin = crane_swing_foot_from_hip(("left", "right")[leg])
+    rng = np.random.default_rng(leg)
+    reference = np.zeros(7)
+    for _ in range(200):
+        q, pitch = rng.uniform(-1.5, 1.5, 2), float(rng.uniform(-0.6, 0.6))
+        reference[2] = pitch
+        kin.set_reference_configuration(reference)
+        foot, jac = kin.position_and_jacobian(q)
+        p, j = np.empty(2), np.empty(4)
+        lib.crane_leg_fk(ctypes.byref(compiled.params), ctypes.c_double(pitch), _ptr(q), _ptr(p), _ptr(j))
+        np.testing.assert_allclose(p, foot, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(j.reshape(2, 2), jac, rtol=0, atol=1e-14)
+
+
+def test_ik_gives_iksolvers_answer_on_every_call_of_a_walk(monkeypatch):
+    """Each IK call of a recorded stairs walk, from the same warm start: the compiled IK equals
+    ``IKSolver.solve`` (DAQP) to 1e-9 rad, or hands the call to it (a saddle probe)."""
+    calls = []
+    solve = CraneIKLegIK.solve
+
+    def recording(self, leg, foot_rel_xz, pitch_rad):
+        warm = self._solvers[leg].q_rad.copy()
+        out = solve(self, leg, foot_rel_xz, pitch_rad)
+        calls.append((leg, np.array(foot_rel_xz, dtype=float), float(pitch_rad), warm, np.array(out)))
+        return out
+
+    monkeypatch.setattr(CraneIKLegIK, "solve", recording)
+    run = simulate_walk(WalkSpec(terrain="stairs", controller="hf", steps=6, backend="reference"))
+    monkeypatch.undo()
+    sim = HybridSimulator(run.result.crane, run.terrain, SimConfig())
+    compiled = run.controller.compiled(sim)
+    lib = sim.fast_dynamics.lib
+    lib.crane_leg_ik.restype = ctypes.c_int
+    handed, worst = 0, 0.0
+    for leg, target, pitch, warm, answer in calls:
+        q = warm.copy()
+        code = lib.crane_leg_ik(
+            ctypes.byref(compiled.params), leg, ctypes.c_double(pitch), _ptr(target), _ptr(q)
+        )
+        if code:
+            handed += 1
+            continue
+        worst = max(worst, float(np.max(np.abs(q - answer))))
+    assert len(calls) > 1000
+    assert worst <= 1e-9, worst
+    assert handed <= 0.01 * len(calls), (handed, len(calls))
+
+
+def test_swing_point_and_joint_controllers_match_python(walked):
+    run, _, compiled, lib = walked
+    gait = run.controller
+    plan = gait._plan
+    w = FootholdState()
+    w.start_x, w.start_z = plan.start_xz
+    w.target_x, w.target_z = plan.target_xz
+    w.apex_z = plan.apex_z_m
+    out = np.empty(4)
+    for s in np.linspace(-0.2, 1.4, 161):
+        for s_z in (s, max(s, 0.3), max(s, 0.6)):
+            lib.crane_swing_point(
+                ctypes.byref(compiled.params),
+                ctypes.byref(w),
+                ctypes.c_double(s),
+                ctypes.c_double(s_z),
+                _ptr(out),
+            )
+            np.testing.assert_allclose(
+                out, swing_point(plan, gait.config, float(s), float(s_z)), rtol=0, atol=1e-14
+            )
+    rng = np.random.default_rng(1)
+    for controller in (*gait.joint_controllers, gait.startup_controller):
+        c: JointCtrl = joint_ctrl(controller)
+        for _ in range(500):
+            q, v, qr, vr = (
+                np.ascontiguousarray(rng.normal(size=4) * scale) for scale in (0.5, 5.0, 0.5, 5.0)
+            )
+            tau = np.empty(4)
+            lib.crane_joint_torque(ctypes.byref(c), _ptr(q), _ptr(v), _ptr(qr), _ptr(vr), _ptr(tau))
+            np.testing.assert_allclose(tau, controller.torque(q, v, qr, vr), rtol=0, atol=1e-12)
+
+
+def _walker_state(gait):
+    solvers = getattr(gait._ik, "_solvers", None) or []
+    offset = None if gait._offset is None else (gait._offset[0].copy(), gait._offset[1].copy())
+    calls = gait.contact_filter.calls if gait.contact_filter is not None else 0
+    return (gait._hip_velocity_lp, offset, [s.q_rad.copy() for s in solvers], len(gait.log_t), calls)
+
+
+def _restore(gait, saved) -> None:
+    gait._hip_velocity_lp, gait._offset, q_rads, n_log, calls = saved
+    for solver, q in zip(getattr(gait._ik, "_solvers", None) or [], q_rads, strict=False):
+        solver.q_rad = q.copy()
+    for log in (gait.log_t, gait.log_q_ref, gait.log_q, gait.log_phase, gait.log_stance):
+        del log[n_log:]
+    if gait.contact_filter is not None:
+        gait.contact_filter.calls = calls
+
+
+@pytest.mark.parametrize("terrain, controller", [("stairs", "hf"), ("random-stones", "pd")])
+def test_foothold_ticks_match_the_reference_tick_by_tick(monkeypatch, terrain, controller):
+    """Every compiled tick of a walk against the walker's Python law and the reference integrator from
+    the same state and the same walker state: torque, next state and logged reference to 1e-9."""
+    original = CompiledTicks.run
+    compared = []
+
+    def one_tick(self, state, armed, max_ticks):
+        gait, sim = self.compiled.gait, self.sim
+        before, start = _walker_state(gait), state.copy()
+        n = original(self, state, armed, 1)
+        if n == 1:
+            after = _walker_state(gait)
+            _restore(gait, before)
+            tau = np.clip(gait.torque(start, sim), -sim.torque_limits_nm, sim.torque_limits_nm)
+            qp, vp = sim.integrate(
+                start.qp, start.vp, TORQUE_MAP[start.stance] @ tau, sim.config.control_dt_s
+            )
+            np.testing.assert_allclose(self.tau[0], tau, rtol=0, atol=1e-9 * 50)
+            np.testing.assert_allclose(self.qp[0], qp, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(self.vp[0], vp, rtol=0, atol=1e-9)
+            np.testing.assert_allclose(self.q_ref[0], gait.log_q_ref[-1], rtol=0, atol=1e-9)
+            _restore(gait, after)
+            compared.append(start.step_index)
+        return n
+
+    monkeypatch.setattr(CompiledTicks, "run", one_tick)
+    run = simulate_walk(WalkSpec(terrain=terrain, controller=controller, steps=5, seed=3))
+    assert len(compared) > 0.95 * len(run.result.t), (len(compared), len(run.result.t))
+    assert max(compared) >= 3  # foothold steps were compared, not only the start-up
+
+
+WALKS = [
+    ("stairs", "hf", "qp-daqp"),
+    ("random-stones", "pd", "qp-daqp"),
+    ("stones", "hf", "closed-form"),
+]
+
+
+@pytest.mark.parametrize("terrain, controller, ik", WALKS)
+def test_whole_foothold_walks_agree(terrain, controller, ik):
+    from crane_rl.walker import default_walker_config
+
+    runs = []
+    for backend in ("reference", "fast"):
+        walker = default_walker_config(ik_method=ik, controller=controller)
+        spec = WalkSpec(terrain=terrain, controller=controller, steps=8, backend=backend, walker=walker)
+        runs.append(simulate_walk(spec))
+    ref, fast = runs[0].result, runs[1].result
+    assert (fast.termination, fast.steps, len(fast.t)) == (ref.termination, ref.steps, len(ref.t))
+    np.testing.assert_allclose(fast.qp, ref.qp, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(fast.tau, ref.tau, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(
+        [i.t_s for i in fast.impacts], [i.t_s for i in ref.impacts], rtol=0, atol=1e-12
+    )
+    logs = runs[0].controller.reference_log(), runs[1].controller.reference_log()
+    for key in logs[0]:
+        np.testing.assert_allclose(logs[1][key], logs[0][key], rtol=0, atol=1e-9, err_msg=key)
+    for key in ("success", "steps", "termination"):
+        assert runs[1].metrics[key] == runs[0].metrics[key]
+    assert runs[1].metrics["contact_filter"]["calls"] == runs[0].metrics["contact_filter"]["calls"]
+
+
+def test_a_corrected_walker_runs_the_reference_loop():
+    """HFCDDPG's corrector has no compiled form: the walk is the reference's bit for bit."""
+    runs = [
+        simulate_walk(WalkSpec(terrain="flat", controller="hfcddpg", steps=2, backend=b)).result
+        for b in ("reference", "fast")
+    ]
+    assert np.array_equal(runs[0].qp, runs[1].qp)
