@@ -4,20 +4,30 @@
 ``foothold.c``'s parameters once, its per-step plan and per-tick state (hip-velocity low-pass, post-impact
 offset, the IK's warm start) before each compiled chunk, and writes back what the chunk changed, with the
 walker's log (``q_ref``, phase, joints per control call) and the contact filter's call count. A walker
-has a compiled form when it has no reference correction (HFCDDPG's corrector is Python), its joint
-controllers are PD or HF, and its IK is ``closed-form`` or ``qp-daqp`` (an exact box QP, which
+has a compiled form when its reference correction is none or HFCDDPG's (four corrector networks; the
+closed-loop residual and any other callable stay Python), its joint controllers are PD or HF, and its IK
+is ``closed-form`` or ``qp-daqp`` (an exact box QP, which
 ``foothold.c`` solves exactly too). Whatever the compiled code cannot decide (an IK saddle probe, a
 contact filter that would change the torque, every guard of the simulator) runs in the walker's Python.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
 
 from crane_dynamics.coordinates import RELABEL_INV
-from crane_dynamics.fast.kernel import FootholdParams, FootholdState, joint_ctrl, timed_gait_params
+from crane_dynamics.fast.kernel import (
+    MLP_MAX_LAYERS,
+    MLP_MAX_WIDTH,
+    Correction,
+    FootholdParams,
+    FootholdState,
+    joint_ctrl,
+    timed_gait_params,
+)
 from crane_ik.solve import DEFAULT_STALL_RAD
 
 
@@ -27,10 +37,11 @@ class CompiledFootholdGait:
     kernel = "crane_foothold_ticks"
     logs = True
 
-    def __init__(self, gait, params: FootholdParams) -> None:
+    def __init__(self, gait, params: FootholdParams, keep_alive: list | None = None) -> None:
         self.gait = gait
         self.params = params
         self.cstate = FootholdState()
+        self._arrays = keep_alive or []  # the corrector weights params.correction points to
 
     def pack(self, state, walker) -> None:
         gait, w = self.gait, self.cstate
@@ -73,6 +84,8 @@ class CompiledFootholdGait:
             solvers = getattr(gait._ik, "_solvers", None)
             if solvers is not None:
                 solvers[1 - start.stance].q_rad = np.array(w.ik_q[:])
+            if self.params.correction.on:
+                gait.reference_correction.last_increment_rad = np.array(w.last_increment[:])
         if gait.contact_filter is not None:
             gait.contact_filter.calls += n
 
@@ -88,7 +101,10 @@ def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
     from crane_rl.walker import CraneIKLegIK
 
     cfg = gait.config
-    if gait.reference_correction is not None or cfg.ik_method not in ("closed-form", "qp-daqp"):
+    if cfg.ik_method not in ("closed-form", "qp-daqp"):
+        return None
+    correction, keep_alive = _correction(gait.reference_correction)
+    if correction is None:
         return None
     ctrls = [joint_ctrl(c) for c in gait.joint_controllers]
     startup = timed_gait_params(gait._startup, sim)
@@ -139,7 +155,50 @@ def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
         p.filter_speed_fraction = flt.config.speed_fraction
     if not all(math.isfinite(x) for x in (p.thigh_m, p.shank_m)):
         return None
-    return CompiledFootholdGait(gait, p)
+    p.correction = correction
+    return CompiledFootholdGait(gait, p, keep_alive)
+
+
+def _correction(reference_correction) -> tuple[Correction | None, list]:
+    """``foothold.c``'s form of HFCDDPG's correction (off for None); None when it has none (a residual,
+    any other callable, a corrector that is not four numpy :class:`~crane_rl.corrector.Corrector` s)."""
+    from crane_rl.corrector import Corrector
+    from crane_rl.hfcddpg import QuadrantCorrector, SwingLegCorrection
+
+    c, keep = Correction(), []
+    if reference_correction is None:
+        c.on = 0
+        return c, keep
+    if type(reference_correction) is not SwingLegCorrection:
+        return None, keep
+    quadrant = reference_correction.corrector
+    if type(quadrant) is not QuadrantCorrector:
+        return None, keep
+    c.on = 1
+    c.lower_rad[:] = reference_correction.lower_rad.tolist()
+    c.upper_rad[:] = reference_correction.upper_rad.tolist()
+    for state in (1, 2, 3, 4):
+        net = quadrant.correctors[state]
+        if type(net) is not Corrector or len(net.weights) > MLP_MAX_LAYERS:
+            return None, keep
+        mlp = c.net[state - 1]
+        mlp.n_layers = len(net.weights)
+        width = 2
+        for k, (weight, bias) in enumerate(net.weights):
+            weight = np.ascontiguousarray(weight, dtype=float)
+            bias = np.ascontiguousarray(bias, dtype=float)
+            if weight.ndim != 2 or weight.shape[1] != width or weight.shape[0] > MLP_MAX_WIDTH:
+                return None, keep
+            width = weight.shape[0]
+            mlp.rows[k], mlp.cols[k] = weight.shape
+            mlp.weight[k] = weight.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+            mlp.bias[k] = bias.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+            keep += [weight, bias]
+        if width != 2:
+            return None, keep
+        mlp.obs_scale[:] = np.asarray(net.obs_scale, dtype=float).tolist()
+        mlp.dq_max[:] = np.asarray(net.dq_max, dtype=float).tolist()
+    return c, keep
 
 
 __all__ = ["CompiledFootholdGait", "compile_foothold_gait"]

@@ -133,3 +133,15 @@ def test_mujoco_model_is_the_same_chain(crane):
         tau_p = np.concatenate([[0.0], tau[1:]])
         scale = max(1.0, float(np.max(np.abs(pin.aba(crane.pinned, pdata, q, v, tau_p)))))
         assert np.max(np.abs(data.qacc - pin.aba(crane.pinned, pdata, q, v, tau_p))) <= 1e-11 * scale
+
+
+def test_a_structure_out_of_step_with_its_mirror_is_refused():
+    from crane_dynamics.fast.kernel import check_layouts
+
+    class WrongSizes:
+        def crane_struct_sizes(self, out):
+            for i in range(len(out)):
+                out[i] = 1
+
+    with pytest.raises(FastBackendError, match="SimParams is 1 bytes in C .* out of step"):
+        check_layouts(WrongSizes())

@@ -190,6 +190,7 @@ def test_foothold_ticks_match_the_reference_tick_by_tick(monkeypatch, terrain, c
 
 WALKS = [
     ("stairs", "hf", "qp-daqp"),
+    ("stones", "hfcddpg", "qp-daqp"),
     ("random-stones", "pd", "qp-daqp"),
     ("stones", "hf", "closed-form"),
 ]
@@ -201,7 +202,9 @@ def test_whole_foothold_walks_agree(terrain, controller, ik):
 
     runs = []
     for backend in ("reference", "fast"):
-        walker = default_walker_config(ik_method=ik, controller=controller)
+        walker = default_walker_config(
+            ik_method=ik, controller="hf" if controller == "hfcddpg" else controller
+        )
         spec = WalkSpec(terrain=terrain, controller=controller, steps=8, backend=backend, walker=walker)
         runs.append(simulate_walk(spec))
     ref, fast = runs[0].result, runs[1].result
@@ -219,10 +222,37 @@ def test_whole_foothold_walks_agree(terrain, controller, ik):
     assert runs[1].metrics["contact_filter"]["calls"] == runs[0].metrics["contact_filter"]["calls"]
 
 
-def test_a_corrected_walker_runs_the_reference_loop():
-    """HFCDDPG's corrector has no compiled form: the walk is the reference's bit for bit."""
+def test_the_residual_walker_runs_the_reference_loop():
+    """The closed-loop residual has no compiled form: the walk is the reference's bit for bit."""
     runs = [
-        simulate_walk(WalkSpec(terrain="flat", controller="hfcddpg", steps=2, backend=b)).result
+        simulate_walk(WalkSpec(terrain="flat", controller="hfcddpg-cl", steps=2, backend=b)).result
         for b in ("reference", "fast")
     ]
     assert np.array_equal(runs[0].qp, runs[1].qp)
+
+
+def test_hfcddpg_correction_matches_python(walked):
+    """The four corrector networks, the quadrant choice and the constraint layer against
+    ``SwingLegCorrection`` on random references and deviations (every quadrant, limits binding)."""
+    from crane_rl.hfcddpg import SwingLegCorrection, load_quadrant_corrector
+    from crane_rl.walker_compiled import _correction
+
+    run = walked[0]
+    params = run.result.crane.params
+    python = SwingLegCorrection(load_quadrant_corrector(), params.lower_limits_rad, params.upper_limits_rad)
+    correction, keep = _correction(python)
+    assert correction is not None and correction.on
+    lib = walked[3]
+    rng = np.random.default_rng(4)
+    for _ in range(400):
+        stance = int(rng.integers(2))
+        q_ref = rng.uniform(params.lower_limits_rad, params.upper_limits_rad)
+        joints = np.concatenate([[0.1], q_ref + rng.normal(size=4) * 0.05])
+        command, increment = np.empty(4), np.empty(2)
+        hip_w, knee_w = (2, 3) if stance == 0 else (0, 1)
+        lib.crane_correct_swing_leg(
+            ctypes.byref(correction), _ptr(joints), hip_w, knee_w, _ptr(q_ref), _ptr(command), _ptr(increment)
+        )
+        expected = python(q_ref, joints[1:], stance)
+        np.testing.assert_allclose(command, expected, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(increment, python.last_increment_rad, rtol=0, atol=1e-12)

@@ -6,6 +6,25 @@
  * tick.c. A tick goes back to the reference code when the IK would need its saddle probe or fails, or
  * when the contact filter would change the torque. */
 
+#define MLP_MAX_LAYERS 4
+#define MLP_MAX_WIDTH 512
+
+/* A corrector network: x = d / obs_scale, (W x + b, ReLU) ..., W x + b, dq_max tanh (crane_rl.corrector). */
+typedef struct {
+    int n_layers;
+    int rows[MLP_MAX_LAYERS], cols[MLP_MAX_LAYERS];
+    const double *weight[MLP_MAX_LAYERS], *bias[MLP_MAX_LAYERS];
+    double obs_scale[2], dq_max[2];
+} Mlp;
+
+/* HFCDDPG's swing-leg correction (crane_rl.hfcddpg.SwingLegCorrection with a QuadrantCorrector): one
+ * network per quadrant of the deviation (training states 1..4), the constraint layer, the joint limits. */
+typedef struct {
+    int on;
+    Mlp net[4];
+    double lower_rad[4], upper_rad[4];
+} Correction;
+
 typedef struct {
     TimedGaitParams startup;
     JointCtrl stance_ctrl[2];
@@ -22,6 +41,7 @@ typedef struct {
     double ik_lower[2][2], ik_upper[2][2];
     int filter_on;
     double filter_min_normal_force_n, filter_mu, filter_speed_fraction;
+    Correction correction;
 } FootholdParams;
 
 typedef struct {
@@ -32,8 +52,57 @@ typedef struct {
     int has_offset;
     double delta[4], eps[4];
     double ik_q[2];
+    double last_increment[2];
     int handover; /* why the last declined tick went back: 1 IK, 2 contact filter */
 } FootholdState;
+
+/* Corrector.raw: the network's increment [rad] for a deviation d (2) [rad]. */
+static void mlp_raw(const Mlp *m, const double *d, double *out)
+{
+    double a[MLP_MAX_WIDTH], b[MLP_MAX_WIDTH];
+    a[0] = d[0] / m->obs_scale[0];
+    a[1] = d[1] / m->obs_scale[1];
+    for (int k = 0; k < m->n_layers; ++k) {
+        const double *w = m->weight[k], *bias = m->bias[k];
+        for (int r = 0; r < m->rows[k]; ++r) {
+            double acc = 0.0;
+            for (int c = 0; c < m->cols[k]; ++c) acc += w[r * m->cols[k] + c] * a[c];
+            acc = acc + bias[r];
+            b[r] = (k < m->n_layers - 1 && acc < 0.0) ? 0.0 : acc;
+        }
+        memcpy(a, b, sizeof(double) * m->rows[k]);
+    }
+    out[0] = m->dq_max[0] * tanh(a[0]);
+    out[1] = m->dq_max[1] * tanh(a[1]);
+}
+
+/* SwingLegCorrection: the command for the swing leg (hip_w, knee_w) from the planned reference. */
+static void correct_swing_leg(const Correction *c, const double *joints, int hip_w, int knee_w, const double *q_ref,
+                              double *command, double *increment)
+{
+    const int idx[2] = {hip_w, knee_w};
+    double ref[2], d[2], raw[2];
+    for (int k = 0; k < 2; ++k) {
+        ref[k] = q_ref[idx[k]];
+        d[k] = joints[1 + idx[k]] - ref[k];
+    }
+    const int sh = d[0] >= 0.0, sk = d[1] >= 0.0;
+    const int state = sh ? (sk ? 1 : 4) : (sk ? 2 : 3);
+    const Mlp *m = &c->net[state - 1];
+    mlp_raw(m, d, raw);
+    memcpy(command, q_ref, 4 * sizeof(double));
+    for (int k = 0; k < 2; ++k) {
+        const double dq = m->dq_max[k];
+        double limited = raw[k] > -dq ? raw[k] : -dq;
+        limited = dq < limited ? dq : limited;
+        const double low = c->lower_rad[idx[k]] - ref[k] + d[k], high = c->upper_rad[idx[k]] - ref[k] + d[k];
+        double x = d[k] + limited;
+        x = low > x ? low : x;
+        x = high < x ? high : x;
+        increment[k] = x - d[k];
+        command[idx[k]] = ref[k] + increment[k];
+    }
+}
 
 static void swing_point(const FootholdParams *c, const FootholdState *w, double s, double s_z, double *x,
                         double *z, double *dx, double *dz)
@@ -356,7 +425,13 @@ static int foothold_controller(const SimParams *p, const void *params, const Wal
                 }
             }
         }
-        joint_torque(&c->stance_ctrl[st->stance], joints + 1, rates + 1, q_ref, v_ref, tau);
+        if (c->correction.on) {
+            double command[4];
+            correct_swing_leg(&c->correction, joints, hip_w, knee_w, q_ref, command, w->last_increment);
+            joint_torque(&c->stance_ctrl[st->stance], joints + 1, rates + 1, command, v_ref, tau);
+        } else {
+            joint_torque(&c->stance_ctrl[st->stance], joints + 1, rates + 1, q_ref, v_ref, tau);
+        }
         if (c->gravity_compensation) add_gravity_compensation(p, st, tau);
         memcpy(q_ref_log, q_ref, sizeof q_ref);
         *phase = s;
@@ -404,4 +479,22 @@ void crane_joint_torque(const JointCtrl *c, const double *q, const double *v, co
                         const double *v_ref, double *tau)
 {
     joint_torque(c, q, v, q_ref, v_ref, tau);
+}
+
+/* Sizes of the structures shared with Python (crane_dynamics/fast/kernel.py checks them at load). */
+void crane_struct_sizes(long *out)
+{
+    out[0] = (long)sizeof(SimParams);
+    out[1] = (long)sizeof(TerrainTable);
+    out[2] = (long)sizeof(JointCtrl);
+    out[3] = (long)sizeof(TimedGaitParams);
+    out[4] = (long)sizeof(WalkerState);
+    out[5] = (long)sizeof(FootholdParams);
+    out[6] = (long)sizeof(FootholdState);
+}
+
+void crane_correct_swing_leg(const Correction *c, const double *joints, int hip_w, int knee_w, const double *q_ref,
+                             double *command, double *increment)
+{
+    correct_swing_leg(c, joints, hip_w, knee_w, q_ref, command, increment);
 }

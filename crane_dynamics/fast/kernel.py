@@ -107,6 +107,32 @@ class TimedGaitParams(ctypes.Structure):
     ]
 
 
+MLP_MAX_LAYERS, MLP_MAX_WIDTH = 4, 512
+
+
+class Mlp(ctypes.Structure):
+    """``foothold.c``'s corrector network (the arrays it points to must outlive it)."""
+
+    _fields_ = [
+        ("n_layers", ctypes.c_int),
+        ("rows", ctypes.c_int * MLP_MAX_LAYERS),
+        ("cols", ctypes.c_int * MLP_MAX_LAYERS),
+        ("weight", _c_double_p * MLP_MAX_LAYERS),
+        ("bias", _c_double_p * MLP_MAX_LAYERS),
+        ("obs_scale", ctypes.c_double * 2),
+        ("dq_max", ctypes.c_double * 2),
+    ]
+
+
+class Correction(ctypes.Structure):
+    _fields_ = [
+        ("on", ctypes.c_int),
+        ("net", Mlp * 4),
+        ("lower_rad", _D4),
+        ("upper_rad", _D4),
+    ]
+
+
 class FootholdParams(ctypes.Structure):
     """``foothold.c``'s constant walker parameters (filled by :mod:`crane_rl.walker_compiled`)."""
 
@@ -142,6 +168,7 @@ class FootholdParams(ctypes.Structure):
         ("filter_min_normal_force_n", ctypes.c_double),
         ("filter_mu", ctypes.c_double),
         ("filter_speed_fraction", ctypes.c_double),
+        ("correction", Correction),
     ]
 
 
@@ -166,6 +193,7 @@ class FootholdState(ctypes.Structure):
         ("delta", _D4),
         ("eps", _D4),
         ("ik_q", ctypes.c_double * 2),
+        ("last_increment", ctypes.c_double * 2),
         ("handover", ctypes.c_int),
     ]
 
@@ -183,6 +211,33 @@ class WalkerState(ctypes.Structure):
         ("armed", ctypes.c_int),
         ("stop", ctypes.c_int),
     ]
+
+
+def check_layouts(lib: ctypes.CDLL) -> None:
+    """The C structures have the sizes of their ctypes mirrors (a mismatch would corrupt memory).
+
+    Raises:
+        FastBackendError: a structure differs (the C and the Python of the backend are out of step).
+    """
+    from crane_dynamics.fast.build import FastBackendError
+
+    mirrors = (
+        SimParams,
+        TerrainTable,
+        JointCtrl,
+        TimedGaitParams,
+        WalkerState,
+        FootholdParams,
+        FootholdState,
+    )
+    sizes = (ctypes.c_long * len(mirrors))()
+    lib.crane_struct_sizes(sizes)
+    for mirror, size in zip(mirrors, sizes, strict=True):
+        if ctypes.sizeof(mirror) != size:
+            raise FastBackendError(
+                f"{mirror.__name__} is {size} bytes in C and {ctypes.sizeof(mirror)} in Python: the compiled "
+                "library and crane_dynamics/fast/kernel.py are out of step"
+            )
 
 
 def _ptr(array: np.ndarray):
@@ -203,6 +258,7 @@ class FastDynamics:
     def __init__(self, crane: CraneModel):
         source = generate_source(crane.pinned)
         self.lib = load_library(source)
+        check_layouts(self.lib)
         self.frame_names = frame_names(crane.pinned)
         lib = self.lib
         lib.crane_timed_ticks_batch.restype = ctypes.c_int
@@ -503,7 +559,9 @@ __all__ = [
     "BatchedTicks",
     "CompiledTicks",
     "CompiledTimedGait",
+    "Correction",
     "FootholdParams",
+    "Mlp",
     "FootholdState",
     "JointCtrl",
     "joint_ctrl",
