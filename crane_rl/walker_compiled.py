@@ -162,13 +162,13 @@ def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
 def _correction(reference_correction) -> tuple[Correction | None, list]:
     """``foothold.c``'s form of HFCDDPG's correction (off for None); None when it has none (a residual,
     any other callable, a corrector that is not four numpy :class:`~crane_rl.corrector.Corrector` s)."""
+    c, keep = Correction(), []
+    if reference_correction is None:  # before the imports: they load torch
+        c.on = 0
+        return c, keep
     from crane_rl.corrector import Corrector
     from crane_rl.hfcddpg import QuadrantCorrector, SwingLegCorrection
 
-    c, keep = Correction(), []
-    if reference_correction is None:
-        c.on = 0
-        return c, keep
     if type(reference_correction) is not SwingLegCorrection:
         return None, keep
     quadrant = reference_correction.corrector
