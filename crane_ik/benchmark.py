@@ -41,7 +41,14 @@ from crane_dynamics.model import default_crane
 from crane_ik.analytic import TwoLinkLeg
 from crane_ik.exceptions import SolverFailedError
 from crane_ik.kinematics import FootKinematics, crane_swing_foot_from_hip
-from crane_ik.solve import COMPARED_METHODS, SolveStatus, available_compared_methods, make_method, solve_ik
+from crane_ik.solve import (
+    COMPARED_METHODS,
+    IKSolver,
+    SolveStatus,
+    available_compared_methods,
+    make_method,
+    solve_ik,
+)
 
 #: Methods of the table, in order (pink is added as the external peer).
 BENCHMARK_METHODS = COMPARED_METHODS
@@ -254,6 +261,53 @@ def benchmark_method(robot: BenchmarkRobot, problems: Problems, name: str, repea
     )
 
 
+#: Row name of the compiled IKSolver path (``qp-daqp`` iterated in C, :mod:`crane_ik.compiled`).
+COMPILED_ROW = "qp-daqp-c"
+
+
+def benchmark_compiled(robot: BenchmarkRobot, problems: Problems) -> dict | None:
+    """The row of :class:`~crane_ik.solve.IKSolver`'s compiled ``qp-daqp`` path from the same starts
+    (its step column: solve time per iteration); None when the robot's leg has no compiled path."""
+    solver = IKSolver(
+        robot.kinematics,
+        make_method("qp-daqp", limits=robot.limits),
+        problems.starts_rad[0],
+        tolerance_m=TOLERANCE_M,
+        max_iterations=MAX_ITERATIONS,
+    )
+    if not solver.is_compiled:
+        return None
+    step_ns, solve_ns, finals, feet, verdict_ok = [], [], [], [], []
+    outcomes: dict[str, int] = {}
+    failures = 0
+    for q, target, oracle_foot, reachable in zip(
+        problems.starts_rad, problems.targets_m, problems.oracle_feet_m, problems.reachable, strict=True
+    ):
+        t0 = time.perf_counter_ns()
+        result = solver.solve(target, q)
+        elapsed = time.perf_counter_ns() - t0
+        solve_ns.append(elapsed)
+        step_ns.append(elapsed / max(result.iterations, 1))
+        outcomes[result.status.value] = outcomes.get(result.status.value, 0) + 1
+        failures += result.status is SolveStatus.SOLVER_FAILED
+        finals.append(result.q_rad)
+        feet.append(result.foot_xz_m)
+        at_oracle = float(np.hypot(*(result.foot_xz_m - oracle_foot))) <= AGREEMENT_M
+        verdict_ok.append(at_oracle and result.reachable is bool(reachable))
+    return _row(
+        COMPILED_ROW,
+        step_ns,
+        solve_ns,
+        finals,
+        feet,
+        verdict_ok,
+        robot.limits,
+        problems.oracle_feet_m,
+        failures,
+        outcomes,
+    )
+
+
 def benchmark_pink(robot: BenchmarkRobot, problems: Problems, repeats: int = 3) -> dict:
     """The pink row: same problems, same limits, position-only FrameTask, DAQP through qpsolvers."""
     import pink
@@ -333,6 +387,10 @@ def run_benchmark(
         robot = make_robot()
         problems = draw_problems(robot, n_targets, seed)
         rows = [benchmark_method(robot, problems, name, repeats) for name in chosen]
+        if "qp-daqp" in chosen:
+            compiled = benchmark_compiled(robot, problems)
+            if compiled is not None:
+                rows.append(compiled)
         if include_pink:
             rows.append(benchmark_pink(robot, problems, repeats))
         report.append(
@@ -373,5 +431,3 @@ def format_table(report: list[dict]) -> str:
             )
         lines.append("")
     return "\n".join(lines)
-
-

@@ -451,6 +451,9 @@ class IKSolver:
         q_start_rad: initial joints [rad].
         tolerance_m: convergence threshold [m].
         max_iterations: most steps per call.
+        compiled: use the compiled iteration (:mod:`crane_ik.compiled`: CRANE's swing leg relative to the
+            hip with ``qp-daqp``; the same answers to 1e-9, ≈ 20× faster): None (default) when available,
+            False never, True or raise :class:`InvalidOptionError`.
     """
 
     def __init__(
@@ -460,18 +463,47 @@ class IKSolver:
         q_start_rad: np.ndarray,
         tolerance_m: float = 1e-9,
         max_iterations: int = 20,
+        compiled: bool | None = None,
     ) -> None:
         self.kinematics = kinematics
         self.method = method
         self.q_rad = check_start(q_start_rad, kinematics.n_joints, method.limits, kinematics.joint_names)
         self.tolerance_m = tolerance_m
         self.max_iterations = max_iterations
+        self._compiled = None
+        if compiled is not False:
+            from crane_ik.compiled import compile_leg_ik
+
+            self._compiled = compile_leg_ik(self)
+            if compiled and self._compiled is None:
+                raise InvalidOptionError(
+                    "no compiled IK for this solver: it needs CRANE's two-joint swing leg relative to the "
+                    "hip (crane_swing_foot_from_hip), the qp-daqp method and a C compiler"
+                )
+
+    @property
+    def is_compiled(self) -> bool:
+        """Whether :meth:`solve` runs the compiled iteration (falling back to Python where it must)."""
+        return self._compiled is not None
 
     def solve(self, target_xz_m: np.ndarray, q_start_rad: np.ndarray | None = None) -> IKResult:
         """Solve for ``target`` [m] from the last solution (or ``q_start_rad`` [rad]); keeps the result."""
-        if q_start_rad is None:
+        result = None
+        if self._compiled is not None:
+            start = (
+                self.q_rad
+                if q_start_rad is None
+                else check_start(
+                    q_start_rad, self.kinematics.n_joints, self.method.limits, self.kinematics.joint_names
+                )
+            )
+            # None: the solve needs the saddle probe, and the Python iteration below decides.
+            result = self._compiled.solve(check_target(target_xz_m), start)
+        if result is not None:
+            pass
+        elif q_start_rad is None:
             # The warm start is the solver's own last answer, validated and kept inside the box: the
-            # per-call validation is the target's only (issue: validation once per solver, not per call).
+            # per-call validation is the target's only (validation once per solver, not per call).
             method = self.method
             result = _iterate(
                 self.kinematics,

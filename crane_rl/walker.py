@@ -663,7 +663,13 @@ class CraneIKLegIK:
         tolerance_m: IK convergence tolerance [m].
     """
 
-    def __init__(self, method: str = "qp-daqp", damping: float = 1e-4, tolerance_m: float = 1e-9) -> None:
+    def __init__(
+        self,
+        method: str = "qp-daqp",
+        damping: float = 1e-4,
+        tolerance_m: float = 1e-9,
+        compiled: bool | None = None,
+    ) -> None:
         from crane_ik.kinematics import crane_swing_foot_from_hip
         from crane_ik.solve import IKSolver, make_method
 
@@ -679,6 +685,7 @@ class CraneIKLegIK:
                 np.array([0.0, 0.3]),
                 tolerance_m=tolerance_m,
                 max_iterations=30,
+                compiled=compiled,
             )
             self._kin.append(kin)
             self._solvers.append(solver)
@@ -703,13 +710,16 @@ class CraneIKLegIK:
         return float(result.q_rad[0]), float(result.q_rad[1])
 
 
-def make_leg_ik(method: str, thigh_m: float, shank_m: float, damping: float = 1e-4):
-    """The IK back-end named ``method`` (:data:`IK_METHODS`)."""
+def make_leg_ik(
+    method: str, thigh_m: float, shank_m: float, damping: float = 1e-4, compiled: bool | None = None
+):
+    """The IK back-end named ``method`` (:data:`IK_METHODS`); ``compiled``: see :class:`IKSolver
+    <crane_ik.solve.IKSolver>` (the walker passes False on the simulator's reference backend)."""
     if method == "closed-form":
         return ClosedFormLegIK(thigh_m, shank_m)
     if method not in IK_METHODS:
         raise ValueError(f"unknown ik method {method!r}; valid: {', '.join(IK_METHODS)}")
-    return CraneIKLegIK(method, damping=damping)
+    return CraneIKLegIK(method, damping=damping, compiled=compiled)
 
 
 # -- the walker ----------------------------------------------------------------------------------------
@@ -839,13 +849,17 @@ class FootholdGait:
         reset_correction = getattr(self.reference_correction, "reset", None)
         if reset_correction is not None:  # a stateful correction (the residual's held decision)
             reset_correction()
-        if self._ik is None:
+        # The reference backend is Python throughout, its IK included.
+        compiled_ik = None if sim.config.backend == "fast" else False
+        if self._ik is None or getattr(self, "_ik_compiled", None) != compiled_ik:
             self._ik = make_leg_ik(
                 self.config.ik_method,
                 sim.params.thigh.length_m,
                 sim.params.shank.length_m,
                 self.config.ik_damping,
+                compiled_ik,
             )
+            self._ik_compiled = compiled_ik
         self._startup.reset(state, sim)
         if self.contact_filter is not None:
             self.contact_filter.reset()

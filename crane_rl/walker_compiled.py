@@ -28,7 +28,7 @@ from crane_dynamics.fast.kernel import (
     joint_ctrl,
     timed_gait_params,
 )
-from crane_ik.solve import DEFAULT_STALL_RAD
+from crane_ik.compiled import leg_ik_params
 
 
 class CompiledFootholdGait:
@@ -97,7 +97,6 @@ def state_is_foothold(gait, state) -> bool:
 
 def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
     """The compiled form of ``gait`` in ``sim``, or None when it has none (see the module docstring)."""
-    from crane_ik.methods.qp import DaqpBoxQP
     from crane_rl.walker import CraneIKLegIK
 
     cfg = gait.config
@@ -137,16 +136,8 @@ def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
         if gait._ik is None or not isinstance(gait._ik, CraneIKLegIK):
             return None
         for leg, solver in enumerate(gait._ik._solvers):
-            method = solver.method
-            if type(method) is not DaqpBoxQP or method.paper_iteration:
+            if leg_ik_params(solver, p.ik[leg], sim.thigh_length_m, sim.shank_length_m) is None:
                 return None
-            p.ik_lower[leg][:] = method.limits.lower_rad.tolist()
-            p.ik_upper[leg][:] = method.limits.upper_rad.tolist()
-        solver = gait._ik._solvers[0]
-        p.ik_max_iterations = solver.max_iterations
-        p.ik_tolerance_m = solver.tolerance_m
-        p.ik_damping, p.ik_lm_damping = solver.method.damping, solver.method.lm_damping
-        p.ik_stall_rad = DEFAULT_STALL_RAD
     flt = gait.contact_filter
     p.filter_on = int(flt is not None)
     if flt is not None:

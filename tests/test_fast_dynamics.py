@@ -139,9 +139,16 @@ def test_a_structure_out_of_step_with_its_mirror_is_refused():
     from crane_dynamics.fast.kernel import check_layouts
 
     class WrongSizes:
-        def crane_struct_sizes(self, out):
-            for i in range(len(out)):
+        def crane_struct_sizes(self, out, n):
+            for i in range(n):
                 out[i] = 1
+            return n
+
+    class WrongCount:
+        def crane_struct_sizes(self, out, n):
+            return n + 1
 
     with pytest.raises(FastBackendError, match="SimParams is 1 bytes in C .* out of step"):
         check_layouts(WrongSizes())
+    with pytest.raises(FastBackendError, match="shares .* structures .* out of step"):
+        check_layouts(WrongCount())

@@ -39,9 +39,13 @@ def report():
 
 def test_report_schema_has_both_robots_and_every_row(report):
     assert [r["robot"] for r in report] == ["crane", "bolt"]
+    expected = {
+        "crane": ["dls", "dls-phi", "qp-daqp", "qp-osqp", "qp-daqp-c", "pink"],  # CRANE's leg compiles
+        "bolt": ["dls", "dls-phi", "qp-daqp", "qp-osqp", "pink"],
+    }
     for robot in report:
         assert robot["floor_fk_jacobian_us"] > 0.0
-        assert [row["method"] for row in robot["rows"]] == ["dls", "dls-phi", "qp-daqp", "qp-osqp", "pink"]
+        assert [row["method"] for row in robot["rows"]] == expected[robot["robot"]]
         for row in robot["rows"]:
             assert set(row) == ROW_KEYS
             assert 0.0 <= row["converged_fraction"] <= 1.0
@@ -51,7 +55,9 @@ def test_report_schema_has_both_robots_and_every_row(report):
 def test_exact_qp_rows_are_correct_on_both_robots(report):
     for robot in report:
         rows = {row["method"]: row for row in robot["rows"]}
-        for name in ("qp-daqp", "qp-osqp"):
+        for name in ("qp-daqp", "qp-osqp", "qp-daqp-c"):
+            if name not in rows:
+                continue
             assert rows[name]["max_limit_violation_rad"] <= 1e-9
             assert rows[name]["max_error_m"] <= 1e-6
             assert rows[name]["converged_fraction"] == 1.0

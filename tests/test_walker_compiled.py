@@ -67,7 +67,9 @@ def test_leg_kinematics_match_pinocchio(walked, leg):
         kin.set_reference_configuration(reference)
         foot, jac = kin.position_and_jacobian(q)
         p, j = np.empty(2), np.empty(4)
-        lib.crane_leg_fk(ctypes.byref(compiled.params), ctypes.c_double(pitch), _ptr(q), _ptr(p), _ptr(j))
+        lib.crane_leg_fk(
+            ctypes.byref(compiled.params.ik[leg]), ctypes.c_double(pitch), _ptr(q), _ptr(p), _ptr(j)
+        )
         np.testing.assert_allclose(p, foot, rtol=0, atol=1e-14)
         np.testing.assert_allclose(j.reshape(2, 2), jac, rtol=0, atol=1e-14)
 
@@ -95,7 +97,7 @@ def test_ik_gives_iksolvers_answer_on_every_call_of_a_walk(monkeypatch):
     for leg, target, pitch, warm, answer in calls:
         q = warm.copy()
         code = lib.crane_leg_ik(
-            ctypes.byref(compiled.params), leg, ctypes.c_double(pitch), _ptr(target), _ptr(q)
+            ctypes.byref(compiled.params.ik[leg]), ctypes.c_double(pitch), _ptr(target), _ptr(q), None
         )
         if code:
             handed += 1

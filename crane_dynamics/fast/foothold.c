@@ -25,6 +25,21 @@ typedef struct {
     double lower_rad[4], upper_rad[4];
 } Correction;
 
+/* A planar two-link leg's box-QP IK (crane_ik.solve._iterate with a box-QP method): foot relative to the
+ * hip p = (-l1 sin(phi) - l2 sin(phi + qk), -l1 cos(phi) - l2 cos(phi + qk)), phi = pitch + qh. */
+typedef struct {
+    double thigh_m, shank_m;
+    int max_iterations;
+    double damping, lm_damping, tolerance_m, stall_rad, reach_tolerance_m;
+    double lower[2], upper[2];
+} LegIk;
+
+/* What an IK solve ended with (crane_ik.solve.SolveStatus: 0 converged, 1 max-iterations, 2 reached). */
+typedef struct {
+    int status, iterations;
+    double error_m, foot[2];
+} IkOutcome;
+
 typedef struct {
     TimedGaitParams startup;
     JointCtrl stance_ctrl[2];
@@ -36,9 +51,8 @@ typedef struct {
     double transition_time_s, feedforward_filter_s;
     int gravity_compensation;
     double thigh_m, shank_m;
-    int ik_closed_form, ik_max_iterations;
-    double ik_damping, ik_lm_damping, ik_tolerance_m, ik_stall_rad;
-    double ik_lower[2][2], ik_upper[2][2];
+    int ik_closed_form;
+    LegIk ik[2]; /* per swing leg */
     int filter_on;
     double filter_min_normal_force_n, filter_mu, filter_speed_fraction;
     Correction correction;
@@ -145,11 +159,11 @@ static void swing_point(const FootholdParams *c, const FootholdState *w, double 
 
 /* Swing foot relative to the hip (world axes) and its Jacobian for hip angle qh (relative to the torso)
  * and knee qk at torso pitch: crane_ik.kinematics.crane_swing_foot_from_hip. */
-static void leg_fk(const FootholdParams *c, double pitch, const double *q, double *p, double J[2][2])
+static void leg_fk(const LegIk *k, double pitch, const double *q, double *p, double J[2][2])
 {
     const double phi = pitch + q[0], psi = phi + q[1];
     const double s1 = sin(phi), c1 = cos(phi), s2 = sin(psi), c2 = cos(psi);
-    const double lt = c->thigh_m, ls = c->shank_m;
+    const double lt = k->thigh_m, ls = k->shank_m;
     p[0] = -lt * s1 - ls * s2;
     p[1] = -lt * c1 - ls * c2;
     J[0][0] = -lt * c1 - ls * c2;
@@ -198,22 +212,22 @@ static int ik_stationary(const double J[2][2], const double *e, const double *q,
 }
 
 /* IKSolver.solve with a box-QP method (crane_ik.solve._iterate, not the paper's full steps): q (2) is
- * the warm start in, the answer out (kept inside the box). Returns 0, or 1 when the reference code must
- * decide (a saddle probe, a non-finite step). */
-static int ik_solve(const FootholdParams *c, int leg, double pitch, const double *target, double *q_io)
+ * the warm start in, the answer out. Returns 0, or 1 when the reference code must decide (a saddle
+ * probe, a non-finite step). */
+static int ik_solve(const LegIk *k, double pitch, const double *target, double *q_io, IkOutcome *out)
 {
-    const double *lo = c->ik_lower[leg], *hi = c->ik_upper[leg];
+    const double *lo = k->lower, *hi = k->upper;
     double q[2] = {q_io[0], q_io[1]}, foot[2], J[2][2], e[2];
-    leg_fk(c, pitch, q, foot, J);
+    leg_fk(k, pitch, q, foot, J);
     e[0] = target[0] - foot[0];
     e[1] = target[1] - foot[1];
     double err2 = e[0] * e[0] + e[1] * e[1], nu = 1.0;
-    const double tol2 = c->ik_tolerance_m * c->ik_tolerance_m;
-    int iterations = 0;
+    const double tol2 = k->tolerance_m * k->tolerance_m;
+    int iterations = 0, status = 1;
     for (;;) {
-        if (err2 <= tol2) break;
-        if (iterations >= c->ik_max_iterations) break;
-        const double lam2 = nu * (c->ik_damping * c->ik_damping + c->ik_lm_damping * err2);
+        if (err2 <= tol2) { status = 0; break; }
+        if (iterations >= k->max_iterations) break;
+        const double lam2 = nu * (k->damping * k->damping + k->lm_damping * err2);
         double H[2][2], f[2], lower[2], upper[2], step[2];
         H[0][0] = J[0][0] * J[0][0] + J[1][0] * J[1][0] + lam2;
         H[0][1] = J[0][0] * J[0][1] + J[1][0] * J[1][1];
@@ -228,10 +242,10 @@ static int ik_solve(const FootholdParams *c, int leg, double pitch, const double
         const double step2 = step[0] * step[0] + step[1] * step[1];
         if (!isfinite(step2)) return 1;
         const double largest = sqrt(step2);
-        if (nu > 1e12 || largest <= c->ik_stall_rad || (largest <= 1e-6 && ik_stationary(J, e, q, lo, hi, sqrt(err2))))
+        if (nu > 1e12 || largest <= k->stall_rad || (largest <= 1e-6 && ik_stationary(J, e, q, lo, hi, sqrt(err2))))
             return 1; /* the saddle probe and the unreachable verdict stay with the reference code */
         double q_new[2] = {q[0] + step[0], q[1] + step[1]}, foot_new[2], J_new[2][2], e_new[2];
-        leg_fk(c, pitch, q_new, foot_new, J_new);
+        leg_fk(k, pitch, q_new, foot_new, J_new);
         e_new[0] = target[0] - foot_new[0];
         e_new[1] = target[1] - foot_new[1];
         const double err2_new = e_new[0] * e_new[0] + e_new[1] * e_new[1];
@@ -255,7 +269,18 @@ static int ik_solve(const FootholdParams *c, int leg, double pitch, const double
         memcpy(J, J_new, sizeof J);
         e[0] = e_new[0];
         e[1] = e_new[1];
+        foot[0] = foot_new[0];
+        foot[1] = foot_new[1];
         err2 = err2_new;
+    }
+    const double err = sqrt(err2);
+    if (status != 0 && err <= k->reach_tolerance_m) status = 2;
+    if (out) {
+        out->status = status;
+        out->iterations = iterations;
+        out->error_m = err;
+        out->foot[0] = foot[0];
+        out->foot[1] = foot[1];
     }
     /* The walker uses the answer as it is; the caller keeps its clip to the box as the next warm start. */
     q_io[0] = q[0];
@@ -363,10 +388,10 @@ static int foothold_controller(const SimParams *p, const void *params, const Wal
         } else {
             leg_q[0] = w->ik_q[0];
             leg_q[1] = w->ik_q[1];
-            if (ik_solve(c, 1 - st->stance, pitch, rel, leg_q)) { w->handover = 1; return 1; }
             const int leg = 1 - st->stance;
+            if (ik_solve(&c->ik[leg], pitch, rel, leg_q, 0)) { w->handover = 1; return 1; }
             for (int j = 0; j < 2; ++j) {
-                const double lo = c->ik_lower[leg][j], hi = c->ik_upper[leg][j];
+                const double lo = c->ik[leg].lower[j], hi = c->ik[leg].upper[j];
                 w->ik_q[j] = leg_q[j] < lo ? lo : (leg_q[j] > hi ? hi : leg_q[j]);
             }
         }
@@ -455,15 +480,15 @@ void crane_box_qp2(const double *H, const double *f, const double *lo, const dou
     box_qp2(Hm, f, lo, hi, x);
 }
 
-int crane_leg_ik(const FootholdParams *c, int leg, double pitch, const double *target, double *q_io)
+int crane_leg_ik(const LegIk *k, double pitch, const double *target, double *q_io, IkOutcome *out)
 {
-    return ik_solve(c, leg, pitch, target, q_io);
+    return ik_solve(k, pitch, target, q_io, out);
 }
 
-void crane_leg_fk(const FootholdParams *c, double pitch, const double *q, double *p, double *J)
+void crane_leg_fk(const LegIk *k, double pitch, const double *q, double *p, double *J)
 {
     double Jm[2][2];
-    leg_fk(c, pitch, q, p, Jm);
+    leg_fk(k, pitch, q, p, Jm);
     J[0] = Jm[0][0];
     J[1] = Jm[0][1];
     J[2] = Jm[1][0];
@@ -481,16 +506,18 @@ void crane_joint_torque(const JointCtrl *c, const double *q, const double *v, co
     joint_torque(c, q, v, q_ref, v_ref, tau);
 }
 
-/* Sizes of the structures shared with Python (crane_dynamics/fast/kernel.py checks them at load). */
-void crane_struct_sizes(long *out)
+/* Sizes of the structures shared with Python (crane_dynamics/fast/kernel.py checks them at load): writes
+ * at most n of them into out and returns how many there are. */
+int crane_struct_sizes(long *out, int n)
 {
-    out[0] = (long)sizeof(SimParams);
-    out[1] = (long)sizeof(TerrainTable);
-    out[2] = (long)sizeof(JointCtrl);
-    out[3] = (long)sizeof(TimedGaitParams);
-    out[4] = (long)sizeof(WalkerState);
-    out[5] = (long)sizeof(FootholdParams);
-    out[6] = (long)sizeof(FootholdState);
+    const long sizes[] = {
+        (long)sizeof(SimParams),      (long)sizeof(TerrainTable), (long)sizeof(JointCtrl),
+        (long)sizeof(TimedGaitParams), (long)sizeof(WalkerState), (long)sizeof(FootholdParams),
+        (long)sizeof(FootholdState),  (long)sizeof(LegIk),        (long)sizeof(IkOutcome),
+    };
+    const int count = (int)(sizeof sizes / sizeof sizes[0]);
+    for (int i = 0; i < n && i < count; ++i) out[i] = sizes[i];
+    return count;
 }
 
 void crane_correct_swing_leg(const Correction *c, const double *joints, int hip_w, int knee_w, const double *q_ref,

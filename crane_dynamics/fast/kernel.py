@@ -107,6 +107,32 @@ class TimedGaitParams(ctypes.Structure):
     ]
 
 
+class LegIk(ctypes.Structure):
+    """``foothold.c``'s planar two-link leg IK (lengths, iteration settings, joint box)."""
+
+    _fields_ = [
+        ("thigh_m", ctypes.c_double),
+        ("shank_m", ctypes.c_double),
+        ("max_iterations", ctypes.c_int),
+        ("damping", ctypes.c_double),
+        ("lm_damping", ctypes.c_double),
+        ("tolerance_m", ctypes.c_double),
+        ("stall_rad", ctypes.c_double),
+        ("reach_tolerance_m", ctypes.c_double),
+        ("lower", ctypes.c_double * 2),
+        ("upper", ctypes.c_double * 2),
+    ]
+
+
+class IkOutcome(ctypes.Structure):
+    _fields_ = [
+        ("status", ctypes.c_int),
+        ("iterations", ctypes.c_int),
+        ("error_m", ctypes.c_double),
+        ("foot", ctypes.c_double * 2),
+    ]
+
+
 MLP_MAX_LAYERS, MLP_MAX_WIDTH = 4, 512
 
 
@@ -157,13 +183,7 @@ class FootholdParams(ctypes.Structure):
         ("thigh_m", ctypes.c_double),
         ("shank_m", ctypes.c_double),
         ("ik_closed_form", ctypes.c_int),
-        ("ik_max_iterations", ctypes.c_int),
-        ("ik_damping", ctypes.c_double),
-        ("ik_lm_damping", ctypes.c_double),
-        ("ik_tolerance_m", ctypes.c_double),
-        ("ik_stall_rad", ctypes.c_double),
-        ("ik_lower", (ctypes.c_double * 2) * 2),
-        ("ik_upper", (ctypes.c_double * 2) * 2),
+        ("ik", LegIk * 2),
         ("filter_on", ctypes.c_int),
         ("filter_min_normal_force_n", ctypes.c_double),
         ("filter_mu", ctypes.c_double),
@@ -229,9 +249,16 @@ def check_layouts(lib: ctypes.CDLL) -> None:
         WalkerState,
         FootholdParams,
         FootholdState,
+        LegIk,
+        IkOutcome,
     )
     sizes = (ctypes.c_long * len(mirrors))()
-    lib.crane_struct_sizes(sizes)
+    count = lib.crane_struct_sizes(sizes, len(mirrors))
+    if count != len(mirrors):
+        raise FastBackendError(
+            f"the compiled library shares {count} structures and crane_dynamics/fast/kernel.py "
+            f"{len(mirrors)}: they are out of step"
+        )
     for mirror, size in zip(mirrors, sizes, strict=True):
         if ctypes.sizeof(mirror) != size:
             raise FastBackendError(
@@ -563,6 +590,8 @@ __all__ = [
     "FootholdParams",
     "Mlp",
     "FootholdState",
+    "IkOutcome",
+    "LegIk",
     "JointCtrl",
     "joint_ctrl",
     "FastDynamics",

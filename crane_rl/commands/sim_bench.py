@@ -3,9 +3,9 @@ anchor, the compiled walkers batched, and the reference loop's cost split.
 
 Rows: the PD timed gait on flat ground (``pd-timed``) on the reference and fast backends and, when the
 ``mujoco`` package is installed (the bench extra), MuJoCo's RK4 on the same pinned chain with a numpy PD;
-the paper's foothold walker with HF (``hf-foothold``, flat ground) on both backends (it has no compiled
-form yet, so the fast backend runs its reference loop). Batch: n compiled PD walkers stepped one control
-period per call. Times are wall-clock on this machine: compare ratios within one run.
+the paper's foothold walker with HF and the QP IK (``hf-foothold``, flat ground) on both backends.
+Batch: n compiled PD walkers stepped one control period per call. Times are wall-clock on this machine:
+compare ratios within one run.
 """
 
 from __future__ import annotations
@@ -62,9 +62,13 @@ def run(args: argparse.Namespace) -> int:
     split = [measure_closed_loop(args.sim_time, integ) for integ in ("rk4", "semi-implicit-euler")]
     print(format_rows(rows, batch))
     ref, fast = rows[0], rows[1]
+    hf_ref, hf_fast = rows[-2], rows[-1]
     print(f"\npd-timed: fast {ref.us_per_step / fast.us_per_step:.1f}x the reference backend", end="")
     if mujoco_row is not None:
         print(f", {mujoco_row.us_per_step / fast.us_per_step:.1f}x MuJoCo", end="")
+    print(
+        f"; hf-foothold: fast {hf_ref.us_per_step / hf_fast.us_per_step:.1f}x the reference backend", end=""
+    )
     gain = batch[0]["us_per_walker_step"] / batch[2]["us_per_walker_step"]
     print(f"; batch n=64 {gain:.1f}x cheaper per walker-step than n=1")
     if mujoco_row is None:

@@ -1,0 +1,154 @@
+"""A compiled path for :class:`~crane_ik.solve.IKSolver` on CRANE's swing leg with an exact box QP.
+
+For a planar two-link leg — the swing foot relative to the hip of a CRANE-structured model
+(:func:`~crane_ik.kinematics.crane_swing_foot_from_hip`) — and the ``qp-daqp`` method, the iteration of
+:func:`crane_ik.solve.solve_ik` (Levenberg–Marquardt ratio control, stall and stationarity checks, the
+``reached`` verdict) runs in C (``crane_dynamics/fast/foothold.c``, the same code the simulator's fast
+backend uses inside its tick), with the 2-variable box QP solved exactly (tested against DAQP). A solve
+that needs the saddle probe goes back to the Python iteration, which decides. The leg's lengths are
+measured from the kinematics and the closed form is checked against Pinocchio's position and Jacobian at
+construction (to 1e-12), so a model that is not such a leg gets no compiled path.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+
+import numpy as np
+
+from crane_ik.kinematics import CRANE_PITCH_INDEX, FootKinematics
+
+#: The compiled status codes and the statuses they stand for.
+_STATUS = ("converged", "max-iterations", "reached")
+
+
+def measured_leg_lengths(kinematics: FootKinematics) -> tuple[float, float]:
+    """Thigh and shank lengths [m] from the kinematics (straight leg and a 90° knee)."""
+    straight = float(np.hypot(*kinematics.position(np.zeros(2))))
+    bent = float(np.hypot(*kinematics.position(np.array((0.0, math.pi / 2)))))
+    product = 0.5 * (straight**2 - bent**2)  # r(0) = l1 + l2, r(90°)² = l1² + l2²
+    disc = math.sqrt(max(straight**2 - 4.0 * product, 0.0))
+    thigh = 0.5 * (straight + disc)
+    return thigh, straight - thigh
+
+
+def leg_ik_params(solver, out, thigh_m: float, shank_m: float):
+    """Fill ``out`` (a ``LegIk``) from an :class:`~crane_ik.solve.IKSolver` with a ``qp-daqp`` method;
+    None when the method has no compiled form (another method, the paper's full steps)."""
+    from crane_ik.methods.qp import DaqpBoxQP
+    from crane_ik.solve import DEFAULT_REACH_TOLERANCE_M, DEFAULT_STALL_RAD
+
+    method = solver.method
+    if type(method) is not DaqpBoxQP or method.paper_iteration or method.limits is None:
+        return None
+    out.thigh_m, out.shank_m = thigh_m, shank_m
+    out.max_iterations = solver.max_iterations
+    out.damping, out.lm_damping = method.damping, method.lm_damping
+    out.tolerance_m = solver.tolerance_m
+    out.stall_rad = DEFAULT_STALL_RAD
+    out.reach_tolerance_m = DEFAULT_REACH_TOLERANCE_M
+    out.lower[:] = method.limits.lower_rad.tolist()
+    out.upper[:] = method.limits.upper_rad.tolist()
+    return out
+
+
+class CompiledLegIK:
+    """The compiled solve of one :class:`~crane_ik.solve.IKSolver` (built by :func:`compile_leg_ik`)."""
+
+    def __init__(self, solver, lib, params) -> None:
+        from crane_dynamics.fast.kernel import IkOutcome
+
+        self.solver = solver
+        self.params = params
+        self._fn = lib.crane_leg_ik
+        self._fn.restype = ctypes.c_int
+        self._outcome = IkOutcome()
+        self._q = np.zeros(2)
+        self._target = np.zeros(2)
+        pointer = ctypes.POINTER(ctypes.c_double)
+        self._q_ptr = self._q.ctypes.data_as(pointer)
+        self._target_ptr = self._target.ctypes.data_as(pointer)
+
+    def solve(self, target: np.ndarray, q_start: np.ndarray):
+        """The :class:`~crane_ik.solve.IKResult` from ``q_start`` (validated), or None when the Python
+        iteration must decide."""
+        from crane_ik.solve import IKResult, SolveStatus
+
+        q_full = self.solver.kinematics._q_full
+        origin_x, origin_z = float(q_full[0]), float(q_full[1])
+        self._target[0] = target[0] - origin_x
+        self._target[1] = target[1] - origin_z
+        self._q[:] = q_start
+        pitch = ctypes.c_double(float(q_full[CRANE_PITCH_INDEX]))
+        if self._fn(
+            ctypes.byref(self.params), pitch, self._target_ptr, self._q_ptr, ctypes.byref(self._outcome)
+        ):
+            return None
+        out = self._outcome
+        status = SolveStatus(_STATUS[out.status])
+        foot = np.array((out.foot[0] + origin_x, out.foot[1] + origin_z))
+        return IKResult(self._q.copy(), out.status == 0, out.error_m, out.iterations, status, foot)
+
+
+def compile_leg_ik(solver) -> CompiledLegIK | None:
+    """The compiled path of ``solver`` (an :class:`~crane_ik.solve.IKSolver`), or None when it has none:
+    not CRANE's two-joint swing leg relative to the hip, not ``qp-daqp``, or no C compiler."""
+    from crane_dynamics.fast.build import FastBackendError
+    from crane_dynamics.fast.kernel import LegIk
+
+    kin = solver.kinematics
+    model = kin.model
+    leg = kin.foot_frame.split("_")[0]
+    if (
+        kin.n_joints != 2
+        or kin.base_frame is not None
+        or kin.joint_names != (f"{leg}_hip", f"{leg}_knee")
+        or kin.foot_frame not in ("left_foot", "right_foot")
+        or model.nq != 7
+    ):
+        return None
+    thigh, shank = measured_leg_lengths(kin)
+    params = leg_ik_params(solver, LegIk(), thigh, shank)
+    if params is None:
+        return None
+    try:
+        from crane_dynamics.fast.kernel import FastDynamics
+        from crane_dynamics.model import default_crane
+
+        lib = FastDynamics(default_crane()).lib
+    except FastBackendError:
+        return None
+    if not _closed_form_matches(kin, lib, params):
+        return None
+    return CompiledLegIK(solver, lib, params)
+
+
+def _closed_form_matches(kin: FootKinematics, lib, params) -> bool:
+    """The compiled leg's position and Jacobian equal Pinocchio's at a few poses and pitches."""
+    pointer = ctypes.POINTER(ctypes.c_double)
+    saved = kin._q_full.copy()
+    rng = np.random.default_rng(0)
+    try:
+        for _ in range(4):
+            reference = np.zeros(kin.model.nq)
+            reference[CRANE_PITCH_INDEX] = rng.uniform(-0.6, 0.6)
+            kin.set_reference_configuration(reference)
+            q = np.ascontiguousarray(rng.uniform(-1.5, 1.5, 2))
+            foot, jac = kin.position_and_jacobian(q)
+            p, j = np.empty(2), np.empty(4)
+            lib.crane_leg_fk(
+                ctypes.byref(params),
+                ctypes.c_double(reference[CRANE_PITCH_INDEX]),
+                q.ctypes.data_as(pointer),
+                p.ctypes.data_as(pointer),
+                j.ctypes.data_as(pointer),
+            )
+            if np.max(np.abs(p - foot)) > 1e-12 or np.max(np.abs(j.reshape(2, 2) - jac)) > 1e-12:
+                return False
+    finally:
+        kin._q_full = saved
+    return True
+
+
+__all__ = ["CompiledLegIK", "compile_leg_ik", "leg_ik_params", "measured_leg_lengths"]
