@@ -214,33 +214,28 @@ def _row(
     }
 
 
-def benchmark_method(robot: BenchmarkRobot, problems: Problems, name: str, repeats: int = 3) -> dict:
-    """One table row for IK method ``name``.
-
-    A solver failure on a problem (e.g. ProxQP reaching its iteration limit) is counted in
-    ``solver_failures`` and that problem as not converged, at its start configuration; it does not stop
-    the benchmark.
-    """
-    kin = robot.kinematics
-    method = make_method(name, limits=robot.limits)
-    step_ns, solve_ns, finals, feet, verdict_ok = [], [], [], [], []
-    failures = 0
-    for _ in range(repeats):
-        for q, target in zip(problems.starts_rad, problems.targets_m, strict=True):
-            t0 = time.perf_counter_ns()
-            foot, jac = kin.position_and_jacobian(q)
-            try:
-                method.increment(q, jac, target - foot)
-            except SolverFailedError:
-                failures += 1
-            step_ns.append(time.perf_counter_ns() - t0)
+def _timed_solves(
+    robot: BenchmarkRobot,
+    problems: Problems,
+    name: str,
+    solve,
+    step_ns: list,
+    failures: int = 0,
+    per_iteration_steps: bool = False,
+) -> dict:
+    """A table row from ``solve(q_start, target) -> IKResult`` over every problem (timed per solve);
+    ``per_iteration_steps``: the step column is each solve's time per iteration."""
+    solve_ns, finals, feet, verdict_ok = [], [], [], []
     outcomes: dict[str, int] = {}
     for q, target, oracle_foot, reachable in zip(
         problems.starts_rad, problems.targets_m, problems.oracle_feet_m, problems.reachable, strict=True
     ):
         t0 = time.perf_counter_ns()
-        result = solve_ik(kin, method, q, target, TOLERANCE_M, MAX_ITERATIONS)
-        solve_ns.append(time.perf_counter_ns() - t0)
+        result = solve(q, target)
+        elapsed = time.perf_counter_ns() - t0
+        solve_ns.append(elapsed)
+        if per_iteration_steps:
+            step_ns.append(elapsed / max(result.iterations, 1))
         outcomes[result.status.value] = outcomes.get(result.status.value, 0) + 1
         failures += result.status is SolveStatus.SOLVER_FAILED
         finals.append(result.q_rad)
@@ -261,6 +256,36 @@ def benchmark_method(robot: BenchmarkRobot, problems: Problems, name: str, repea
     )
 
 
+def benchmark_method(robot: BenchmarkRobot, problems: Problems, name: str, repeats: int = 3) -> dict:
+    """One table row for IK method ``name``.
+
+    A solver failure on a problem (e.g. ProxQP reaching its iteration limit) is counted in
+    ``solver_failures`` and that problem as not converged, at its start configuration; it does not stop
+    the benchmark.
+    """
+    kin = robot.kinematics
+    method = make_method(name, limits=robot.limits)
+    step_ns: list[int] = []
+    failures = 0
+    for _ in range(repeats):
+        for q, target in zip(problems.starts_rad, problems.targets_m, strict=True):
+            t0 = time.perf_counter_ns()
+            foot, jac = kin.position_and_jacobian(q)
+            try:
+                method.increment(q, jac, target - foot)
+            except SolverFailedError:
+                failures += 1
+            step_ns.append(time.perf_counter_ns() - t0)
+    return _timed_solves(
+        robot,
+        problems,
+        name,
+        lambda q, target: solve_ik(kin, method, q, target, TOLERANCE_M, MAX_ITERATIONS),
+        step_ns,
+        failures,
+    )
+
+
 #: Row name of the compiled IKSolver path (``qp-daqp`` iterated in C, :mod:`crane_ik.compiled`).
 COMPILED_ROW = "qp-daqp-c"
 
@@ -277,34 +302,8 @@ def benchmark_compiled(robot: BenchmarkRobot, problems: Problems) -> dict | None
     )
     if not solver.is_compiled:
         return None
-    step_ns, solve_ns, finals, feet, verdict_ok = [], [], [], [], []
-    outcomes: dict[str, int] = {}
-    failures = 0
-    for q, target, oracle_foot, reachable in zip(
-        problems.starts_rad, problems.targets_m, problems.oracle_feet_m, problems.reachable, strict=True
-    ):
-        t0 = time.perf_counter_ns()
-        result = solver.solve(target, q)
-        elapsed = time.perf_counter_ns() - t0
-        solve_ns.append(elapsed)
-        step_ns.append(elapsed / max(result.iterations, 1))
-        outcomes[result.status.value] = outcomes.get(result.status.value, 0) + 1
-        failures += result.status is SolveStatus.SOLVER_FAILED
-        finals.append(result.q_rad)
-        feet.append(result.foot_xz_m)
-        at_oracle = float(np.hypot(*(result.foot_xz_m - oracle_foot))) <= AGREEMENT_M
-        verdict_ok.append(at_oracle and result.reachable is bool(reachable))
-    return _row(
-        COMPILED_ROW,
-        step_ns,
-        solve_ns,
-        finals,
-        feet,
-        verdict_ok,
-        robot.limits,
-        problems.oracle_feet_m,
-        failures,
-        outcomes,
+    return _timed_solves(
+        robot, problems, COMPILED_ROW, lambda q, target: solver.solve(target, q), [], 0, True
     )
 
 

@@ -385,6 +385,18 @@ def sim_params(sim: HybridSimulator, names: list[str]) -> SimParams:
     return p
 
 
+def simulator_tables(sim: HybridSimulator, frame_names: list[str]):
+    """``tick.c``'s simulator parameters and terrain table for ``sim``, and the arrays the table points
+    to (keep them alive as long as the table)."""
+    breaks = np.ascontiguousarray(sim.terrain.breaks_m, dtype=float)
+    heights = np.ascontiguousarray(sim.terrain.heights_m, dtype=float)
+    return (
+        sim_params(sim, frame_names),
+        TerrainTable(_ptr(breaks), _ptr(heights), len(breaks)),
+        (breaks, heights),
+    )
+
+
 def joint_ctrl(controller) -> JointCtrl | None:
     """``tick.c``'s form of a :class:`~crane_dynamics.controllers.pd.PDController` or
     :class:`~crane_dynamics.controllers.hf.HFController` (exact types); None for any other."""
@@ -466,10 +478,7 @@ class CompiledTicks:
         self.STOP_MAX_TICKS = STOP_MAX_TICKS
         self.sim = sim
         self.fast = sim.fast_dynamics
-        self.params = sim_params(sim, self.fast.frame_names)
-        self._breaks = np.ascontiguousarray(sim.terrain.breaks_m, dtype=float)
-        self._heights = np.ascontiguousarray(sim.terrain.heights_m, dtype=float)
-        self.terrain = TerrainTable(_ptr(self._breaks), _ptr(self._heights), len(self._breaks))
+        self.params, self.terrain, self._tables = simulator_tables(sim, self.fast.frame_names)
         self.compiled = compiled
         self.chunk = chunk
         self.t = np.empty(chunk)
@@ -548,10 +557,7 @@ class BatchedTicks:
 
     def __init__(self, sim, compiled: CompiledTimedGait, initial, n: int, ticks: int = 1):
         self.fast = sim.fast_dynamics
-        self.params = sim_params(sim, self.fast.frame_names)
-        self._breaks = np.ascontiguousarray(sim.terrain.breaks_m, dtype=float)
-        self._heights = np.ascontiguousarray(sim.terrain.heights_m, dtype=float)
-        self.terrain = TerrainTable(_ptr(self._breaks), _ptr(self._heights), len(self._breaks))
+        self.params, self.terrain, self._tables = simulator_tables(sim, self.fast.frame_names)
         self.controller = compiled.params
         self.n, self.ticks = n, ticks
         self.states = (WalkerState * n)()
