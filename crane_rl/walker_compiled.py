@@ -4,9 +4,9 @@
 ``foothold.c``'s parameters once, its per-step plan and per-tick state (hip-velocity low-pass, post-impact
 offset, the IK's warm start) before each compiled chunk, and writes back what the chunk changed, with the
 walker's log (``q_ref``, phase, joints per control call) and the contact filter's call count. A walker
-has a compiled form when its reference correction is none or HFCDDPG's (four corrector networks; the
-closed-loop residual and any other callable stay Python), its joint controllers are PD or HF, and its IK
-is ``closed-form`` or ``qp-daqp`` (an exact box QP, which
+has a compiled form when its reference correction is none, HFCDDPG's (four corrector networks) or
+HFCDDPG-CL's residual without a training callback (any other callable stays Python), its joint
+controllers are PD or HF, and its IK is ``closed-form`` or ``qp-daqp`` (an exact box QP, which
 ``foothold.c`` solves exactly too). Whatever the compiled code cannot decide (an IK saddle probe, a
 contact filter that would change the torque, every guard of the simulator) runs in the walker's Python.
 """
@@ -20,11 +20,14 @@ import numpy as np
 
 from crane_dynamics.coordinates import RELABEL_INV
 from crane_dynamics.fast.kernel import (
+    MLP_MAX_INPUTS,
     MLP_MAX_LAYERS,
     MLP_MAX_WIDTH,
     Correction,
     FootholdParams,
     FootholdState,
+    Mlp,
+    Residual,
     joint_ctrl,
     timed_gait_params,
 )
@@ -66,6 +69,12 @@ class CompiledFootholdGait:
         solvers = getattr(gait._ik, "_solvers", None)
         if solvers is not None:
             w.ik_q[:] = solvers[1 - state.stance].q_rad.tolist()
+        w.desired_speed_mps = gait.steps[-1].desired_speed_mps if gait.steps else 0.0
+        if self.params.residual.on:
+            residual = gait.reference_correction
+            w.residual_ticks = residual._ticks
+            w.residual_stance = -1 if residual._stance is None else residual._stance
+            w.raw_increment[:] = np.asarray(residual.raw_increment_rad, dtype=float).tolist()
 
     def unpack(self, ticks, n: int, start) -> None:
         gait, w = self.gait, self.cstate
@@ -84,8 +93,13 @@ class CompiledFootholdGait:
             solvers = getattr(gait._ik, "_solvers", None)
             if solvers is not None:
                 solvers[1 - start.stance].q_rad = np.array(w.ik_q[:])
-            if self.params.correction.on:
+            if self.params.correction.on or self.params.residual.on:
                 gait.reference_correction.last_increment_rad = np.array(w.last_increment[:])
+            if self.params.residual.on:
+                residual = gait.reference_correction
+                residual._ticks = w.residual_ticks
+                residual._stance = None if w.residual_stance < 0 else w.residual_stance
+                residual.raw_increment_rad = np.array(w.raw_increment[:])
         if gait.contact_filter is not None:
             gait.contact_filter.calls += n
 
@@ -103,8 +117,11 @@ def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
     if cfg.ik_method not in ("closed-form", "qp-daqp"):
         return None
     correction, keep_alive = _correction(gait.reference_correction)
-    if correction is None:
-        return None
+    residual = Residual()
+    if correction is None:  # not HFCDDPG's correction: the residual's, or none
+        correction, residual, keep_alive = Correction(), *_residual(gait.reference_correction)
+        if residual is None:
+            return None
     ctrls = [joint_ctrl(c) for c in gait.joint_controllers]
     startup = timed_gait_params(gait._startup, sim)
     if startup is None or any(c is None for c in ctrls):
@@ -147,7 +164,58 @@ def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
     if not all(math.isfinite(x) for x in (p.thigh_m, p.shank_m)):
         return None
     p.correction = correction
+    p.residual = residual
     return CompiledFootholdGait(gait, p, keep_alive)
+
+
+def _fill_mlp(mlp: Mlp, net, n_inputs: int, keep: list) -> bool:
+    """``foothold.c``'s view of a numpy :class:`~crane_rl.corrector.Corrector` with ``n_inputs`` inputs and
+    two outputs (its arrays appended to ``keep``); False when it does not fit."""
+    from crane_rl.corrector import Corrector
+
+    if type(net) is not Corrector or len(net.weights) > MLP_MAX_LAYERS or n_inputs > MLP_MAX_INPUTS:
+        return False
+    mlp.n_inputs, mlp.n_layers = n_inputs, len(net.weights)
+    width = n_inputs
+    for k, (weight, bias) in enumerate(net.weights):
+        weight = np.ascontiguousarray(weight, dtype=float)
+        bias = np.ascontiguousarray(bias, dtype=float)
+        if weight.ndim != 2 or weight.shape[1] != width or weight.shape[0] > MLP_MAX_WIDTH:
+            return False
+        width = weight.shape[0]
+        mlp.rows[k], mlp.cols[k] = weight.shape
+        mlp.weight[k] = weight.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        mlp.bias[k] = bias.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        keep += [weight, bias]
+    scale = np.broadcast_to(np.asarray(net.obs_scale, dtype=float), (n_inputs,))
+    mlp.obs_scale[:n_inputs] = scale.tolist()
+    mlp.dq_max[:] = np.asarray(net.dq_max, dtype=float).tolist()
+    return width == 2
+
+
+def _residual(reference_correction) -> tuple[Residual | None, list]:
+    """``foothold.c``'s form of HFCDDPG-CL's residual; None for anything else, or a residual with a
+    training callback (``on_tick``: the trainer's rewards, Python)."""
+    from crane_rl.residual import ResidualCorrection, ResidualPolicy
+
+    keep: list = []
+    r = Residual()
+    correction = reference_correction
+    if type(correction) is not ResidualCorrection or correction.on_tick is not None:
+        return None, keep
+    if type(correction.policy) is not ResidualPolicy:
+        return None, keep
+    cfg = correction.config
+    if len(cfg.obs_scale) != 7 or not _fill_mlp(r.net, correction.policy._mlp, 7, keep):
+        return None, keep
+    r.on = 1
+    r.decision_period_ticks = cfg.decision_period_ticks
+    r.lower_rad[:] = correction.lower_rad.tolist()
+    r.upper_rad[:] = correction.upper_rad.tolist()
+    r.dq_max[:] = np.asarray(cfg.dq_max_rad, dtype=float).tolist()
+    r.obs_scale[:] = np.asarray(cfg.obs_scale, dtype=float).tolist()
+    r.max_phase = cfg.max_phase
+    return r, keep
 
 
 def _correction(reference_correction) -> tuple[Correction | None, list]:
@@ -157,7 +225,6 @@ def _correction(reference_correction) -> tuple[Correction | None, list]:
     if reference_correction is None:  # before the imports: they load torch
         c.on = 0
         return c, keep
-    from crane_rl.corrector import Corrector
     from crane_rl.hfcddpg import QuadrantCorrector, SwingLegCorrection
 
     if type(reference_correction) is not SwingLegCorrection:
@@ -169,26 +236,8 @@ def _correction(reference_correction) -> tuple[Correction | None, list]:
     c.lower_rad[:] = reference_correction.lower_rad.tolist()
     c.upper_rad[:] = reference_correction.upper_rad.tolist()
     for state in (1, 2, 3, 4):
-        net = quadrant.correctors[state]
-        if type(net) is not Corrector or len(net.weights) > MLP_MAX_LAYERS:
+        if not _fill_mlp(c.net[state - 1], quadrant.correctors[state], 2, keep):
             return None, keep
-        mlp = c.net[state - 1]
-        mlp.n_layers = len(net.weights)
-        width = 2
-        for k, (weight, bias) in enumerate(net.weights):
-            weight = np.ascontiguousarray(weight, dtype=float)
-            bias = np.ascontiguousarray(bias, dtype=float)
-            if weight.ndim != 2 or weight.shape[1] != width or weight.shape[0] > MLP_MAX_WIDTH:
-                return None, keep
-            width = weight.shape[0]
-            mlp.rows[k], mlp.cols[k] = weight.shape
-            mlp.weight[k] = weight.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-            mlp.bias[k] = bias.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-            keep += [weight, bias]
-        if width != 2:
-            return None, keep
-        mlp.obs_scale[:] = np.asarray(net.obs_scale, dtype=float).tolist()
-        mlp.dq_max[:] = np.asarray(net.dq_max, dtype=float).tolist()
     return c, keep
 
 

@@ -193,6 +193,7 @@ def test_foothold_ticks_match_the_reference_tick_by_tick(monkeypatch, terrain, c
 WALKS = [
     ("stairs", "hf", "qp-daqp"),
     ("stones", "hfcddpg", "qp-daqp"),
+    ("stairs", "hfcddpg-cl", "qp-daqp"),
     ("random-stones", "pd", "qp-daqp"),
     ("stones", "hf", "closed-form"),
 ]
@@ -204,9 +205,8 @@ def test_whole_foothold_walks_agree(terrain, controller, ik):
 
     runs = []
     for backend in ("reference", "fast"):
-        walker = default_walker_config(
-            ik_method=ik, controller="hf" if controller == "hfcddpg" else controller
-        )
+        joint = "hf" if controller.startswith("hfcddpg") else controller
+        walker = default_walker_config(ik_method=ik, controller=joint)
         spec = WalkSpec(terrain=terrain, controller=controller, steps=8, backend=backend, walker=walker)
         runs.append(simulate_walk(spec))
     ref, fast = runs[0].result, runs[1].result
@@ -224,13 +224,41 @@ def test_whole_foothold_walks_agree(terrain, controller, ik):
     assert runs[1].metrics["contact_filter"]["calls"] == runs[0].metrics["contact_filter"]["calls"]
 
 
-def test_the_residual_walker_runs_the_reference_loop():
-    """The closed-loop residual has no compiled form: the walk is the reference's bit for bit."""
-    runs = [
-        simulate_walk(WalkSpec(terrain="flat", controller="hfcddpg-cl", steps=2, backend=b)).result
-        for b in ("reference", "fast")
-    ]
-    assert np.array_equal(runs[0].qp, runs[1].qp)
+def test_a_correction_without_compiled_form_runs_the_reference_loop():
+    """The residual with a training callback (the trainer's rewards, every tick) has no compiled form: the
+    walk runs the Python loop on the fast backend too (its IK compiled, equal to 1e-9), with every tick's
+    callback."""
+    from crane_rl.residual import ResidualCorrection, load_residual_policy
+    from crane_rl.walking import build_controller, build_terrain
+
+    spec = WalkSpec(terrain="flat", controller="hfcddpg-cl", steps=2)
+    runs = []
+    for backend in ("reference", "fast"):
+        ticks = []
+        crane = walked_crane()
+        policy = load_residual_policy()
+        correction = ResidualCorrection(
+            policy,
+            crane.params.lower_limits_rad,
+            crane.params.upper_limits_rad,
+            policy.config,
+            on_tick=lambda deviation, stance, context, ticks=ticks: ticks.append(stance),
+        )
+        terrain = build_terrain(spec)
+        gait = build_controller(spec, crane, terrain, correction)
+        sim = HybridSimulator(crane, terrain, SimConfig(backend=backend, max_time_s=5.0))
+        assert gait.compiled(sim) is None
+        from crane_dynamics.gait import standing_start
+
+        runs.append((sim.run(gait, standing_start(sim), n_steps=4), len(ticks)))
+    np.testing.assert_allclose(runs[1][0].qp, runs[0][0].qp, rtol=0, atol=1e-9)
+    assert runs[0][1] == runs[1][1] > 1000
+
+
+def walked_crane():
+    from crane_dynamics.model import default_crane
+
+    return default_crane()
 
 
 def test_hfcddpg_correction_matches_python(walked):

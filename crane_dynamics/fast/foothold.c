@@ -8,13 +8,15 @@
 
 #define MLP_MAX_LAYERS 4
 #define MLP_MAX_WIDTH 512
+#define MLP_MAX_INPUTS 8
 
-/* A corrector network: x = d / obs_scale, (W x + b, ReLU) ..., W x + b, dq_max tanh (crane_rl.corrector). */
+/* A corrector network: x = input / obs_scale, (W x + b, ReLU) ..., W x + b, dq_max tanh
+ * (crane_rl.corrector.Corrector.raw). */
 typedef struct {
-    int n_layers;
+    int n_inputs, n_layers;
     int rows[MLP_MAX_LAYERS], cols[MLP_MAX_LAYERS];
     const double *weight[MLP_MAX_LAYERS], *bias[MLP_MAX_LAYERS];
-    double obs_scale[2], dq_max[2];
+    double obs_scale[MLP_MAX_INPUTS], dq_max[2];
 } Mlp;
 
 /* HFCDDPG's swing-leg correction (crane_rl.hfcddpg.SwingLegCorrection with a QuadrantCorrector): one
@@ -24,6 +26,16 @@ typedef struct {
     Mlp net[4];
     double lower_rad[4], upper_rad[4];
 } Correction;
+
+/* HFCDDPG-CL's residual (crane_rl.residual.ResidualCorrection without a training callback): a decision of
+ * the policy every decision_period_ticks (or when the swing leg changes) on the scaled observation, held
+ * between decisions, the constraint layer every tick. */
+typedef struct {
+    int on, decision_period_ticks;
+    Mlp net;
+    double lower_rad[4], upper_rad[4];
+    double dq_max[2], obs_scale[7], max_phase;
+} Residual;
 
 /* A planar two-link leg's box-QP IK (crane_ik.solve._iterate with a box-QP method): foot relative to the
  * hip p = (-l1 sin(phi) - l2 sin(phi + qk), -l1 cos(phi) - l2 cos(phi + qk)), phi = pitch + qh. */
@@ -56,6 +68,7 @@ typedef struct {
     int filter_on;
     double filter_min_normal_force_n, filter_mu, filter_speed_fraction;
     Correction correction;
+    Residual residual;
 } FootholdParams;
 
 typedef struct {
@@ -67,15 +80,18 @@ typedef struct {
     double delta[4], eps[4];
     double ik_q[2];
     double last_increment[2];
+    /* the residual's held decision (ResidualCorrection._ticks, _stance (-1: none), raw_increment_rad) and
+     * the step's desired speed (the observation's speed error) */
+    int residual_ticks, residual_stance;
+    double raw_increment[2], desired_speed_mps;
     int handover; /* why the last declined tick went back: 1 IK, 2 contact filter */
 } FootholdState;
 
 /* Corrector.raw: the network's increment [rad] for a deviation d (2) [rad]. */
-static void mlp_raw(const Mlp *m, const double *d, double *out)
+static void mlp_raw(const Mlp *m, const double *input, double *out)
 {
     double a[MLP_MAX_WIDTH], b[MLP_MAX_WIDTH];
-    a[0] = d[0] / m->obs_scale[0];
-    a[1] = d[1] / m->obs_scale[1];
+    for (int i = 0; i < m->n_inputs; ++i) a[i] = input[i] / m->obs_scale[i];
     for (int k = 0; k < m->n_layers; ++k) {
         const double *w = m->weight[k], *bias = m->bias[k];
         for (int r = 0; r < m->rows[k]; ++r) {
@@ -88,6 +104,50 @@ static void mlp_raw(const Mlp *m, const double *d, double *out)
     }
     out[0] = m->dq_max[0] * tanh(a[0]);
     out[1] = m->dq_max[1] * tanh(a[1]);
+}
+
+/* constrain_increment_np: clip the raw increment to +-dq_max, then the state to [low, high]. */
+static double constrain_increment(double state, double raw, double dq, double low, double high)
+{
+    double limited = raw > -dq ? raw : -dq;
+    limited = dq < limited ? dq : limited;
+    double x = state + limited;
+    x = low > x ? low : x;
+    x = high < x ? high : x;
+    return x - state;
+}
+
+/* ResidualCorrection.__call__ with residual_observation: the command for the swing leg. */
+static void residual_swing_leg(const Residual *r, FootholdState *w, const WalkerState *st, const double *joints,
+                               const double *rates, const double *v_ref, double phase, double hip_velocity_x,
+                               int hip_w, int knee_w, const double *q_ref, double *command)
+{
+    const int idx[2] = {hip_w, knee_w};
+    double ref[2], d[2];
+    for (int k = 0; k < 2; ++k) {
+        ref[k] = q_ref[idx[k]];
+        d[k] = joints[1 + idx[k]] - ref[k];
+    }
+    if (st->stance != w->residual_stance || w->residual_ticks % r->decision_period_ticks == 0) {
+        w->residual_ticks = 0;
+        w->residual_stance = st->stance;
+        double ph = phase < 0.0 ? 0.0 : phase;
+        ph = ph > r->max_phase ? r->max_phase : ph;
+        const double obs[7] = {
+            d[0], d[1], rates[1 + hip_w] - v_ref[hip_w], rates[1 + knee_w] - v_ref[knee_w], ph,
+            hip_velocity_x - w->desired_speed_mps, joints[0] - w->lean_rad,
+        };
+        double scaled[7];
+        for (int i = 0; i < 7; ++i) scaled[i] = obs[i] / r->obs_scale[i];
+        mlp_raw(&r->net, scaled, w->raw_increment);
+    }
+    w->residual_ticks += 1;
+    memcpy(command, q_ref, 4 * sizeof(double));
+    for (int k = 0; k < 2; ++k) {
+        const double low = r->lower_rad[idx[k]] - ref[k] + d[k], high = r->upper_rad[idx[k]] - ref[k] + d[k];
+        w->last_increment[k] = constrain_increment(d[k], w->raw_increment[k], r->dq_max[k], low, high);
+        command[idx[k]] = ref[k] + w->last_increment[k];
+    }
 }
 
 /* SwingLegCorrection: the command for the swing leg (hip_w, knee_w) from the planned reference. */
@@ -454,6 +514,11 @@ static int foothold_controller(const SimParams *p, const void *params, const Wal
             double command[4];
             correct_swing_leg(&c->correction, joints, hip_w, knee_w, q_ref, command, w->last_increment);
             joint_torque(&c->stance_ctrl[st->stance], joints + 1, rates + 1, command, v_ref, tau);
+        } else if (c->residual.on) {
+            double command[4];
+            const double hvx = ls * cos(a) * da + lt * cos(a + st->qp[1]) * (da + st->vp[1]);
+            residual_swing_leg(&c->residual, w, st, joints, rates, v_ref, s, hvx, hip_w, knee_w, q_ref, command);
+            joint_torque(&c->stance_ctrl[st->stance], joints + 1, rates + 1, command, v_ref, tau);
         } else {
             joint_torque(&c->stance_ctrl[st->stance], joints + 1, rates + 1, q_ref, v_ref, tau);
         }
@@ -514,6 +579,7 @@ int crane_struct_sizes(long *out, int n)
         (long)sizeof(SimParams),      (long)sizeof(TerrainTable), (long)sizeof(JointCtrl),
         (long)sizeof(TimedGaitParams), (long)sizeof(WalkerState), (long)sizeof(FootholdParams),
         (long)sizeof(FootholdState),  (long)sizeof(LegIk),        (long)sizeof(IkOutcome),
+        (long)sizeof(Residual),
     };
     const int count = (int)(sizeof sizes / sizeof sizes[0]);
     for (int i = 0; i < n && i < count; ++i) out[i] = sizes[i];

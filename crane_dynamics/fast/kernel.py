@@ -133,19 +133,20 @@ class IkOutcome(ctypes.Structure):
     ]
 
 
-MLP_MAX_LAYERS, MLP_MAX_WIDTH = 4, 512
+MLP_MAX_LAYERS, MLP_MAX_WIDTH, MLP_MAX_INPUTS = 4, 512, 8
 
 
 class Mlp(ctypes.Structure):
     """``foothold.c``'s corrector network (the arrays it points to must outlive it)."""
 
     _fields_ = [
+        ("n_inputs", ctypes.c_int),
         ("n_layers", ctypes.c_int),
         ("rows", ctypes.c_int * MLP_MAX_LAYERS),
         ("cols", ctypes.c_int * MLP_MAX_LAYERS),
         ("weight", _c_double_p * MLP_MAX_LAYERS),
         ("bias", _c_double_p * MLP_MAX_LAYERS),
-        ("obs_scale", ctypes.c_double * 2),
+        ("obs_scale", ctypes.c_double * MLP_MAX_INPUTS),
         ("dq_max", ctypes.c_double * 2),
     ]
 
@@ -156,6 +157,19 @@ class Correction(ctypes.Structure):
         ("net", Mlp * 4),
         ("lower_rad", _D4),
         ("upper_rad", _D4),
+    ]
+
+
+class Residual(ctypes.Structure):
+    _fields_ = [
+        ("on", ctypes.c_int),
+        ("decision_period_ticks", ctypes.c_int),
+        ("net", Mlp),
+        ("lower_rad", _D4),
+        ("upper_rad", _D4),
+        ("dq_max", ctypes.c_double * 2),
+        ("obs_scale", ctypes.c_double * 7),
+        ("max_phase", ctypes.c_double),
     ]
 
 
@@ -189,6 +203,7 @@ class FootholdParams(ctypes.Structure):
         ("filter_mu", ctypes.c_double),
         ("filter_speed_fraction", ctypes.c_double),
         ("correction", Correction),
+        ("residual", Residual),
     ]
 
 
@@ -214,6 +229,10 @@ class FootholdState(ctypes.Structure):
         ("eps", _D4),
         ("ik_q", ctypes.c_double * 2),
         ("last_increment", ctypes.c_double * 2),
+        ("residual_ticks", ctypes.c_int),
+        ("residual_stance", ctypes.c_int),
+        ("raw_increment", ctypes.c_double * 2),
+        ("desired_speed_mps", ctypes.c_double),
         ("handover", ctypes.c_int),
     ]
 
@@ -251,6 +270,7 @@ def check_layouts(lib: ctypes.CDLL) -> None:
         FootholdState,
         LegIk,
         IkOutcome,
+        Residual,
     )
     sizes = (ctypes.c_long * len(mirrors))()
     count = lib.crane_struct_sizes(sizes, len(mirrors))
@@ -595,6 +615,7 @@ __all__ = [
     "Correction",
     "FootholdParams",
     "Mlp",
+    "Residual",
     "FootholdState",
     "IkOutcome",
     "LegIk",
