@@ -12,19 +12,21 @@ pinned pivot cannot see by itself (:mod:`crane_dynamics.contact`): at every cont
 on the stance foot is computed at both ends of the period (the state at its start and at its end, under the
 torque held over it); a foot that would pull on the ground is a ``lift_off``, one outside the friction
 cone a ``slip``, and a joint faster than its URDF velocity limit a ``joint_speed`` event.
+
+:meth:`HybridSimulator.run` is :meth:`HybridSimulator.start` (a :class:`crane_dynamics.rollout.Rollout`,
+the loop as named steps), one ``advance`` and ``finish``; ``advance(until_t_s)`` runs a rollout in pieces.
 """
 
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
 
-from crane_dynamics.contact import contact_violation, stance_force, stance_force_from_acceleration
+from crane_dynamics.contact import stance_force, stance_force_from_acceleration
 from crane_dynamics.coordinates import (
     RELABEL_INV,
     TORQUE_MAP,
@@ -34,7 +36,7 @@ from crane_dynamics.coordinates import (
     swing_foot_from_pinned,
 )
 from crane_dynamics.exceptions import StateError
-from crane_dynamics.impact import ImpactResult, rigid_impact
+from crane_dynamics.impact import ImpactResult
 from crane_dynamics.model import CraneModel
 from crane_dynamics.terrain import Terrain
 
@@ -245,64 +247,6 @@ class SimResult:
         return np.array([imp.sample_index for imp in self.impacts], dtype=int)
 
 
-class _Samples:
-    """A rollout's samples, kept in blocks: one per period run in Python, one per compiled chunk."""
-
-    def __init__(self) -> None:
-        self._blocks: list[list[np.ndarray]] = [[] for _ in range(7)]  # t qp vp stance foot tau grf
-        self._n = 0
-
-    def __len__(self) -> int:
-        return self._n
-
-    def add(self, st: HybridState, tau: np.ndarray) -> None:
-        """One sample; its ground force is unknown (NaN) until :meth:`set_last_force`."""
-        values = (
-            np.array([st.t_s]),
-            st.qp.reshape(1, -1),
-            st.vp.reshape(1, -1),
-            np.array([st.stance], dtype=np.int8),
-            np.asarray(st.stance_foot_xz, dtype=float).reshape(1, 2),
-            np.asarray(tau, dtype=float).reshape(1, 4),
-            np.full((1, 2), np.nan),
-        )
-        for block, value in zip(self._blocks, values, strict=True):
-            block.append(value)
-        self._n += 1
-
-    def extend_compiled(self, ticks, n: int, stance: int, foot_xz: np.ndarray) -> None:
-        """``n`` samples committed by compiled ticks; the first tick's start force is the force of the
-        sample before them."""
-        self.set_last_force(ticks.force[0])
-        grf = np.empty((n, 2))
-        grf[:-1] = ticks.force[1:n]
-        grf[-1] = np.nan
-        values = (
-            ticks.t[:n].copy(),
-            ticks.qp[:n].copy(),
-            ticks.vp[:n].copy(),
-            np.full(n, stance, dtype=np.int8),
-            np.tile(np.asarray(foot_xz, dtype=float), (n, 1)),
-            ticks.tau[:n].copy(),
-            grf,
-        )
-        for block, value in zip(self._blocks, values, strict=True):
-            block.append(value)
-        self._n += n
-
-    def set_last_force(self, force: np.ndarray) -> None:
-        self._blocks[6][-1][-1] = force
-
-    def last_force(self) -> np.ndarray:
-        return self._blocks[6][-1][-1]
-
-    def last_state(self) -> tuple[np.ndarray, np.ndarray]:
-        return self._blocks[1][-1][-1], self._blocks[2][-1][-1]
-
-    def arrays(self) -> list[np.ndarray]:
-        return [np.concatenate(block) for block in self._blocks]
-
-
 class HybridSimulator:
     """Integrates single support, locates touchdowns, applies impacts and relabels the legs.
 
@@ -470,20 +414,25 @@ class HybridSimulator:
         qp, vp = self.integrate(state.qp, state.vp, tau_p, hi, ap_start)
         return hi, qp, vp
 
-    def run(
+    def start(
         self,
         controller: GaitController,
         initial: HybridState,
         n_steps: int | None = None,
         progress: bool = False,
-    ) -> SimResult:
-        """Simulate until ``n_steps`` touchdowns, a failure, or ``config.max_time_s``.
+    ):
+        """A :class:`~crane_dynamics.rollout.Rollout` of ``controller`` from ``initial``, not yet advanced:
+        ``advance(until_t_s)`` runs it in pieces (a learner can act between two calls), ``finish()``
+        returns the :class:`SimResult`.
 
         Args:
-            controller: the walking controller.
+            controller: the walking controller (reset here).
             initial: start state (not modified).
             n_steps: touchdowns to simulate (None: until the time limit).
             progress: show a tqdm bar over steps.
+
+        Raises:
+            StateError: a non-finite or off-shape start, a stance other than 0 / 1, a bad ``n_steps``.
         """
         if not (np.all(np.isfinite(initial.qp)) and np.all(np.isfinite(initial.vp))):
             raise StateError("initial state contains NaN or inf")
@@ -502,256 +451,29 @@ class HybridSimulator:
             isinstance(n_steps, bool) or not isinstance(n_steps, int | np.integer) or n_steps < 1
         ):
             raise StateError(f"n_steps must be a positive integer or None, got {n_steps!r}")
-        cfg = self.config
-        dt = cfg.control_dt_s
-        state = initial.copy()
-        controller.reset(state, self)
-        bar = None
-        if progress:
-            from tqdm.auto import tqdm
+        from crane_dynamics.rollout import Rollout
 
-            bar = tqdm(total=n_steps, desc="steps", unit="step", disable=None)
-        samples = _Samples()
-        impacts: list[ImpactRecord] = []
-        events: list[Event] = []
-        tau_zero = np.zeros(4)
-        mu, f_min = cfg.friction_mu, cfg.min_normal_force_n
-        stop_on_physics = cfg.physics_checks == "stop"
-        compiled = self._compiled_ticks(controller)
+        return Rollout(self, controller, initial, n_steps, progress)
 
-        def contact_event(t_s: float, force: np.ndarray, where: str) -> Event | None:
-            kind = contact_violation(force, mu, f_min) if stop_on_physics else None
-            if kind is None:
-                return None
-            text = (
-                f"stance foot would pull on the ground: f_z = {force[1]:.2f} N < {f_min:g} N"
-                if kind == "lift_off"
-                else f"stance foot outside the friction cone: |f_x| = {abs(force[0]):.2f} N > "
-                f"mu f_z = {mu * force[1]:.2f} N"
-            )
-            return Event(
-                kind,
-                t_s,
-                float(state.stance_foot_xz[0]),
-                f"{text} ({where})",
-                (float(force[0]), float(force[1])),
-            )
+    def run(
+        self,
+        controller: GaitController,
+        initial: HybridState,
+        n_steps: int | None = None,
+        progress: bool = False,
+    ) -> SimResult:
+        """Simulate until ``n_steps`` touchdowns, a failure, or ``config.max_time_s``: :meth:`start`, one
+        :meth:`Rollout.advance <crane_dynamics.rollout.Rollout.advance>`, ``finish``.
 
-        def record_force(t_s: float, qp, vp, tau_p, where: str, force=None) -> Event | None:
-            """Ground force of the last sample (stored with it) and its contact event, if any;
-            ``force``: the force under ``tau_p`` if already known."""
-            if force is None:
-                force = self._pinned_force(qp, vp, tau_p)
-            samples.set_last_force(force)
-            return contact_event(t_s, force, where)
-
-        def speed_event(st: HybridState) -> Event | None:
-            if not stop_on_physics:
-                return None
-            rates = np.abs((RELABEL_INV[st.stance] @ st.vp)[1:])
-            over = rates > self._speed_limits
-            if not over.any():
-                return None
-            j = int(np.argmax(rates - self._speed_limits))
-            return Event(
-                "joint_speed",
-                st.t_s,
-                float(st.stance_foot_xz[0]),
-                f"joint q{j + 1} at {rates[j]:.2f} rad/s, over its limit {self._speed_limits[j]:g} rad/s",
-            )
-
-        samples.add(state, tau_zero)
-        last_tau_p = None
-        armed = False
-        termination = "time_limit"
-        wall0 = time.perf_counter()
-        lowest = self.terrain.lowest_support_m
-        failure = speed_event(state)
-        if failure is not None:
-            events.append(failure)
-            termination = failure.kind
-        while failure is None and state.t_s < cfg.max_time_s - 1e-12:
-            if compiled is not None:
-                # The quiet periods in C; the first one where a guard could fire is run below.
-                n = compiled.run(state, armed, 1 << 30)
-                if n:
-                    samples.extend_compiled(compiled, n, state.stance, state.stance_foot_xz)
-                    armed = bool(compiled.state.armed)
-                    last_tau_p = TORQUE_MAP[state.stance] @ compiled.tau[n - 1]
-                    if not state.t_s < cfg.max_time_s - 1e-12:
-                        break
-                if compiled.state.stop == compiled.STOP_MAX_TICKS:
-                    continue  # the chunk was full: the next period is quiet as far as anyone knows
-            tau = np.asarray(controller.torque(state, self), dtype=float)
-            if cfg.enforce_torque_limits:
-                tau = np.minimum(np.maximum(tau, self._tau_min), self._tau_max)
-            tau_p = TORQUE_MAP[state.stance] @ tau
-            # Ground force at the start of the period, under the torque about to be held over it; the
-            # accelerations are the integrator's first stage, computed once.
-            ap_start, force_start = self._acceleration_and_force(state.qp, state.vp, tau_p)
-            failure = record_force(
-                state.t_s, state.qp, state.vp, tau_p, "start of a control period", force_start
-            )
-            if failure is not None:
-                events.append(failure)
-                termination = failure.kind
-                break
-            last_tau_p = tau_p
-            qp, vp = self.integrate(state.qp, state.vp, tau_p, dt, ap_start)
-            if not math.isfinite(vp.sum() + qp.sum()):
-                events.append(Event("non_finite", state.t_s, float("nan"), "state became NaN/inf"))
-                termination = "non_finite"
-                break
-            gap, swing = self.clearance(qp, state.stance_foot_xz)
-            if not armed:
-                if gap < -cfg.scuff_depth_m:
-                    events.append(
-                        Event(
-                            "toe_scuff",
-                            state.t_s + dt,
-                            float(swing[0]),
-                            f"swing foot {(-gap):.4f} m into the ground before lifting off",
-                        )
-                    )
-                    termination = "toe_scuff"
-                    state = HybridState(
-                        qp,
-                        vp,
-                        state.stance,
-                        state.stance_foot_xz,
-                        state.t_s + dt,
-                        state.step_start_s,
-                        state.step_index,
-                    )
-                    samples.add(state, tau)
-                    break
-                armed = gap > cfg.arm_height_m
-            if armed and gap <= 0.0:
-                if compiled is None:
-                    h, qp, vp = self._locate_touchdown(state, tau_p, dt, ap_start)
-                else:
-                    h, qp, vp = compiled.locate_touchdown(state, tau_p, ap_start)
-                _, swing = self.clearance(qp, state.stance_foot_xz)
-                ground = self.terrain.height(swing[0])
-                state = HybridState(
-                    qp,
-                    vp,
-                    state.stance,
-                    state.stance_foot_xz,
-                    state.t_s + h,
-                    state.step_start_s,
-                    state.step_index,
-                )
-                samples.add(state, tau)
-                failure = record_force(state.t_s, qp, vp, tau_p, "end of a control period, at touchdown")
-                if failure is not None:
-                    events.append(failure)
-                    termination = failure.kind
-                    break
-                if abs(swing[1] - ground) > 1e-6:
-                    kind = self.terrain.face_hit_event  # the terrain names its vertical faces
-                    events.append(
-                        Event(
-                            kind,
-                            state.t_s,
-                            float(swing[0]),
-                            f"swing foot hit a vertical face at z={swing[1]:.4f} m "
-                            f"(surface at {ground:.4f} m)",
-                        )
-                    )
-                    termination = kind
-                    break
-                if swing[0] < state.stance_foot_xz[0]:
-                    events.append(
-                        Event(
-                            "toe_scuff",
-                            state.t_s,
-                            float(swing[0]),
-                            "swing foot touched down behind the stance foot",
-                        )
-                    )
-                    termination = "toe_scuff"
-                    break
-                q_f, v_f = self.floating_state(state)
-                new_stance = 1 - state.stance
-                imp = rigid_impact(
-                    self.crane.floating, self.impact_data, q_f, v_f, new_stance, cfg.friction_mu
-                )
-                qp_new, vp_new = pinned_from_floating(q_f, imp.v_plus, new_stance)
-                state = HybridState(
-                    qp_new, vp_new, new_stance, swing.copy(), state.t_s, state.t_s, state.step_index + 1
-                )
-                samples.add(state, tau_zero)
-                impacts.append(
-                    ImpactRecord(state.t_s, len(samples) - 1, swing.copy(), ground, new_stance, imp)
-                )
-                failure = speed_event(state)
-                events.append(
-                    Event(
-                        "touchdown",
-                        state.t_s,
-                        float(swing[0]),
-                        "valid" if imp.valid else ",".join(imp.problems),
-                    )
-                )
-                if bar is not None:
-                    bar.update(1)
-                if not imp.valid and cfg.stop_on_invalid_impact:
-                    events.append(Event("invalid_impact", state.t_s, float(swing[0]), ",".join(imp.problems)))
-                    termination = "invalid_impact"
-                    break
-                if failure is not None:
-                    events.append(failure)
-                    termination = failure.kind
-                    break
-                controller.on_touchdown(state, self)
-                armed = False
-                if n_steps is not None and state.step_index >= n_steps:
-                    termination = "steps_done"
-                    break
-                continue
-            # In place: the recorded arrays are fresh from integrate(), so earlier samples stay intact.
-            state.qp, state.vp, state.t_s = qp, vp, state.t_s + dt
-            samples.add(state, tau)
-            # Ground force at the end of the period, under the torque held over it (only to check it:
-            # the sample's recorded force is the next period's start force).
-            failure = (
-                (
-                    record_force(state.t_s, qp, vp, tau_p, "end of a control period")
-                    if stop_on_physics
-                    else None
-                )
-                or speed_event(state)
-                or self._check_failure(state, swing, lowest)
-            )
-            if failure is not None:
-                events.append(failure)
-                termination = failure.kind
-                break
-        if bar is not None:
-            bar.close()
-        post_impact_last = bool(impacts) and impacts[-1].sample_index == len(samples) - 1
-        if last_tau_p is not None and not post_impact_last and not np.isfinite(samples.last_force()).all():
-            # The last sample ends a period and starts none: its force under the torque held over it.
-            samples.set_last_force(self._pinned_force(*samples.last_state(), last_tau_p))
-        if termination == "time_limit":
-            events.append(Event("time_limit", state.t_s, float(self.hip_xz(state)[0][0]), ""))
-        t, qp_all, vp_all, stance_all, feet, taus, grfs = samples.arrays()
-        return SimResult(
-            t=t,
-            qp=qp_all,
-            vp=vp_all,
-            stance=stance_all,
-            stance_foot_xz=feet,
-            tau=taus,
-            grf=grfs,
-            impacts=impacts,
-            events=events,
-            termination=termination,
-            wall_time_s=time.perf_counter() - wall0,
-            crane=self.crane,
-            friction_mu=cfg.friction_mu,
-        )
+        Args:
+            controller: the walking controller.
+            initial: start state (not modified).
+            n_steps: touchdowns to simulate (None: until the time limit).
+            progress: show a tqdm bar over steps.
+        """
+        rollout = self.start(controller, initial, n_steps, progress)
+        rollout.advance()
+        return rollout.finish()
 
     @property
     def fast_dynamics(self):
