@@ -121,4 +121,4 @@ plt.show()
 # bounded increment (|Δ| ≤ 0.05 rad, inside the joint limits) to the swing-leg references. The paper
 # reports a lower SAME for HFCDDPG at every height; the table above states in how many of our cells that
 # holds; the quick mode (one seed, 12 touchdowns) is too small to judge it — run with
-# `CRANE_QUICK=0` (5 seeds × 20 steps, about 15 minutes on 2 cores) or `crane reproduce` for the numbers.
+# `CRANE_QUICK=0` (5 seeds × 20 steps, about 20 s on 2 cores with the fast backend) or `crane reproduce` for the numbers.
