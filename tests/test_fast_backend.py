@@ -189,3 +189,69 @@ def test_sim_bench_json_has_the_rows(tmp_path):
         assert row["us_per_step"] > 0 and row["realtime_factor"] > 0, row
     assert [b["n"] for b in data["batch"]] == [1, 8, 64, 256]
     assert all(b["us_per_walker_step"] > 0 and b["walker_steps"] > 0 for b in data["batch"])
+
+
+def test_crane_walk_gives_the_same_metrics_on_both_backends(tmp_path):
+    """The command line: ``crane walk --backend fast`` and ``--backend reference`` write the same
+    metrics (wall time and real-time factor aside)."""
+    import json
+
+    from crane_rl.cli import main
+
+    metrics = {}
+    for backend in ("reference", "fast"):
+        out = tmp_path / backend
+        args = ["walk", "--terrain", "stairs", "--controller", "hf", "--steps", "4", "--no-replay"]
+        assert main([*args, "--backend", backend, "--out", str(out)]) == 0
+        metrics[backend] = json.loads((out / "metrics.json").read_text())
+    for m in metrics.values():
+        for key in ("wall_time_s", "realtime_factor"):
+            m.pop(key, None)
+        m["spec"].pop("backend")
+    assert metrics["fast"].keys() == metrics["reference"].keys()
+    flat_fast, flat_ref = _numbers(metrics["fast"]), _numbers(metrics["reference"])
+    assert flat_fast.keys() == flat_ref.keys()
+    for key, value in flat_ref.items():
+        assert flat_fast[key] == pytest.approx(value, abs=1e-7), key
+
+
+def _numbers(tree, prefix=""):
+    out = {}
+    if isinstance(tree, dict):
+        for k, v in tree.items():
+            out.update(_numbers(v, f"{prefix}{k}."))
+    elif isinstance(tree, list):
+        for i, v in enumerate(tree):
+            out.update(_numbers(v, f"{prefix}{i}."))
+    elif isinstance(tree, bool) or tree is None or isinstance(tree, str):
+        out[prefix] = tree
+    elif isinstance(tree, int | float):
+        out[prefix] = float(tree)
+    return out
+
+
+def test_concurrent_builds_of_one_library_both_succeed(tmp_path):
+    """Two processes building the same library into an empty cache at once (as a process pool's workers
+    do): each builds in its own temporary folder and renames, so both load it."""
+    import subprocess
+    import sys
+
+    code = (
+        "from crane_dynamics.model import default_crane\n"
+        "from crane_dynamics.fast.kernel import FastDynamics\n"
+        "import numpy as np\n"
+        "a, f = FastDynamics(default_crane()).aba(np.zeros(5), np.zeros(5), np.zeros(5))\n"
+        "print(float(f[1]))\n"
+    )
+    env = {**__import__("os").environ, "CRANE_CACHE_DIR": str(tmp_path / "cache")}
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        for _ in range(2)
+    ]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert all(p.returncode == 0 for p in procs), outs
+    weights = {float(o[0]) for o in outs}
+    assert len(weights) == 1 and weights.pop() > 70.0  # the standing chain's weight on its foot [N]
+    assert len(list((tmp_path / "cache").glob("*.so"))) == 1
