@@ -19,8 +19,8 @@ import numpy as np
 
 from crane_ik.kinematics import CRANE_PITCH_INDEX, FootKinematics
 
-#: The compiled status codes and the statuses they stand for.
-_STATUS = ("converged", "max-iterations", "reached")
+#: The compiled status codes and the statuses (``SolveStatus`` values) they stand for.
+IK_STATUSES = ("converged", "max-iterations", "reached")
 
 
 def measured_leg_lengths(kinematics: FootKinematics) -> tuple[float, float]:
@@ -86,7 +86,7 @@ class CompiledLegIK:
         ):
             return None
         out = self._outcome
-        status = SolveStatus(_STATUS[out.status])
+        status = SolveStatus(IK_STATUSES[out.status])
         foot = np.array((out.foot[0] + origin_x, out.foot[1] + origin_z))
         return IKResult(self._q.copy(), out.status == 0, out.error_m, out.iterations, status, foot)
 
@@ -151,4 +151,4 @@ def _closed_form_matches(kin: FootKinematics, lib, params) -> bool:
     return True
 
 
-__all__ = ["CompiledLegIK", "compile_leg_ik", "leg_ik_params", "measured_leg_lengths"]
+__all__ = ["IK_STATUSES", "CompiledLegIK", "compile_leg_ik", "leg_ik_params", "measured_leg_lengths"]

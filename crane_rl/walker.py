@@ -691,6 +691,9 @@ class CraneIKLegIK:
             self._solvers.append(solver)
         self._q_ref = np.zeros(7)
         self.last_result = None
+        #: How the solves ended, by ``SolveStatus`` value (``unreachable`` or ``max-iterations``: the swing
+        #: target was not met and the reference is the best feasible point).
+        self.outcomes: dict[str, int] = {}
 
     def _clip(self, leg: int, q_rad: np.ndarray) -> np.ndarray:
         limits = self._solvers[leg].method.limits
@@ -707,6 +710,7 @@ class CraneIKLegIK:
         self._kin[leg].set_reference_configuration(self._q_ref)
         result = self._solvers[leg].solve(np.array(foot_rel_xz, dtype=float))
         self.last_result = result
+        self.outcomes[result.status.value] = self.outcomes.get(result.status.value, 0) + 1
         return float(result.q_rad[0]), float(result.q_rad[1])
 
 
@@ -860,6 +864,8 @@ class FootholdGait:
                 compiled_ik,
             )
             self._ik_compiled = compiled_ik
+        if hasattr(self._ik, "outcomes"):
+            self._ik.outcomes = {}
         self._startup.reset(state, sim)
         if self.contact_filter is not None:
             self.contact_filter.reset()

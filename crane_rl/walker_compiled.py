@@ -31,7 +31,7 @@ from crane_dynamics.fast.kernel import (
     joint_ctrl,
     timed_gait_params,
 )
-from crane_ik.compiled import leg_ik_params
+from crane_ik.compiled import IK_STATUSES, leg_ik_params
 
 
 class CompiledFootholdGait:
@@ -70,6 +70,7 @@ class CompiledFootholdGait:
         if solvers is not None:
             w.ik_q[:] = solvers[1 - state.stance].q_rad.tolist()
         w.desired_speed_mps = gait.steps[-1].desired_speed_mps if gait.steps else 0.0
+        w.ik_outcomes[:] = [0, 0, 0]
         if self.params.residual.on:
             residual = gait.reference_correction
             w.residual_ticks = residual._ticks
@@ -93,6 +94,9 @@ class CompiledFootholdGait:
             solvers = getattr(gait._ik, "_solvers", None)
             if solvers is not None:
                 solvers[1 - start.stance].q_rad = np.array(w.ik_q[:])
+                for status, count in zip(IK_STATUSES, w.ik_outcomes, strict=True):
+                    if count:
+                        gait._ik.outcomes[status] = gait._ik.outcomes.get(status, 0) + count
             if self.params.correction.on or self.params.residual.on:
                 gait.reference_correction.last_increment_rad = np.array(w.last_increment[:])
             if self.params.residual.on:

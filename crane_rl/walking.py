@@ -306,6 +306,11 @@ def simulate_walk(
     if contact_filter is not None:
         stats = contact_filter.stats()
         metrics["contact_filter"] = {**stats, "active_share": stats["active"] / max(stats["calls"], 1)}
+    ik_outcomes = getattr(getattr(controller, "_ik", None), "outcomes", None)
+    if ik_outcomes is not None:
+        # How the swing leg's IK solves ended (SolveStatus values): anything but converged / reached
+        # means the reference was the best feasible point, not the swing target.
+        metrics["ik_outcomes"] = dict(sorted(ik_outcomes.items()))
     metrics.update(terrain_reach(result, terrain))
     if not metrics["reached_terrain"]:
         metrics["success"] = False  # two steps on level ground are not a walk over stairs

@@ -222,6 +222,10 @@ def test_whole_foothold_walks_agree(terrain, controller, ik):
     for key in ("success", "steps", "termination"):
         assert runs[1].metrics[key] == runs[0].metrics[key]
     assert runs[1].metrics["contact_filter"]["calls"] == runs[0].metrics["contact_filter"]["calls"]
+    # The IK's outcomes are counted in C too (the walker's metrics say how its solves ended).
+    assert runs[1].metrics.get("ik_outcomes") == runs[0].metrics.get("ik_outcomes")
+    if ik == "qp-daqp":
+        assert sum(runs[0].metrics["ik_outcomes"].values()) > 1000
 
 
 def test_a_correction_without_compiled_form_runs_the_reference_loop():

@@ -84,6 +84,7 @@ typedef struct {
      * the step's desired speed (the observation's speed error) */
     int residual_ticks, residual_stance;
     double raw_increment[2], desired_speed_mps;
+    int ik_outcomes[3]; /* IK solves that ended converged, at max-iterations, reached (IkOutcome.status) */
     int handover; /* why the last declined tick went back: 1 IK, 2 contact filter */
 } FootholdState;
 
@@ -449,7 +450,9 @@ static int foothold_controller(const SimParams *p, const void *params, const Wal
             leg_q[0] = w->ik_q[0];
             leg_q[1] = w->ik_q[1];
             const int leg = 1 - st->stance;
-            if (ik_solve(&c->ik[leg], pitch, rel, leg_q, 0)) { w->handover = 1; return 1; }
+            IkOutcome outcome;
+            if (ik_solve(&c->ik[leg], pitch, rel, leg_q, &outcome)) { w->handover = 1; return 1; }
+            w->ik_outcomes[outcome.status] += 1;
             for (int j = 0; j < 2; ++j) {
                 const double lo = c->ik[leg].lower[j], hi = c->ik[leg].upper[j];
                 w->ik_q[j] = leg_q[j] < lo ? lo : (leg_q[j] > hi ? hi : leg_q[j]);

@@ -233,6 +233,7 @@ class FootholdState(ctypes.Structure):
         ("residual_stance", ctypes.c_int),
         ("raw_increment", ctypes.c_double * 2),
         ("desired_speed_mps", ctypes.c_double),
+        ("ik_outcomes", ctypes.c_int * 3),
         ("handover", ctypes.c_int),
     ]
 
