@@ -26,11 +26,22 @@ def _interpreter_start_s() -> float:
 
 @pytest.mark.slow
 @pytest.mark.skipif(os.name != "posix", reason="process-group signals")
-@pytest.mark.parametrize("after_start_s", [0.05, 0.4, 8.0], ids=["early", "importing", "walking"])
-def test_ctrl_c_exits_130_with_one_line(after_start_s: float, tmp_path) -> None:
+@pytest.mark.parametrize(
+    "after_start_s, walk_args",
+    [
+        (0.05, ["--steps", "200"]),
+        (0.4, ["--steps", "200"]),
+        # The reference loop is mid-walk after 8 s; the fast backend's 1000 steps run from ≈ 1.5 s to
+        # ≈ 4 s (a Ctrl-C during a compiled chunk is raised when the chunk returns, within ≈ 10 ms).
+        (8.0, ["--steps", "200", "--backend", "reference"]),
+        (2.5, ["--steps", "1000", "--no-replay"]),
+    ],
+    ids=["early", "importing", "walking", "walking-compiled"],
+)
+def test_ctrl_c_exits_130_with_one_line(after_start_s: float, walk_args: list[str], tmp_path) -> None:
     delay_s = _interpreter_start_s() + after_start_s
     proc = subprocess.Popen(
-        [sys.executable, "-m", "crane_rl", "walk", "--steps", "200", "--out", str(tmp_path / "walk")],
+        [sys.executable, "-m", "crane_rl", "walk", *walk_args, "--out", str(tmp_path / "walk")],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
