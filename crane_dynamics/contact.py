@@ -29,6 +29,8 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from crane_dynamics.events import EventKind
+
 #: Row indices of x and z in pinocchio's 3-vectors.
 _XZ = [0, 2]
 
@@ -176,9 +178,9 @@ def contact_violation(
     """``"lift_off"`` if the foot would pull (``f_z < min``), ``"slip"`` if outside the cone, else None."""
     fx, fz = float(force_xz[0]), float(force_xz[1])
     if not fz >= min_normal_force_n:  # also catches NaN
-        return "lift_off"
+        return EventKind.LIFT_OFF
     if abs(fx) > friction_mu * fz:
-        return "slip"
+        return EventKind.SLIP
     return None
 
 

@@ -21,6 +21,7 @@ import numpy as np
 
 from crane_dynamics.contact import contact_violation
 from crane_dynamics.coordinates import RELABEL_INV, TORQUE_MAP, pinned_from_floating
+from crane_dynamics.events import EventKind
 from crane_dynamics.impact import rigid_impact
 from crane_dynamics.simulator import Event, HybridState, ImpactRecord, SimResult
 
@@ -116,7 +117,7 @@ class Rollout:
         self._compiled = sim._compiled_ticks(controller)
         self._armed = False
         self._last_tau_p: np.ndarray | None = None
-        self.termination = "time_limit"
+        self.termination = EventKind.TIME_LIMIT
         self.done = False
         self.wall_time_s = 0.0
         self.samples.add(self.state, np.zeros(4))
@@ -157,8 +158,8 @@ class Rollout:
             # The last sample ends a period and starts none: its force under the torque held over it.
             samples.set_last_force(sim._pinned_force(*samples.last_state(), self._last_tau_p))
         events = list(self.events)
-        if self.termination == "time_limit":
-            events.append(Event("time_limit", state.t_s, float(sim.hip_xz(state)[0][0]), ""))
+        if self.termination == EventKind.TIME_LIMIT:
+            events.append(Event(EventKind.TIME_LIMIT, state.t_s, float(sim.hip_xz(state)[0][0]), ""))
         t, qp, vp, stance, feet, taus, grfs = samples.arrays()
         return SimResult(
             t=t,
@@ -206,7 +207,7 @@ class Rollout:
         self._last_tau_p = tau_p
         qp, vp = sim.integrate(state.qp, state.vp, tau_p, dt, ap_start)
         if not math.isfinite(vp.sum() + qp.sum()):
-            self._fail(Event("non_finite", state.t_s, float("nan"), "state became NaN/inf"))
+            self._fail(Event(EventKind.NON_FINITE, state.t_s, float("nan"), "state became NaN/inf"))
             return
         gap, swing = sim.clearance(qp, state.stance_foot_xz)
         if not self._armed:
@@ -223,7 +224,7 @@ class Rollout:
                 self.samples.add(self.state, tau)
                 self._fail(
                     Event(
-                        "toe_scuff",
+                        EventKind.TOE_SCUFF,
                         state.t_s + dt,
                         float(swing[0]),
                         f"swing foot {(-gap):.4f} m into the ground before lifting off",
@@ -280,7 +281,10 @@ class Rollout:
         if swing[0] < state.stance_foot_xz[0]:
             self._fail(
                 Event(
-                    "toe_scuff", state.t_s, float(swing[0]), "swing foot touched down behind the stance foot"
+                    EventKind.TOE_SCUFF,
+                    state.t_s,
+                    float(swing[0]),
+                    "swing foot touched down behind the stance foot",
                 )
             )
             return
@@ -298,19 +302,24 @@ class Rollout:
         )
         speed = self._speed_event(state)
         self.events.append(
-            Event("touchdown", state.t_s, float(swing[0]), "valid" if imp.valid else ",".join(imp.problems))
+            Event(
+                EventKind.TOUCHDOWN,
+                state.t_s,
+                float(swing[0]),
+                "valid" if imp.valid else ",".join(imp.problems),
+            )
         )
         if self._bar is not None:
             self._bar.update(1)
         if not imp.valid and cfg.stop_on_invalid_impact:
-            self._fail(Event("invalid_impact", state.t_s, float(swing[0]), ",".join(imp.problems)))
+            self._fail(Event(EventKind.INVALID_IMPACT, state.t_s, float(swing[0]), ",".join(imp.problems)))
             return
         if self._fail(speed):
             return
         self.controller.on_touchdown(state, sim)
         self._armed = False
         if self.n_steps is not None and state.step_index >= self.n_steps:
-            self.termination = "steps_done"
+            self.termination = EventKind.STEPS_DONE
             self.done = True
 
     # -- checks --------------------------------------------------------------------------------------------
@@ -334,7 +343,7 @@ class Rollout:
             return None
         text = (
             f"stance foot would pull on the ground: f_z = {force[1]:.2f} N < {self._f_min:g} N"
-            if kind == "lift_off"
+            if kind == EventKind.LIFT_OFF
             else f"stance foot outside the friction cone: |f_x| = {abs(force[0]):.2f} N > "
             f"mu f_z = {self._mu * force[1]:.2f} N"
         )
@@ -355,7 +364,7 @@ class Rollout:
             return None
         j = int(np.argmax(rates - limits))
         return Event(
-            "joint_speed",
+            EventKind.JOINT_SPEED,
             st.t_s,
             float(st.stance_foot_xz[0]),
             f"joint q{j + 1} at {rates[j]:.2f} rad/s, over its limit {limits[j]:g} rad/s",

@@ -35,6 +35,7 @@ from crane_dynamics.coordinates import (
     pinned_from_floating,
     swing_foot_from_pinned,
 )
+from crane_dynamics.events import SUCCESSFUL_ENDS, EventKind
 from crane_dynamics.exceptions import StateError
 from crane_dynamics.impact import ImpactResult
 from crane_dynamics.model import CraneModel
@@ -180,9 +181,10 @@ class GaitController(Protocol):
 
 @dataclass
 class Event:
-    """Something that happened: ``touchdown``, ``fall``, ``missed_stone``, ``toe_scuff``,
-    ``riser_hit``, ``edge_hit``, ``invalid_impact``, ``lift_off``, ``slip``, ``joint_speed``,
-    ``non_finite``, ``time_limit``. Contact events carry the force in ``force_xz_n`` [N]."""
+    """Something that happened: ``kind`` is an :class:`~crane_dynamics.events.EventKind` (a string:
+    ``touchdown``, ``fall``, ``missed_stone``, ``toe_scuff``, ``riser_hit``, ``edge_hit``,
+    ``invalid_impact``, ``lift_off``, ``slip``, ``joint_speed``, ``non_finite``, ``time_limit``). Contact
+    events carry the force in ``force_xz_n`` [N]."""
 
     kind: str
     t_s: float
@@ -232,7 +234,7 @@ class SimResult:
 
     @property
     def fell(self) -> bool:
-        return self.termination not in ("steps_done", "time_limit")
+        return self.termination not in SUCCESSFUL_ENDS
 
     @property
     def steps(self) -> int:
@@ -516,17 +518,20 @@ class HybridSimulator:
         pitch = qp[0] + qp[1] + qp[2]
         stance_knee, hip, swing_knee = self.knee_positions(qp, foot)
         if abs(pitch) > cfg.max_pitch_rad:
-            return Event("fall", state.t_s, float(swing[0]), f"torso pitch {pitch:.3f} rad")
+            return Event(EventKind.FALL, state.t_s, float(swing[0]), f"torso pitch {pitch:.3f} rad")
         if hip[1] - foot[1] < cfg.min_hip_height_m:
             return Event(
-                "fall", state.t_s, float(swing[0]), f"hip {hip[1] - foot[1]:.3f} m above the stance foot"
+                EventKind.FALL,
+                state.t_s,
+                float(swing[0]),
+                f"hip {hip[1] - foot[1]:.3f} m above the stance foot",
             )
         height = self.terrain.height
         for name, knee in (("stance", stance_knee), ("swing", swing_knee)):
             if knee[1] < height(knee[0]):
-                return Event("fall", state.t_s, float(knee[0]), f"{name} knee on the ground")
+                return Event(EventKind.FALL, state.t_s, float(knee[0]), f"{name} knee on the ground")
         if not self.terrain.is_support(swing[0]) and swing[1] < lowest - cfg.miss_depth_m:
-            return Event("missed_stone", state.t_s, float(swing[0]), "swing foot fell into a gap")
+            return Event(EventKind.MISSED_STONE, state.t_s, float(swing[0]), "swing foot fell into a gap")
         return None
 
 

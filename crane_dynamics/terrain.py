@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from crane_dynamics.events import EventKind
 from crane_dynamics.exceptions import TerrainError
 
 GAP = -math.inf
@@ -53,7 +54,7 @@ class Terrain:
     heights_m: list[float]
     foothold_x_m: list[float] = field(default_factory=list)
     params: dict = field(default_factory=dict)
-    face_hit_event: str = "edge_hit"
+    face_hit_event: str = EventKind.EDGE_HIT
 
     def __post_init__(self) -> None:
         if len(self.heights_m) != len(self.breaks_m) + 1:
@@ -160,7 +161,7 @@ def stairs(
         steps_down=steps_down,
         start_x_m=start_x_m,
     )
-    return Terrain("stairs", breaks, heights, holds, params, face_hit_event="riser_hit")
+    return Terrain("stairs", breaks, heights, holds, params, face_hit_event=EventKind.RISER_HIT)
 
 
 def stepping_stones(
