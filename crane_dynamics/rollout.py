@@ -133,10 +133,10 @@ class Rollout:
         while not self.done and self.state.t_s < limit - TIME_EPS_S:
             if self._compiled is not None:
                 self._compiled_periods(limit)
-                if self.done or not self.state.t_s < limit - TIME_EPS_S:
+                if not self.state.t_s < limit - TIME_EPS_S:
                     break
-                if self._compiled.state.stop == self._compiled.STOP_MAX_TICKS:
-                    continue  # the chunk was full: the next period is quiet as far as anyone knows
+                if self._compiled.chunk_was_full:
+                    continue  # the next period is quiet as far as anyone knows
             self._period()
         if not self.done and not self.state.t_s < max_time - TIME_EPS_S:
             self.done = True  # the time limit

@@ -73,13 +73,13 @@ class SimConfig:
             ``"record"`` computes and records the same force (``SimResult.grf``) without stopping: the
             pinned foot then acts as a glued pivot, and the metrics count the violating samples.
         min_normal_force_n: smallest normal force the stance foot may carry [N] (0: it may not pull).
-        backend: ``"reference"`` runs every control period in this module's Python loop on ``pin.aba``;
-            ``"fast"`` runs the quiet periods of a controller that has a compiled form
-            (:meth:`TimedGait.compiled <crane_dynamics.gait.TimedGait.compiled>`, the PD timed gait) in C,
-            on dynamics generated from the same Pinocchio model (:mod:`crane_dynamics.fast`), and hands
-            every period where a guard could fire (touchdown, force, speed, fall, time limit) to the
-            reference loop, which decides. A controller without a compiled form runs the reference loop
-            unchanged, so its results are the reference backend's bit for bit.
+        backend: ``"reference"`` runs every control period in Python on ``pin.aba``; ``"fast"`` runs
+            the quiet periods of a controller that has a compiled form (``controller.compiled(sim)``: the
+            timed gait, the foothold walker with PD / HF, HFCDDPG and HFCDDPG-CL) in C, on dynamics
+            generated from the same Pinocchio model (:mod:`crane_dynamics.fast`), and hands every period
+            where a guard could fire (touchdown, force, speed, fall, time limit, an IK probe, an active
+            contact filter) to the Python loop, which decides (the same results to 1e-9). A controller
+            without a compiled form runs the Python loop on either backend.
     """
 
     control_dt_s: float = 1e-3

@@ -86,7 +86,10 @@ def test_generator_refuses_a_non_planar_chain():
 
 
 def test_a_generated_model_change_changes_the_dynamics(crane):
-    """The numbers are folded in from the model: a heavier torso gives a different library."""
+    """The numbers are folded in from the model: a heavier torso gives another library, whose ABA is
+    the heavier model's (``pin.aba`` on it), not the shipped one's."""
+    import ctypes
+
     model = crane.pinned.copy()
     inertia = model.inertias[3]
     model.inertias[3] = pin.Inertia(inertia.mass * 1.5, inertia.lever, inertia.inertia)
@@ -94,6 +97,13 @@ def test_a_generated_model_change_changes_the_dynamics(crane):
     assert source != generate_source(crane.pinned)
     lib = load_library(source)
     assert lib is not load_library(generate_source(crane.pinned))
+    pointer = ctypes.POINTER(ctypes.c_double)
+    data, shipped = model.createData(), crane.pinned.createData()
+    for q, v, tau in _states(20, seed=5):
+        a, f = np.empty(5), np.empty(2)
+        lib.crane_aba_force(*(x.ctypes.data_as(pointer) for x in (q, v, tau, a, f)))
+        _close(a, pin.aba(model, data, q, v, tau))
+        assert np.max(np.abs(a - pin.aba(crane.pinned, shipped, q, v, tau))) > 1e-3
 
 
 def test_missing_compiler_is_a_clear_error(monkeypatch, tmp_path, crane):

@@ -319,8 +319,6 @@ class FastDynamics:
             ctypes.c_int,
             _c_double_p,
         ]
-        self._a = np.zeros(5)
-        self._f = np.zeros(2)
 
     def aba(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Accelerations (5,) [rad/s²] and the stance foot's ground force ``(f_x, f_z)`` [N]."""
@@ -496,7 +494,6 @@ class CompiledTicks:
     """
 
     def __init__(self, sim: HybridSimulator, compiled, chunk: int = 4096):
-        self.STOP_MAX_TICKS = STOP_MAX_TICKS
         self.sim = sim
         self.fast = sim.fast_dynamics
         self.params, self.terrain, self._tables = simulator_tables(sim, self.fast.frame_names)
@@ -544,6 +541,11 @@ class CompiledTicks:
             state.t_s = st.t_s
             self.compiled.unpack(self, n, start)
         return n
+
+    @property
+    def chunk_was_full(self) -> bool:
+        """The last :meth:`run` stopped at its tick budget, not at a period for the reference code."""
+        return self.state.stop == STOP_MAX_TICKS
 
     def locate_touchdown(
         self, state: HybridState, tau_p: np.ndarray, ap_start: np.ndarray

@@ -65,3 +65,29 @@ def test_pink_step(benchmark):
         configuration.integrate_inplace(velocity, 1.0)
 
     benchmark(step)
+
+
+#: A warm-started 350-tick swing (one solve per 1 kHz tick, the walker's use of IKSolver).
+SWING_S = np.linspace(0.0, 1.0, 350)
+SWING_PATH = np.stack([-0.15 + 0.3 * SWING_S, -0.62 + 0.05 * np.sin(np.pi * SWING_S)], axis=1)
+
+
+@pytest.mark.parametrize("compiled", [False, True], ids=["python", "compiled"])
+def test_iksolver_swing(benchmark, compiled):
+    """``IKSolver.solve`` along a swing, Python iteration against the compiled one (mean / 350 = µs per
+    solve; the README's 117 → 29 µs)."""
+    from crane_ik.solve import IKSolver
+
+    benchmark.group = "IKSolver, 350-tick warm-started swing"
+    limits = KIN.joint_limits()
+    start = np.array([0.0, 0.3])
+    solver = IKSolver(KIN, make_method("qp-daqp", limits=limits), start, compiled=compiled)
+
+    def swing():
+        solver.q_rad = start.copy()
+        for target in SWING_PATH:
+            result = solver.solve(target)
+        return result
+
+    result = benchmark(swing)
+    assert result.converged

@@ -63,6 +63,62 @@ def test_gradient_updates_per_second(benchmark, hidden: tuple[int, int]) -> None
     benchmark(update)
 
 
+@pytest.mark.parametrize("hidden", [(64, 64), (256, 256)])
+def test_plain_pytorch_gradient_updates_per_second(benchmark, hidden: tuple[int, int]) -> None:
+    """The same update written in plain PyTorch on the same networks (TD(0) target from target copies,
+    the actor's loss through a frozen critic, Adam, soft update): the anchor of the TorchRL row above
+    (issue: within 1.1x; measured 1.6x, see the README)."""
+    import copy
+
+    benchmark.group = "rl-gradient-updates"
+    cfg = DeviationEnvConfig()
+    agent = make_agent("cddpg", cfg, hidden=hidden)
+    actor, critic = agent.actor, agent.critic
+    actor_target, critic_target = copy.deepcopy(actor), copy.deepcopy(critic)
+    actor_opt = torch.optim.Adam(actor.parameters())
+    critic_opt = torch.optim.Adam(critic.parameters())
+    env = DeviationEnv(cfg, batch_size=128, seed=0)
+    td = env.reset()
+    td["action"] = env.action_spec.rand()
+    batch = env.step(td)
+    obs, action = batch["observation"], batch["action"]
+    next_obs, reward = batch["next", "observation"], batch["next", "reward"]
+    not_done = 1.0 - batch["next", "terminated"].float()
+    actor_net, critic_net = actor.module[0].module, critic.module
+    layer = actor.module[1].module
+    actor_target_net, layer_target = actor_target.module[0].module, actor_target.module[1].module
+    critic_target_net = critic_target.module
+    pairs = list(
+        zip(
+            list(actor_target.parameters()) + list(critic_target.parameters()),
+            list(actor.parameters()) + list(critic.parameters()),
+            strict=True,
+        )
+    )
+
+    def update() -> None:
+        with torch.no_grad():
+            next_action = layer_target(next_obs, actor_target_net(next_obs))
+            target = reward + 0.9 * not_done * critic_target_net(next_obs, next_action)
+        loss_value = (critic_net(obs, action) - target).pow(2).mean()
+        critic_opt.zero_grad(set_to_none=True)
+        loss_value.backward()
+        critic_opt.step()
+        for p in critic_net.parameters():
+            p.requires_grad_(False)
+        loss_actor = -critic_net(obs, layer(obs, actor_net(obs))).mean()
+        actor_opt.zero_grad(set_to_none=True)
+        loss_actor.backward()
+        actor_opt.step()
+        for p in critic_net.parameters():
+            p.requires_grad_(True)
+        with torch.no_grad():
+            for target_p, p in pairs:
+                target_p.lerp_(p, 0.01)
+
+    benchmark(update)
+
+
 def test_training_run_1k_steps(benchmark) -> None:
     """A whole short training run, default settings (collector + buffer + updates); 20k steps: see README."""
     from crane_rl.training import TrainConfig, train
