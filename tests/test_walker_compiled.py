@@ -290,3 +290,45 @@ def test_hfcddpg_correction_matches_python(walked):
         expected = python(q_ref, joints[1:], stance)
         np.testing.assert_allclose(command, expected, rtol=0, atol=1e-12)
         np.testing.assert_allclose(increment, python.last_increment_rad, rtol=0, atol=1e-12)
+
+
+def test_a_compiled_walk_is_physical_by_an_independent_check():
+    """What a sceptic computes from a fast-backend foothold walk's samples, with Pinocchio's own contact
+    dynamics on the floating model (``pin.forwardDynamics``), not the simulator's code: the recorded
+    stance force is that contact force, it pushes and stays in the cone, joints stay inside their speed
+    and torque limits, and over every single-support period the energy changes by exactly the work of the
+    torque held over it (``tau[i]`` over ``(t[i-1], t[i]]``: ``E_i - E_{i-1} = tau_i . (q_i - q_{i-1})``)."""
+    import pinocchio as pin
+
+    run = simulate_walk(WalkSpec(terrain="stairs", controller="hfcddpg", steps=8))
+    result = run.result
+    assert result.termination == "steps_done"
+    model = result.crane.floating
+    data = model.createData()
+    q, v = result.floating()
+    feet = [model.getFrameId("left_foot"), model.getFrameId("right_foot")]
+    pre_impact, post_impact = set((result.impact_index - 1).tolist()), set(result.impact_index.tolist())
+    worst_force, min_fz, max_ratio = 0.0, np.inf, 0.0
+    for i in range(0, len(result.t) - 1, 3):
+        if i in pre_impact:
+            continue
+        frame = feet[int(result.stance[i])]
+        pin.computeJointJacobians(model, data, q[i])
+        pin.forwardKinematics(model, data, q[i], v[i], np.zeros(model.nv))
+        pin.updateFramePlacements(model, data)
+        jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[[0, 2]]
+        drift = pin.getFrameClassicalAcceleration(model, data, frame, pin.LOCAL_WORLD_ALIGNED).linear[[0, 2]]
+        tau = np.concatenate([np.zeros(3), result.tau[i + 1]])  # the torque held from t[i] on
+        pin.forwardDynamics(model, data, q[i], v[i], tau, jac, drift)
+        force = data.lambda_c
+        worst_force = max(worst_force, float(np.max(np.abs(force - result.grf[i]))))
+        min_fz = min(min_fz, float(force[1]))
+        max_ratio = max(max_ratio, abs(float(force[0])) / float(force[1]))
+    assert worst_force < 1e-9, worst_force
+    assert min_fz >= 0.0 and max_ratio <= result.friction_mu, (min_fz, max_ratio)
+    assert np.abs(v[:, 3:]).max() <= 15.0 and np.abs(result.tau).max() <= 50.0 + 1e-12
+    energy = np.array([pin.computeMechanicalEnergy(model, data, q[i], v[i]) for i in range(len(q))])
+    periods = [i for i in range(1, len(q)) if i not in post_impact]
+    residual = [energy[i] - energy[i - 1] - result.tau[i] @ (q[i, 3:] - q[i - 1, 3:]) for i in periods]
+    assert np.max(np.abs(residual)) < 1e-6, np.max(np.abs(residual))  # RK4 at 1 ms: ~2e-7 J
+    assert run.metrics["torque_reversal_share"] < 0.005

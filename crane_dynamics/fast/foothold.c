@@ -167,14 +167,8 @@ static void correct_swing_leg(const Correction *c, const double *joints, int hip
     mlp_raw(m, d, raw);
     memcpy(command, q_ref, 4 * sizeof(double));
     for (int k = 0; k < 2; ++k) {
-        const double dq = m->dq_max[k];
-        double limited = raw[k] > -dq ? raw[k] : -dq;
-        limited = dq < limited ? dq : limited;
         const double low = c->lower_rad[idx[k]] - ref[k] + d[k], high = c->upper_rad[idx[k]] - ref[k] + d[k];
-        double x = d[k] + limited;
-        x = low > x ? low : x;
-        x = high < x ? high : x;
-        increment[k] = x - d[k];
+        increment[k] = constrain_increment(d[k], raw[k], m->dq_max[k], low, high);
         command[idx[k]] = ref[k] + increment[k];
     }
 }
