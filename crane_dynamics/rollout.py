@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -124,19 +125,33 @@ class Rollout:
         self._fail(self._speed_event(self.state))
 
     # -- the loop -------------------------------------------------------------------------------------------
-    def advance(self, until_t_s: float | None = None) -> bool:
-        """Run control periods until the rollout ends or its time reaches ``until_t_s`` [s] (None: the
-        time limit); returns ``done``. The last period may end past ``until_t_s`` by less than one."""
+    def advance(
+        self, until_t_s: float | None = None, stop_before: Callable[[HybridState], bool] | None = None
+    ) -> bool:
+        """Run control periods until the rollout ends, its time reaches ``until_t_s`` [s] (None: the
+        time limit), or ``stop_before(state)`` is true before a period; returns ``done``.
+
+        The last period may end past ``until_t_s`` by less than one. ``stop_before`` is checked before
+        every period but the first of the call (so a rollout paused there moves on when advanced again):
+        a learner's decision points (:mod:`crane_rl.residual_env`). A compiled controller stops before
+        such a period itself (its compiled form hands the decision tick to Python).
+        """
         t0 = time.perf_counter()
         max_time = self.sim.config.max_time_s
         limit = max_time if until_t_s is None else min(float(until_t_s), max_time)
+        first = True
         while not self.done and self.state.t_s < limit - TIME_EPS_S:
-            if self._compiled is not None:
+            if stop_before is not None and not first and stop_before(self.state):
+                break
+            if self._compiled is not None and not (first and stop_before is not None):
                 self._compiled_periods(limit)
                 if not self.state.t_s < limit - TIME_EPS_S:
                     break
                 if self._compiled.chunk_was_full:
                     continue  # the next period is quiet as far as anyone knows
+                if stop_before is not None and stop_before(self.state):
+                    break
+            first = False
             self._period()
         if not self.done and not self.state.t_s < max_time - TIME_EPS_S:
             self.done = True  # the time limit

@@ -150,17 +150,27 @@ class ResidualCorrection:
         self.raw_increment_rad = np.zeros(2)
         self.last_increment_rad = np.zeros(2)
 
+    def decision_due(self, stance: int) -> bool:
+        """Whether the next foothold tick with ``stance`` starts a new decision: every
+        ``decision_period_ticks`` ticks, and at once when the swing leg changes (the held action
+        belonged to the other leg)."""
+        return stance != self._stance or self._ticks % self.config.decision_period_ticks == 0
+
+    def observation(self, q_ref: np.ndarray, q: np.ndarray, stance: int, context) -> np.ndarray:
+        """The scaled observation the policy sees at this tick (:func:`residual_observation` divided by
+        ``obs_scale``)."""
+        return residual_observation(q_ref, q, stance, context, self.config.max_phase) / self._scale
+
     def __call__(self, q_ref: np.ndarray, q: np.ndarray, stance: int, context) -> np.ndarray:
         idx = list(LEG_JOINTS[1 - stance])
         ref = q_ref[idx]
         deviation = q[idx] - ref
         if self.on_tick is not None:
             self.on_tick(deviation, stance, context)
-        # A new swing leg starts a new decision at once: the held action belonged to the other leg.
-        if stance != self._stance or self._ticks % self.config.decision_period_ticks == 0:
+        if self.decision_due(stance):
             self._ticks = 0
             self._stance = stance
-            observation = residual_observation(q_ref, q, stance, context, self.config.max_phase) / self._scale
+            observation = self.observation(q_ref, q, stance, context)
             self.raw_increment_rad = np.asarray(self.policy(observation), dtype=float)
         self._ticks += 1
         low = self.lower_rad[idx] - ref + deviation
@@ -170,6 +180,29 @@ class ResidualCorrection:
         out = np.array(q_ref, dtype=float)
         out[idx] = ref + increment
         return out
+
+
+class ExternalDecisions:
+    """A residual policy whose decisions come from outside the walking loop (the actions of a TorchRL
+    environment, :mod:`crane_rl.residual_env`): :meth:`set` gives the observation handed out and the action
+    chosen for it; the call at the decision tick returns that action, once.
+
+    The walker's compiled form hands every decision tick of such a policy to Python and runs the held
+    ticks in C.
+    """
+
+    def __init__(self) -> None:
+        self.observation: np.ndarray | None = None
+        self.action: np.ndarray | None = None
+
+    def set(self, observation: np.ndarray, action: np.ndarray) -> None:
+        self.observation, self.action = observation, np.asarray(action, dtype=float)
+
+    def __call__(self, observation: np.ndarray) -> np.ndarray:
+        if self.action is None or not np.array_equal(observation, self.observation):
+            raise RuntimeError("the residual was asked for a decision whose observation was not handed out")
+        action, self.action = self.action, None
+        return action
 
 
 class ResidualPolicy:
@@ -227,6 +260,7 @@ def load_residual_policy(path: str | os.PathLike | None = None) -> ResidualPolic
 
 __all__ = [
     "DEFAULT_RESIDUAL_POLICY",
+    "ExternalDecisions",
     "OBSERVATION_NAMES",
     "RESIDUAL_KIND",
     "ResidualConfig",

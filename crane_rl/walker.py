@@ -840,6 +840,7 @@ class FootholdGait:
         self._hip_velocity_lp: tuple[float, float] | None = None  # low-passed hip velocity [m/s]
         self._offset: tuple[np.ndarray, np.ndarray] | None = None  # post-impact (δ, ε) [rad, rad/s]
         self._plan: SwingPlan | None = None
+        self._prepared: tuple | None = None  # ((t, step, stance), q_ref, context) of tick_reference
         self._last_td: tuple[float, float] | None = None  # (t, hip x) at the last touchdown
         self._speeds: list[float] = []
         self._stance_xs: list[float] = []  # stance-foot x at the start and after every touchdown [m]
@@ -903,19 +904,40 @@ class FootholdGait:
             q_ref = self._startup.last_reference[0]
             self._log(state, q_ref, float("nan"))
             return tau if self.contact_filter is None else self.contact_filter(state, sim, tau)
+        q_ref, context = self.tick_reference(state, sim)
+        self._prepared = None
+        joints = state.joint_positions()
+        command = q_ref
+        if self.reference_correction is not None:
+            command = self.reference_correction(q_ref, joints[1:], state.stance, context)
+        tau = self.joint_controllers[state.stance].torque(joints[1:], context.v, command, context.v_ref)
+        if self.config.gravity_compensation:
+            tau = tau + gravity_compensation(state, sim)
+        self._log(state, q_ref, context.phase)
+        return tau if self.contact_filter is None else self.contact_filter(state, sim, tau)
+
+    def tick_reference(
+        self, state: HybridState, sim: HybridSimulator
+    ) -> tuple[np.ndarray, CorrectionContext]:
+        """A foothold step's planned reference ``q_r`` q1..q4 [rad] at this tick (after the post-impact
+        transition) and the tick's :class:`CorrectionContext`.
+
+        Computed once per tick: the next :meth:`torque` at the same state uses it, so a learner can
+        observe the tick before it picks its action (the reference's filters and warm starts advance
+        once either way).
+        """
+        key = (state.t_s, state.step_index, state.stance)
+        if self._prepared is not None and self._prepared[0] == key:
+            return self._prepared[1], self._prepared[2]
+        if state.step_index < self.config.startup_steps:
+            raise ValueError(f"step {state.step_index} is a start-up step: it has no foothold reference")
         q_ref, v_ref, phase = self.reference(state, sim)
         joints = state.joint_positions()
         rates = state.joint_velocities()
         q_ref, v_ref = self._transition(state, joints[1:], rates[1:], q_ref, v_ref)
-        command = q_ref
-        if self.reference_correction is not None:
-            context = CorrectionContext(state, sim, self, v_ref, rates[1:], phase)
-            command = self.reference_correction(q_ref, joints[1:], state.stance, context)
-        tau = self.joint_controllers[state.stance].torque(joints[1:], rates[1:], command, v_ref)
-        if self.config.gravity_compensation:
-            tau = tau + gravity_compensation(state, sim)
-        self._log(state, q_ref, phase)
-        return tau if self.contact_filter is None else self.contact_filter(state, sim, tau)
+        context = CorrectionContext(state, sim, self, v_ref, rates[1:], phase)
+        self._prepared = (key, q_ref, context)
+        return q_ref, context
 
     # -- internals -----------------------------------------------------------------------------------------
     def _log(self, state: HybridState, q_ref: np.ndarray, phase: float) -> None:

@@ -200,17 +200,21 @@ def _fill_mlp(mlp: Mlp, net, n_inputs: int, keep: list) -> bool:
 def _residual(reference_correction) -> tuple[Residual | None, list]:
     """``foothold.c``'s form of HFCDDPG-CL's residual; None for anything else, or a residual with a
     training callback (``on_tick``: the trainer's rewards, Python)."""
-    from crane_rl.residual import ResidualCorrection, ResidualPolicy
+    from crane_rl.residual import ExternalDecisions, ResidualCorrection, ResidualPolicy
 
     keep: list = []
     r = Residual()
     correction = reference_correction
     if type(correction) is not ResidualCorrection or correction.on_tick is not None:
         return None, keep
-    if type(correction.policy) is not ResidualPolicy:
-        return None, keep
     cfg = correction.config
-    if len(cfg.obs_scale) != 7 or not _fill_mlp(r.net, correction.policy._mlp, 7, keep):
+    if len(cfg.obs_scale) != 7:
+        return None, keep
+    if type(correction.policy) is ExternalDecisions:
+        r.external = 1  # each decision tick runs in Python (the env's action), the held ones here
+    elif type(correction.policy) is not ResidualPolicy:
+        return None, keep
+    elif not _fill_mlp(r.net, correction.policy._mlp, 7, keep):
         return None, keep
     r.on = 1
     r.decision_period_ticks = cfg.decision_period_ticks

@@ -32,6 +32,7 @@ from crane_dynamics.gait import TIMED_START_POSE, TimedGait, standing_start
 from crane_dynamics.io import write_json, write_npz
 from crane_dynamics.metrics import trajectory_arrays, walk_metrics
 from crane_dynamics.model import CraneModel, default_crane
+from crane_dynamics.rollout import Rollout
 from crane_dynamics.simulator import BACKENDS, PHYSICS_CHECKS, HybridSimulator, SimConfig, SimResult
 from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
 from crane_rl.walk_metrics import foothold_walk_metrics
@@ -250,10 +251,32 @@ class WalkRun:
     controller: object
 
 
+@dataclass
+class WalkInProgress:
+    """A walk started by :func:`start_walk`: advance ``rollout`` (in pieces if you like), then
+    :func:`finish_walk`."""
+
+    spec: WalkSpec
+    sim: HybridSimulator
+    terrain: Terrain
+    controller: object
+    rollout: Rollout
+
+
 def simulate_walk(
     spec: WalkSpec, crane: CraneModel | None = None, progress: bool = False, correction=None
 ) -> WalkRun:
     """Simulate one run and compute all its metrics (``correction``: see :func:`build_controller`)."""
+    walk = start_walk(spec, crane, progress, correction)
+    walk.rollout.advance()
+    return finish_walk(walk)
+
+
+def start_walk(
+    spec: WalkSpec, crane: CraneModel | None = None, progress: bool = False, correction=None
+) -> WalkInProgress:
+    """Validate ``spec``, build its terrain, simulator, start pose and controller, and start the
+    rollout (not yet advanced)."""
     spec.validate()
     crane = crane or default_crane()
     terrain = build_terrain(spec)
@@ -290,7 +313,14 @@ def simulate_walk(
     if not np.all(np.isfinite(initial.qp)):
         raise StateError("initial state is not finite")
     controller = build_controller(spec, crane, terrain, correction)
-    result = sim.run(controller, initial, n_steps=spec.steps, progress=progress)
+    rollout = sim.start(controller, initial, spec.steps, progress)
+    return WalkInProgress(spec, sim, terrain, controller, rollout)
+
+
+def finish_walk(walk: WalkInProgress) -> WalkRun:
+    """End ``walk``'s rollout where it stands and compute all its metrics."""
+    spec, terrain, controller = walk.spec, walk.terrain, walk.controller
+    result = walk.rollout.finish()
     if isinstance(controller, FootholdGait):
         metrics = foothold_walk_metrics(
             result,
@@ -443,12 +473,15 @@ __all__ = [
     "STONES_FIRST_X_M",
     "STONE_COUNT",
     "STONE_WIDTH_M",
+    "WalkInProgress",
     "WalkRun",
     "WalkSpec",
     "build_controller",
     "build_terrain",
+    "finish_walk",
     "reference_on_samples",
     "run_walk",
     "simulate_walk",
+    "start_walk",
     "write_walk",
 ]

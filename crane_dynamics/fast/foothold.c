@@ -32,6 +32,7 @@ typedef struct {
  * between decisions, the constraint layer every tick. */
 typedef struct {
     int on, decision_period_ticks;
+    int external; /* decisions come from outside (a TorchRL env): every decision tick is handed to Python */
     Mlp net;
     double lower_rad[4], upper_rad[4];
     double dq_max[2], obs_scale[7], max_phase;
@@ -85,7 +86,7 @@ typedef struct {
     int residual_ticks, residual_stance;
     double raw_increment[2], desired_speed_mps;
     int ik_outcomes[3]; /* IK solves that ended converged, at max-iterations, reached (IkOutcome.status) */
-    int handover; /* why the last declined tick went back: 1 IK, 2 contact filter */
+    int handover; /* why the last declined tick went back: 1 IK, 2 contact filter, 3 an external decision */
 } FootholdState;
 
 /* Corrector.raw: the network's increment [rad] for a deviation d (2) [rad]. */
@@ -393,6 +394,11 @@ static int foothold_controller(const SimParams *p, const void *params, const Wal
         timed_torque(p, &c->startup, st, tau, q_ref_log);
         *phase = NAN;
     } else {
+        if (c->residual.on && c->residual.external &&
+            (st->stance != w->residual_stance || w->residual_ticks % c->residual.decision_period_ticks == 0)) {
+            w->handover = 3;
+            return 1;
+        }
         double joints[NQ], rates[NQ], q_ref[4], v_ref[4];
         matvec(p->relabel_inv[st->stance], NQ, NQ, st->qp, joints);
         matvec(p->relabel_inv[st->stance], NQ, NQ, st->vp, rates);

@@ -164,6 +164,7 @@ class Residual(ctypes.Structure):
     _fields_ = [
         ("on", ctypes.c_int),
         ("decision_period_ticks", ctypes.c_int),
+        ("external", ctypes.c_int),
         ("net", Mlp),
         ("lower_rad", _D4),
         ("upper_rad", _D4),
