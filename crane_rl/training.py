@@ -35,7 +35,7 @@ import torch
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import ExplorationType
-from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators, group_optimizers
+from torchrl.objectives import group_optimizers
 from tqdm.auto import tqdm
 
 from crane_dynamics.io import write_csv, write_json
@@ -48,6 +48,7 @@ from crane_rl.checkpoint import (
     load_checked,
     save_atomic,
 )
+from crane_rl.ddpg_loss import LeanDDPGLoss, LeanSoftUpdate
 from crane_rl.deviation_env import DeviationEnv, DeviationEnvConfig, oracle_return
 
 CURVE_COLUMNS = (
@@ -192,12 +193,13 @@ def make_ddpg_learner(
     critic_lr: float,
     buffer_size: int,
     batch_size: int,
-) -> tuple[DDPGLoss, SoftUpdate, torch.optim.Optimizer, TensorDictReplayBuffer]:
-    """TorchRL's DDPG pieces for ``actor`` / ``critic``: loss (TD(0), target networks), soft target
-    updater, grouped Adam optimizers (DESIGN §7) and a replay buffer."""
-    loss = DDPGLoss(actor_network=actor, value_network=critic, delay_actor=True, delay_value=True)
-    loss.make_value_estimator(ValueEstimators.TD0, gamma=gamma)
-    target = SoftUpdate(loss, tau=tau)
+) -> tuple[LeanDDPGLoss, LeanSoftUpdate, torch.optim.Optimizer, TensorDictReplayBuffer]:
+    """TorchRL's DDPG pieces for ``actor`` / ``critic``: loss (TD(0), target networks; DDPGLoss's losses
+    and gradients, computed without its per-call parameter swaps: :class:`crane_rl.ddpg_loss.LeanDDPGLoss`),
+    soft target updater (SoftUpdate's numbers in one fused lerp), grouped Adam optimizers (DESIGN §7) and a
+    replay buffer."""
+    loss = LeanDDPGLoss(actor, critic, gamma)
+    target = LeanSoftUpdate(loss, tau=tau)
     actor_params = [p for p in loss.actor_network_params.flatten_keys().values() if p.requires_grad]
     critic_params = [p for p in loss.value_network_params.flatten_keys().values() if p.requires_grad]
     optimizer = group_optimizers(

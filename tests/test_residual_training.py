@@ -37,7 +37,7 @@ def test_writes_policy_curve_summary(tiny_run) -> None:
     out = tiny_run.out
     for name in ("policy.pt", "checkpoint.pt", "curve.csv", "summary.json"):
         assert (out / name).is_file(), name
-    rows = list(csv.DictReader((out / "curve.csv").open()))
+    rows = list(csv.DictReader((out / "curve.csv").read_text().splitlines()))
     assert tuple(rows[0]) == CURVE_COLUMNS
     assert len(rows) == tiny_run.summary["episodes"] >= 1
     summary = json.loads((out / "summary.json").read_text())

@@ -33,17 +33,25 @@ def test_env_steps_per_second(benchmark, batch: int) -> None:
     benchmark(run)
 
 
+@pytest.mark.parametrize("loss_class", ["DDPGLoss", "LeanDDPGLoss"])
 @pytest.mark.parametrize("hidden", [(64, 64), (256, 256)])
-def test_gradient_updates_per_second(benchmark, hidden: tuple[int, int]) -> None:
-    """One DDPG update (loss_actor + loss_value, one backward, grouped Adam, soft update), batch 128."""
+def test_gradient_updates_per_second(benchmark, hidden: tuple[int, int], loss_class: str) -> None:
+    """One DDPG update (loss_actor + loss_value, one backward, grouped Adam, soft update), batch 128:
+    TorchRL's DDPGLoss + SoftUpdate and the trainers' LeanDDPGLoss + LeanSoftUpdate (the same numbers)."""
     from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators, group_optimizers
+
+    from crane_rl.ddpg_loss import LeanDDPGLoss, LeanSoftUpdate
 
     benchmark.group = "rl-gradient-updates"
     cfg = DeviationEnvConfig()
     agent = make_agent("cddpg", cfg, hidden=hidden)
-    loss = DDPGLoss(agent.actor, agent.critic, delay_actor=True, delay_value=True)
-    loss.make_value_estimator(ValueEstimators.TD0, gamma=0.9)
-    upd = SoftUpdate(loss, tau=0.01)
+    if loss_class == "DDPGLoss":
+        loss = DDPGLoss(agent.actor, agent.critic, delay_actor=True, delay_value=True)
+        loss.make_value_estimator(ValueEstimators.TD0, gamma=0.9)
+        upd = SoftUpdate(loss, tau=0.01)
+    else:
+        loss = LeanDDPGLoss(agent.actor, agent.critic, gamma=0.9)
+        upd = LeanSoftUpdate(loss, tau=0.01)
     opt = group_optimizers(
         torch.optim.Adam([p for p in loss.actor_network_params.flatten_keys().values() if p.requires_grad]),
         torch.optim.Adam([p for p in loss.value_network_params.flatten_keys().values() if p.requires_grad]),
@@ -67,7 +75,7 @@ def test_gradient_updates_per_second(benchmark, hidden: tuple[int, int]) -> None
 def test_plain_pytorch_gradient_updates_per_second(benchmark, hidden: tuple[int, int]) -> None:
     """The same update written in plain PyTorch on the same networks (TD(0) target from target copies,
     the actor's loss through a frozen critic, Adam, soft update): the anchor of the TorchRL row above
-    (issue: within 1.1x; measured 1.6x, see the README)."""
+    (issue 11: TorchRL within 1.1x; see the README)."""
     import copy
 
     benchmark.group = "rl-gradient-updates"
