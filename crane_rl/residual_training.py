@@ -32,28 +32,12 @@ from torchrl.envs.utils import ExplorationType
 from torchrl.modules import AdditiveGaussianModule, ValueOperator
 from tqdm.auto import tqdm
 
-from crane_dynamics.io import write_csv, write_json
 from crane_dynamics.model import default_crane
 from crane_rl.agents import DeviationActorNet, DeviationCriticNet
-from crane_rl.checkpoint import (
-    CHECKPOINT_FORMAT,
-    FORMAT_VERSION,
-    POLICY_FORMAT,
-    CheckpointError,
-    load_checked,
-    save_atomic,
-)
+from crane_rl.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, POLICY_FORMAT
+from crane_rl.ddpg_run import LEARNER_CHECKPOINT_KEYS, DDPGLearner, RunFolder, quiet_torchrl, seed_everything
 from crane_rl.residual import OBSERVATION_NAMES, RESIDUAL_KIND, ResidualConfig
 from crane_rl.residual_env import DEFAULT_CELLS, ResidualEnvConfig, ResidualWalkEnv
-from crane_rl.training import (
-    config_mismatch,
-    ddpg_update,
-    learner_state,
-    make_ddpg_learner,
-    quiet_torchrl,
-    restore_learner,
-    seed_everything,
-)
 
 CURVE_COLUMNS = (
     "episode",
@@ -72,19 +56,7 @@ CURVE_COLUMNS = (
 
 
 #: What a residual training checkpoint must hold to be resumed.
-RESIDUAL_CHECKPOINT_KEYS = (
-    "config",
-    "decisions",
-    "updates",
-    "wall_time_s",
-    "loss",
-    "optimizer",
-    "replay",
-    "torch_rng",
-    "env",
-    "update_credit",
-    "curve_json",
-)
+RESIDUAL_CHECKPOINT_KEYS = (*LEARNER_CHECKPOINT_KEYS, "decisions", "torch_rng", "env", "curve_json")
 
 
 @dataclass
@@ -256,16 +228,12 @@ def train_residual(
         CheckpointError: ``out/checkpoint.pt`` is corrupt, foreign, or from another configuration.
     """
     quiet_torchrl()
-    out = Path(out)
-    if not out.parent.is_dir():
-        raise FileNotFoundError(f"output folder's parent {out.parent} does not exist")
-    out.mkdir(exist_ok=True)
-    ckpt_path = out / "checkpoint.pt"
+    run = RunFolder(out)
 
     # --- 1. seeding, up front ---------------------------------------------------------------------------
     seed_everything(config.seed, config.num_threads)
 
-    # --- 2. environment, actor, critic, loss, optimisers, replay buffer ----------------------------------
+    # --- 2. environment, actor, critic and learner (loss, optimisers, replay buffer) ----------------------
     env = ResidualWalkEnv(config.env_config(), config.num_walkers, seed=config.seed, crane=default_crane())
     n_obs = len(OBSERVATION_NAMES)
     dq = torch.as_tensor(config.residual.dq_max_rad, dtype=torch.float32)
@@ -278,34 +246,24 @@ def train_residual(
     )
     noise.std = (dq * config.noise_std_fraction).clone()  # absolute std [rad], per joint
     exploration = TensorDictSequential(actor, noise)
-    loss, target, optimizer, buffer = make_ddpg_learner(
+    learner = DDPGLearner(
         actor,
         critic,
-        config.gamma,
-        config.tau,
-        config.actor_lr,
-        config.critic_lr,
-        config.buffer_size,
-        config.batch_size,
+        gamma=config.gamma,
+        tau=config.tau,
+        actor_lr=config.actor_lr,
+        critic_lr=config.critic_lr,
+        buffer_size=config.buffer_size,
+        batch_size=config.batch_size,
     )
 
     # --- 3. resume -------------------------------------------------------------------------------------
-    decisions, updates, update_credit, wall_prev = 0, 0, 0.0, 0.0
+    decisions, wall_prev = 0, 0.0
     curve: list[dict] = []
-    ck = None
-    if ckpt_path.exists():
-        ck = load_checked(ckpt_path, CHECKPOINT_FORMAT, RESIDUAL_CHECKPOINT_KEYS)
-        if ck.get("kind") != RESIDUAL_KIND:
-            raise CheckpointError(f"{ckpt_path}: not a residual training checkpoint; use another --out")
-        mismatch = config_mismatch(ck["config"], config.to_dict(), ("total_decisions",))
-        if mismatch:
-            raise CheckpointError(
-                f"{ckpt_path}: written by a different configuration ({mismatch}; only total_decisions "
-                "may change on resume); use another --out"
-            )
-        restore_learner(ck, ckpt_path, loss, optimizer, buffer)
-        decisions, updates = int(ck["decisions"]), int(ck["updates"])
-        update_credit, wall_prev = float(ck["update_credit"]), float(ck["wall_time_s"])
+    ck = run.resume(config.to_dict(), RESIDUAL_CHECKPOINT_KEYS, ("total_decisions",), kind=RESIDUAL_KIND)
+    if ck is not None:
+        learner.load_state_dict(ck, run.checkpoint_path)
+        decisions, wall_prev = int(ck["decisions"]), float(ck["wall_time_s"])
         curve = json.loads(ck["curve_json"])
         env.resume_from(ck["env"])  # replays the walks in progress; the collector's first reset goes on
 
@@ -314,27 +272,24 @@ def train_residual(
 
     def write_files() -> dict:
         wall = wall_prev + time.perf_counter() - t0
-        save_atomic(
-            {
+        summary = _summary(config, decisions, learner.updates, curve, wall)
+        run.write(
+            checkpoint={
                 "format": CHECKPOINT_FORMAT,
                 "version": FORMAT_VERSION,
                 "kind": RESIDUAL_KIND,
                 "config": config.to_dict(),
                 "decisions": decisions,
-                "updates": updates,
                 "wall_time_s": wall,
-                **learner_state(loss, optimizer, buffer),
+                **learner.state_dict(),
                 "torch_rng": torch.get_rng_state(),
                 "env": env.snapshot(),
-                "update_credit": update_credit,
                 "curve_json": json.dumps(curve),
             },
-            ckpt_path,
+            policy=_policy_payload(config, actor_net, decisions),
+            curve=(CURVE_COLUMNS, curve),
+            summary=summary,
         )
-        save_atomic(_policy_payload(config, actor_net, decisions), out / "policy.pt")
-        write_csv(out / "curve.csv", CURVE_COLUMNS, curve)
-        summary = _summary(config, decisions, updates, curve, wall)
-        write_json(out / "summary.json", summary)
         return summary
 
     collector = None
@@ -361,15 +316,12 @@ def train_residual(
     try:
         for data in collector if collector is not None else ():
             # data: [num_walkers, frames_per_batch // num_walkers]
-            buffer.extend(data.reshape(-1).exclude("collector").detach())
+            learner.add(data)
             decisions += data.numel()
-            if len(buffer) >= max(config.learning_starts, config.batch_size):
-                update_credit += data.numel() * config.updates_per_decision
-                while update_credit >= 1.0:
-                    update_credit -= 1.0
-                    update_actor = len(buffer) >= config.actor_starts
-                    ddpg_update(loss, optimizer, target, buffer.sample(), update_actor)
-                    updates += 1
+            if len(learner.buffer) >= max(config.learning_starts, config.batch_size):
+                learner.pay(
+                    data.numel() * config.updates_per_decision, len(learner.buffer) >= config.actor_starts
+                )
             ended = env.pop_finished()
             for row in ended:
                 curve.append({"episode": len(curve), "decisions": decisions, **row})
@@ -383,7 +335,7 @@ def train_residual(
         if collector is not None:
             collector.shutdown()
     summary = write_files()
-    return ResidualTrainResult(out, summary, curve)
+    return ResidualTrainResult(run.out, summary, curve)
 
 
 __all__ = ["CURVE_COLUMNS", "DEFAULT_CELLS", "ResidualTrainConfig", "ResidualTrainResult", "train_residual"]

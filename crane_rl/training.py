@@ -1,14 +1,14 @@
 """Train CDDPG or the conventional-constraint DDPG on the deviation task — one file, top to bottom.
 
 CleanRL-style: :class:`TrainConfig` holds every knob (each field documents itself); :func:`train` seeds
-everything up front, builds env / agent / loss / buffer / collector, runs the loop, and writes
+everything up front, builds env / agent / learner (:mod:`crane_rl.ddpg_run`, shared with the residual
+trainer) / collector, runs the loop, and writes
 
 * ``checkpoint.pt`` — full training state (networks, target networks, optimizer, replay buffer, env step,
-  torch and environment RNG states, the curve so far), written atomically every
-  ``checkpoint_every_steps`` and at the end. Running the same call again resumes from it (episodes that
-  were in progress at the checkpoint are dropped; the environment restarts from fresh initial states
-  drawn by the restored generator, so a resumed run is deterministic but not bit-identical to an
-  uninterrupted one). A finished run is not retrained; a larger ``total_steps`` continues it.
+  torch and environment RNG states, the episodes in progress, the curve so far), written atomically every
+  ``checkpoint_every_steps`` and at the end. Running the same call again resumes from it, bit for bit
+  (the episodes in progress continue). A finished run is not retrained; a larger ``total_steps``
+  continues it.
 * ``policy.pt`` — the deterministic actor alone, for :func:`crane_rl.corrector.load_corrector`.
 * ``curve.csv`` — one row per finished training episode.
 * ``summary.json`` — steps to converge (definition included), max reward, violations, wall time.
@@ -23,9 +23,7 @@ episode scores < 0, a run that still violates cannot count as converged.
 
 from __future__ import annotations
 
-import logging
 import math
-import random
 import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -33,22 +31,12 @@ from pathlib import Path
 import numpy as np
 import torch
 from torchrl.collectors import Collector
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import ExplorationType
-from torchrl.objectives import group_optimizers
 from tqdm.auto import tqdm
 
-from crane_dynamics.io import write_csv, write_json
 from crane_rl.agents import METHODS, Agent, make_agent
-from crane_rl.checkpoint import (
-    CHECKPOINT_FORMAT,
-    FORMAT_VERSION,
-    POLICY_FORMAT,
-    CheckpointError,
-    load_checked,
-    save_atomic,
-)
-from crane_rl.ddpg_loss import LeanDDPGLoss, LeanSoftUpdate
+from crane_rl.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, POLICY_FORMAT
+from crane_rl.ddpg_run import LEARNER_CHECKPOINT_KEYS, DDPGLearner, RunFolder, quiet_torchrl, seed_everything
 from crane_rl.deviation_env import DeviationEnv, DeviationEnvConfig, oracle_return
 
 CURVE_COLUMNS = (
@@ -184,50 +172,6 @@ class TrainResult:
     resumed_from_step: int = 0
 
 
-def make_ddpg_learner(
-    actor,
-    critic,
-    gamma: float,
-    tau: float,
-    actor_lr: float,
-    critic_lr: float,
-    buffer_size: int,
-    batch_size: int,
-) -> tuple[LeanDDPGLoss, LeanSoftUpdate, torch.optim.Optimizer, TensorDictReplayBuffer]:
-    """TorchRL's DDPG pieces for ``actor`` / ``critic``: loss (TD(0), target networks; DDPGLoss's losses
-    and gradients, computed without its per-call parameter swaps: :class:`crane_rl.ddpg_loss.LeanDDPGLoss`),
-    soft target updater (SoftUpdate's numbers in one fused lerp), grouped Adam optimizers (DESIGN §7) and a
-    replay buffer."""
-    loss = LeanDDPGLoss(actor, critic, gamma)
-    target = LeanSoftUpdate(loss, tau=tau)
-    actor_params = [p for p in loss.actor_network_params.flatten_keys().values() if p.requires_grad]
-    critic_params = [p for p in loss.value_network_params.flatten_keys().values() if p.requires_grad]
-    optimizer = group_optimizers(
-        torch.optim.Adam(actor_params, lr=actor_lr), torch.optim.Adam(critic_params, lr=critic_lr)
-    )
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(buffer_size), batch_size=batch_size)
-    return loss, target, optimizer, buffer
-
-
-def ddpg_update(loss, optimizer, target, batch, update_actor: bool = True) -> None:
-    """One gradient step on a sampled ``batch``: loss_value (+ loss_actor), one backward, then the soft
-    target update. ``update_actor=False``: a critic-only step (the actor's gradient is not computed)."""
-    losses = loss(batch)
-    optimizer.zero_grad(set_to_none=True)
-    total = losses["loss_value"] + losses["loss_actor"] if update_actor else losses["loss_value"]
-    total.backward()
-    optimizer.step()
-    target.step()
-
-
-def seed_everything(seed: int, num_threads: int = 1) -> None:
-    """Seed python, numpy and torch, and fix torch's thread count (same seed -> same numbers)."""
-    random.seed(seed)
-    np.random.seed(seed % 2**32)  # noqa: NPY002 - seeds legacy global numpy users, if any
-    torch.manual_seed(seed)
-    torch.set_num_threads(num_threads)
-
-
 def steps_to_converge(
     env_steps: np.ndarray, normalized: np.ndarray, window: int, threshold: float
 ) -> int | None:
@@ -278,54 +222,8 @@ def _policy_payload(config: TrainConfig, agent: Agent, env_step: int) -> dict:
     }
 
 
-def config_mismatch(saved: dict, current: dict, may_change: tuple[str, ...]) -> str | None:
-    """The first setting (other than ``may_change``) a checkpoint's config and this run's disagree on."""
-    for key in sorted(set(saved) | set(current)):
-        if key in may_change:
-            continue
-        if saved.get(key) != current.get(key):
-            return f"{key}: checkpoint has {saved.get(key)!r}, this run asks for {current.get(key)!r}"
-    return None
-
-
 #: What a training checkpoint must hold to be resumed.
-TRAIN_CHECKPOINT_KEYS = (
-    "config",
-    "env_step",
-    "n_updates",
-    "wall_time_s",
-    "loss",
-    "optimizer",
-    "replay",
-    "torch_rng",
-    "env",
-    "episodes",
-    "update_credit",
-    "curve",
-)
-
-
-def quiet_torchrl() -> None:
-    """TorchRL logs every storage initialisation at INFO: a training run keeps its output to the progress
-    bar (called by the trainers, not at import)."""
-    logger = logging.getLogger("torchrl")
-    if logger.getEffectiveLevel() < logging.WARNING:
-        logger.setLevel(logging.WARNING)
-
-
-def learner_state(loss, optimizer, buffer) -> dict:
-    """The checkpoint entries of a DDPG learner (networks with targets, optimizer, replay buffer)."""
-    return {"loss": loss.state_dict(), "optimizer": optimizer.state_dict(), "replay": buffer.state_dict()}
-
-
-def restore_learner(checkpoint: dict, path: Path, loss, optimizer, buffer) -> None:
-    """Load :func:`learner_state` entries back; a state that does not fit raises CheckpointError."""
-    try:
-        loss.load_state_dict(checkpoint["loss"])
-        optimizer.load_state_dict(checkpoint["optimizer"])
-        buffer.load_state_dict(checkpoint["replay"])
-    except (KeyError, RuntimeError, ValueError) as err:
-        raise CheckpointError(f"{path}: training state does not fit this model: {err}") from err
+TRAIN_CHECKPOINT_KEYS = (*LEARNER_CHECKPOINT_KEYS, "env_step", "torch_rng", "env", "episodes", "curve")
 
 
 def train(
@@ -345,44 +243,33 @@ def train(
         CheckpointError: ``out_dir`` holds a checkpoint that is corrupt, foreign or from another config.
     """
     quiet_torchrl()
-    out = Path(out_dir) if out_dir is not None else None
-    if out is not None:
-        if not out.parent.is_dir():
-            raise FileNotFoundError(f"parent folder of {out} does not exist")
-        out.mkdir(exist_ok=True)
-    ckpt_path = out / "checkpoint.pt" if out is not None else None
+    run = RunFolder(out_dir)
 
     # --- 1. seeding, up front -----------------------------------------------------------------------
     seed_everything(config.seed, config.num_threads)
 
-    # --- 2. environment, agent, loss, optimizers, replay buffer -----------------------------------------
+    # --- 2. environment, agent and learner (loss, optimizers, replay buffer) ----------------------------
     env = DeviationEnv(config.env, batch_size=config.num_envs, seed=config.seed)
     agent = make_agent(
         config.method, config.env, config.hidden, config.noise_std_fraction, config.zero_init_last
     )
-    loss_module, target_updater, optimizer, buffer = make_ddpg_learner(
+    learner = DDPGLearner(
         agent.actor,
         agent.critic,
-        config.gamma,
-        config.tau,
-        config.actor_lr,
-        config.critic_lr,
-        config.buffer_size,
-        config.batch_size,
+        gamma=config.gamma,
+        tau=config.tau,
+        actor_lr=config.actor_lr,
+        critic_lr=config.critic_lr,
+        buffer_size=config.buffer_size,
+        batch_size=config.batch_size,
     )
 
     # --- 3. resume from the last checkpoint, if any ----------------------------------------------------
-    env_step, n_updates, wall_prev, curve_rows = 0, 0, 0.0, []
-    ck = None  # the checkpoint resumed from
-    if ckpt_path is not None and ckpt_path.exists():
-        ck = load_checked(ckpt_path, CHECKPOINT_FORMAT, TRAIN_CHECKPOINT_KEYS)
-        mismatch = config_mismatch(ck["config"], config.to_dict(), ("total_steps", "checkpoint_every_steps"))
-        if mismatch:
-            raise CheckpointError(
-                f"{ckpt_path}: written by a different configuration ({mismatch}); use another --out"
-            )
-        restore_learner(ck, ckpt_path, loss_module, optimizer, buffer)
-        env_step, n_updates, wall_prev = int(ck["env_step"]), int(ck["n_updates"]), float(ck["wall_time_s"])
+    env_step, wall_prev, curve_rows = 0, 0.0, []
+    ck = run.resume(config.to_dict(), TRAIN_CHECKPOINT_KEYS, ("total_steps", "checkpoint_every_steps"))
+    if ck is not None:
+        learner.load_state_dict(ck, run.checkpoint_path)
+        env_step, wall_prev = int(ck["env_step"]), float(ck["wall_time_s"])
         curve_rows = [list(map(float, r)) for r in ck["curve"].tolist()]
         env.resume_from(ck["env"])  # the episodes in progress continue (the collector's first reset)
     resumed_from = env_step
@@ -396,28 +283,23 @@ def train(
     ep_viol = np.zeros(config.num_envs, dtype=int)
     ep_start = np.full((config.num_envs, 2), np.nan)  # NaN row: the env's episode has not started
     updates_per_batch = config.frames_per_batch * config.updates_per_step
-    update_credit = 0.0
     if ck is not None:
         episodes = ck["episodes"]
         ep_reward = episodes["reward"].double().numpy().copy()
         ep_len = episodes["length"].long().numpy().copy()
         ep_viol = episodes["violations"].long().numpy().copy()
         ep_start = episodes["start"].double().numpy().copy()
-        update_credit = float(ck["update_credit"])
     last_ckpt = env_step
 
     def write_checkpoint() -> None:
-        if ckpt_path is None:
-            return
-        save_atomic(
-            {
+        run.write(
+            checkpoint={
                 "format": CHECKPOINT_FORMAT,
                 "version": FORMAT_VERSION,
                 "config": config.to_dict(),
                 "env_step": env_step,
-                "n_updates": n_updates,
                 "wall_time_s": wall_prev + time.perf_counter() - t0,
-                **learner_state(loss_module, optimizer, buffer),
+                **learner.state_dict(),
                 "torch_rng": torch.get_rng_state(),
                 "env": env.snapshot(),
                 "episodes": {
@@ -426,12 +308,10 @@ def train(
                     "violations": torch.from_numpy(ep_viol.copy()),
                     "start": torch.from_numpy(ep_start.copy()),
                 },
-                "update_credit": update_credit,
                 "curve": torch.tensor(curve_rows, dtype=torch.float64).reshape(-1, len(CURVE_COLUMNS)),
             },
-            ckpt_path,
+            policy=_policy_payload(config, agent, env_step),
         )
-        save_atomic(_policy_payload(config, agent, env_step), out / "policy.pt")
 
     collector = None
     if env_step < config.total_steps:
@@ -458,7 +338,7 @@ def train(
     try:
         for data in collector if collector is not None else ():
             # data: [num_envs, frames_per_batch // num_envs]
-            buffer.extend(data.reshape(-1).exclude("collector").detach())
+            learner.add(data)
             obs = data["observation"].numpy()
             nxt = data["next"]
             reward = nxt["reward"].squeeze(-1).numpy()
@@ -482,12 +362,8 @@ def train(
             pending_violations = int(ep_viol.sum())
 
             # gradient updates: one backward on loss_actor + loss_value, grouped optimizers (DESIGN §7)
-            if env_step >= config.learning_starts and len(buffer) >= config.batch_size:
-                update_credit += updates_per_batch
-                while update_credit >= 1.0:
-                    update_credit -= 1.0
-                    ddpg_update(loss_module, optimizer, target_updater, buffer.sample())
-                    n_updates += 1
+            if env_step >= config.learning_starts and len(learner.buffer) >= config.batch_size:
+                learner.pay(updates_per_batch)
             agent.warmup.active = env_step < config.warmup_steps
             bar.update(data.numel())
             if env_step - last_ckpt >= config.checkpoint_every_steps:
@@ -504,12 +380,10 @@ def train(
     # --- 5. summary ---------------------------------------------------------------------------------
     curve = np.asarray(curve_rows, dtype=float).reshape(-1, len(CURVE_COLUMNS))
     wall = wall_prev + time.perf_counter() - t0
-    summary = summarize(config, curve, wall, env_step, n_updates, pending_violations)
-    if out is not None:
-        rows = [[int(r[0]), f"{r[1]:.6g}", int(r[2]), int(r[3]), f"{r[4]:.6g}", int(r[5])] for r in curve]
-        write_csv(out / "curve.csv", CURVE_COLUMNS, rows)
-        write_json(out / "summary.json", summary)
-    return TrainResult(summary=summary, curve=curve, out_dir=out, resumed_from_step=resumed_from)
+    summary = summarize(config, curve, wall, env_step, learner.updates, pending_violations)
+    rows = [[int(r[0]), f"{r[1]:.6g}", int(r[2]), int(r[3]), f"{r[4]:.6g}", int(r[5])] for r in curve]
+    run.write(curve=(CURVE_COLUMNS, rows), summary=summary)
+    return TrainResult(summary=summary, curve=curve, out_dir=run.out, resumed_from_step=resumed_from)
 
 
 def summarize(
@@ -589,12 +463,6 @@ __all__ = [
     "TrainConfig",
     "TrainResult",
     "evaluate",
-    "config_mismatch",
-    "ddpg_update",
-    "learner_state",
-    "restore_learner",
-    "make_ddpg_learner",
-    "seed_everything",
     "steps_to_converge",
     "summarize",
     "train",

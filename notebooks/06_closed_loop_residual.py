@@ -2,15 +2,17 @@
 # # 06 — The corrector trained in the closed-loop walk (HFCDDPG-CL, beyond the paper)
 #
 # The paper's corrector (notebook 03) learns offline to move a 2-D deviation to 0 and is then plugged
-# into the HF loop. Here the same DDPG machinery (TorchRL `DDPGLoss`, `SoftUpdate`, replay buffer) trains
-# a swing-leg residual on the walk itself: every 10 ms the policy sees the swing leg's deviation and its
+# into the HF loop. Here the same DDPG machinery (TorchRL's DDPG loss, `SoftUpdate`, replay buffer, a
+# `Collector`) trains a swing-leg residual on the walk itself, through a batched TorchRL environment of N
+# walks (`crane_rl.residual_env.ResidualWalkEnv`): every 10 ms the policy sees the swing leg's deviation and its
 # rate, the swing phase, the speed error and the torso-pitch error, and picks a reference increment that
 # passes the same constraint layer (eq. 16–17: |Δ| ≤ 0.05 rad, corrected reference inside the joint
-# limits) at every 1 kHz tick. `crane_rl.residual`, `crane_rl.residual_training`, `crane train-residual`.
+# limits) at every 1 kHz tick. `crane_rl.residual`, `crane_rl.residual_env`, `crane_rl.residual_training`,
+# `crane train-residual`.
 #
 # `CRANE_QUICK=1` (as in the tests): a 300-decision training (a smoke run, no learning to speak of) and
 # 8-step walks; otherwise 3000 decisions and 20-step walks. The shipped policy
-# (`crane_rl/data/residual_policy.pt`) is `crane train-residual --seed 0 --decisions 30000` (≈ 10 min).
+# (`crane_rl/data/residual_policy.pt`) is `crane train-residual --seed 0 --decisions 30000` (≈ 3.5 min).
 
 # %%
 import os
@@ -52,6 +54,26 @@ for name in OBSERVATION_NAMES:
     out = policy(obs)
     rows.append(f"| {name} = 1 scale | {out[0]:+.4f} | {out[1]:+.4f} |")
 display(Markdown("| observation | Δ hip [rad] | Δ knee [rad] |\n|---|---|---|\n" + "\n".join(rows)))
+
+# %% [markdown]
+# ## The environment
+# Three walks stepped together, one decision per step; each step's reward comes as named terms
+# (tracking, foothold, fall). Here the action is 0 (plain HF), so the walks are HF's.
+
+# %%
+from torchrl.envs.utils import check_env_specs
+
+from crane_rl.residual_env import REWARD_TERMS, ResidualWalkEnv, default_config
+
+env = ResidualWalkEnv(default_config(episode_steps=4), num_walkers=3, seed=0)
+check_env_specs(env, seed=0)
+td = env.reset()
+totals = dict.fromkeys(REWARD_TERMS, 0.0)
+for _ in range(50):
+    td_step, td = env.step_and_maybe_reset(td.set("action", torch.zeros(3, 2)))
+    for name in REWARD_TERMS:
+        totals[name] += float(td_step["next", "reward_terms", name].sum())
+print({k: round(v, 3) for k, v in totals.items()}, "walks ended:", len(env.pop_finished()))
 
 # %% [markdown]
 # ## A short training run
@@ -108,7 +130,7 @@ plt.show()
 # ## Reading the results
 # In the reproduction with the default walker (`crane reproduce`, 5 seeds × 20 steps per cell, runs
 # stopped at the first pull or slip; numbers in the README) HF already puts every foot within 2 cm of its
-# target, and the closed-loop residual raises SAME in every Table 3/4 cell it walks (0.43–0.71° against HF's
-# 0.23–0.32°); over three training seeds none beats HF. On the legacy walker, whose stance foot pulled on
+# target, and the closed-loop residual raises SAME in every Table 3/4 cell it walks (0.61–1.00° against HF's
+# 0.23–0.32°); over the training seeds measured none beats HF. On the legacy walker, whose stance foot pulled on
 # the ground, it had lowered SAME in 5 of 7 cells and fixed HF's misplaced feet — a gain that came from the
 # unphysical contact.
