@@ -22,11 +22,7 @@ import numpy as np
 import torch
 from torchrl.envs.utils import check_env_specs
 
-from crane_rl.constraint_layer import constrain_increment_np
-from crane_rl.corrector import load_corrector
-from crane_rl.deviation_env import DeviationEnv, DeviationEnvConfig
-from crane_rl.training import TrainConfig, train
-from crane_rl.training_experiment import (
+from crane_rl.experiments.training_experiment import (
     SerialExecutor,
     aggregate,
     plot_ratios,
@@ -34,6 +30,10 @@ from crane_rl.training_experiment import (
     plot_state_transitions,
     run_grid,
 )
+from crane_rl.learning.constraint_layer import constrain_increment_np
+from crane_rl.learning.corrector import load_corrector
+from crane_rl.learning.deviation_env import DeviationEnv, DeviationEnvConfig
+from crane_rl.learning.training import TrainConfig, train
 
 torch.set_num_threads(1)
 QUICK = os.environ.get("CRANE_QUICK", "1") != "0"

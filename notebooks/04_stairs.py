@@ -4,8 +4,8 @@
 # CRANE walks 3 steps up, a 2-tread landing and 3 steps down (tread 0.3 m, one footstep per tread) with
 # riser heights 0.01 / 0.02 / 0.03 m, once with the HF joint controller alone and once with HFCDDPG (HF
 # tracking the swing-leg references corrected by the four shipped CDDPG quadrant correctors,
-# `crane_rl.hfcddpg`); the table also has HFCDDPG-CL, HF with the residual trained in the closed-loop walk
-# (`crane_rl.residual`, not in the paper). The table is `crane reproduce`'s Table 3 section (`crane_rl.reproduce.walk_comparison`
+# `crane_rl.walking.hfcddpg`); the table also has HFCDDPG-CL, HF with the residual trained in the closed-loop walk
+# (`crane_rl.walking.residual`, not in the paper). The table is `crane reproduce`'s Table 3 section (`crane_rl.experiments.reproduce.walk_comparison`
 # and `report_walk_table`); the plots show target vs achieved footholds of one seeded run per height and
 # controller.
 #
@@ -23,11 +23,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from crane_rl.executors import LocalProcessExecutor
-from crane_rl.paper import PAPER_SAME
-from crane_rl.plots import plot_footholds
-from crane_rl.reproduce import Context, report_walk_table, walk_comparison
-from crane_rl.walking import WalkSpec, simulate_walk
+from crane_rl.experiments.executors import LocalProcessExecutor
+from crane_rl.experiments.reproduce import Context, report_walk_table, walk_comparison
+from crane_rl.report.paper import PAPER_SAME
+from crane_rl.report.plots import plot_footholds
+from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 QUICK = os.environ.get("CRANE_QUICK", "1") != "0"  # the notebooks' one rule (README)
 HEIGHTS_M = [0.02] if QUICK else [0.01, 0.02, 0.03]

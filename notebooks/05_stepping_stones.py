@@ -4,9 +4,9 @@
 # CRANE crosses 14 stones 10 cm wide (the first at x = 1.5 m, after the start-up and a step-length ramp on
 # a start platform) spaced 0.2 / 0.23 / 0.3 / 0.4 m, once with the HF joint controller alone and once with
 # HFCDDPG (HF tracking the swing-leg references corrected by the four shipped CDDPG quadrant correctors,
-# `crane_rl.hfcddpg`) — the table also has HFCDDPG-CL, HF with the residual trained in the closed-loop
-# walk (`crane_rl.residual`, not in the paper); then stones with seeded random spacings (0.2–0.32 m) and heights (±0.02 m). The
-# table is `crane reproduce`'s Table 4 section (`crane_rl.reproduce.walk_comparison` and
+# `crane_rl.walking.hfcddpg`) — the table also has HFCDDPG-CL, HF with the residual trained in the closed-loop
+# walk (`crane_rl.walking.residual`, not in the paper); then stones with seeded random spacings (0.2–0.32 m) and heights (±0.02 m). The
+# table is `crane reproduce`'s Table 4 section (`crane_rl.experiments.reproduce.walk_comparison` and
 # `report_walk_table`); the plots show target vs achieved footholds of one seeded run per spacing and
 # controller. A foothold more than 2 cm from its target (or off its stone) counts as misplaced.
 #
@@ -24,11 +24,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from IPython.display import Markdown, display
 
-from crane_rl.executors import LocalProcessExecutor
-from crane_rl.paper import PAPER_SAME
-from crane_rl.plots import plot_footholds
-from crane_rl.reproduce import Context, report_walk_table, walk_comparison
-from crane_rl.walking import WalkSpec, simulate_walk
+from crane_rl.experiments.executors import LocalProcessExecutor
+from crane_rl.experiments.reproduce import Context, report_walk_table, walk_comparison
+from crane_rl.report.paper import PAPER_SAME
+from crane_rl.report.plots import plot_footholds
+from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 QUICK = os.environ.get("CRANE_QUICK", "1") != "0"  # the notebooks' one rule (README)
 SPACINGS_M = [0.4] if QUICK else [0.2, 0.23, 0.3, 0.4]

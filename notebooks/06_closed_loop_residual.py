@@ -4,10 +4,10 @@
 # The paper's corrector (notebook 03) learns offline to move a 2-D deviation to 0 and is then plugged
 # into the HF loop. Here the same DDPG machinery (TorchRL's DDPG loss, `SoftUpdate`, replay buffer, a
 # `Collector`) trains a swing-leg residual on the walk itself, through a batched TorchRL environment of N
-# walks (`crane_rl.residual_env.ResidualWalkEnv`): every 10 ms the policy sees the swing leg's deviation and its
+# walks (`crane_rl.closed_loop.residual_env.ResidualWalkEnv`): every 10 ms the policy sees the swing leg's deviation and its
 # rate, the swing phase, the speed error and the torso-pitch error, and picks a reference increment that
 # passes the same constraint layer (eq. 16–17: |Δ| ≤ 0.05 rad, corrected reference inside the joint
-# limits) at every 1 kHz tick. `crane_rl.residual`, `crane_rl.residual_env`, `crane_rl.residual_training`,
+# limits) at every 1 kHz tick. `crane_rl.walking.residual`, `crane_rl.closed_loop.residual_env`, `crane_rl.closed_loop.residual_training`,
 # `crane train-residual`.
 #
 # `CRANE_QUICK=1` (as in the tests): a 300-decision training (a smoke run, no learning to speak of) and
@@ -24,10 +24,10 @@ import numpy as np
 import torch
 from IPython.display import Markdown, display
 
-from crane_rl.plots import plot_footholds
-from crane_rl.residual import OBSERVATION_NAMES, load_residual_policy
-from crane_rl.residual_training import ResidualTrainConfig, train_residual
-from crane_rl.walking import WalkSpec, simulate_walk
+from crane_rl.closed_loop.residual_training import ResidualTrainConfig, train_residual
+from crane_rl.report.plots import plot_footholds
+from crane_rl.walking.residual import OBSERVATION_NAMES, load_residual_policy
+from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 torch.set_num_threads(1)
 QUICK = os.environ.get("CRANE_QUICK", "1") != "0"
@@ -63,7 +63,7 @@ display(Markdown("| observation | Δ hip [rad] | Δ knee [rad] |\n|---|---|---|\
 # %%
 from torchrl.envs.utils import check_env_specs
 
-from crane_rl.residual_env import REWARD_TERMS, ResidualWalkEnv, default_config
+from crane_rl.closed_loop.residual_env import REWARD_TERMS, ResidualWalkEnv, default_config
 
 env = ResidualWalkEnv(default_config(episode_steps=4), num_walkers=3, seed=0)
 check_env_specs(env, seed=0)

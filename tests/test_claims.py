@@ -1,4 +1,5 @@
-"""crane_rl.claims: each verdict follows its stated criterion, on synthetic results of the experiments."""
+"""crane_rl.report.claims: each verdict follows its stated criterion, on synthetic results of the
+experiments."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import math
 
 import pytest
 
-from crane_rl.claims import (
+from crane_rl.report.claims import (
     VERDICTS,
     claims_markdown,
     judge_c1,

@@ -316,7 +316,7 @@ def test_contact_filter_keeps_feasible_commands_and_fixes_pulls(crane) -> None:
 )
 def test_default_walker_walks_physically(terrain: str, controller: str, extra: dict) -> None:
     """The default walker walks with the simulator stopping at the first pull, slip or over-speed."""
-    from crane_rl.walking import WalkSpec, simulate_walk
+    from crane_rl.walking.walks import WalkSpec, simulate_walk
 
     spec = WalkSpec(terrain=terrain, steps=6, controller=controller, **extra)
     assert spec.physics_checks == "stop"
@@ -344,7 +344,7 @@ def test_default_walker_walks_physically(terrain: str, controller: str, extra: d
 
 
 def test_contact_filter_activity_is_in_the_metrics() -> None:
-    from crane_rl.walking import WalkSpec, simulate_walk
+    from crane_rl.walking.walks import WalkSpec, simulate_walk
 
     m = simulate_walk(WalkSpec(terrain="flat", steps=3, controller="pd")).metrics
     stats = m["contact_filter"]

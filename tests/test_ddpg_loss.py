@@ -9,9 +9,9 @@ import pytest
 import torch
 from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
-from crane_rl.agents import make_agent
-from crane_rl.ddpg_loss import LeanDDPGLoss, LeanSoftUpdate
-from crane_rl.deviation_env import DeviationEnv, DeviationEnvConfig
+from crane_rl.learning.agents import make_agent
+from crane_rl.learning.ddpg_loss import LeanDDPGLoss, LeanSoftUpdate
+from crane_rl.learning.deviation_env import DeviationEnv, DeviationEnvConfig
 
 
 def _batch(cfg: DeviationEnvConfig):
@@ -80,7 +80,7 @@ def test_tensor_function_matches_the_module_on_both_paths() -> None:
     from tensordict import TensorDict
     from tensordict.nn import TensorDictModule
 
-    from crane_rl.ddpg_loss import tensor_function
+    from crane_rl.learning.ddpg_loss import tensor_function
 
     class Wrapped(TensorDictModule):  # not an exact TensorDictModule: the general path
         pass

@@ -7,10 +7,10 @@ import json
 import pytest
 import torch
 
-from crane_rl.agents import make_agent
-from crane_rl.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, CheckpointError
-from crane_rl.ddpg_run import LEARNER_CHECKPOINT_KEYS, DDPGLearner, RunFolder
-from crane_rl.deviation_env import DeviationEnv, DeviationEnvConfig
+from crane_rl.learning.agents import make_agent
+from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, CheckpointError
+from crane_rl.learning.ddpg_run import LEARNER_CHECKPOINT_KEYS, DDPGLearner, RunFolder
+from crane_rl.learning.deviation_env import DeviationEnv, DeviationEnvConfig
 
 
 def _learner() -> tuple[DDPGLearner, DeviationEnv]:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from crane_rl.executors import LocalProcessExecutor, SerialExecutor, make_executor
-from crane_rl.sweeps import run_walk_grid, walk_grid_specs
-from crane_rl.walking import WalkSpec
+from crane_rl.experiments.executors import LocalProcessExecutor, SerialExecutor, make_executor
+from crane_rl.experiments.sweeps import run_walk_grid, walk_grid_specs
+from crane_rl.walking.walks import WalkSpec
 
 # A tiny real grid: flat ground x PD x 3 seeds, 2 steps each, with a seeded initial perturbation.
 SPECS = walk_grid_specs(WalkSpec(steps=2, init_noise_rad=0.02), [("flat", {})], ["pd"], [0, 1, 2])

@@ -1,6 +1,6 @@
 """HFCDDPG: the shipped quadrant correctors, the swing-leg reference correction and ``--policy`` handling.
 
-Conventions (see :mod:`crane_rl.hfcddpg`): deviation ``d = q - q_ref`` [rad] of the swing leg's (hip,
+Conventions (see :mod:`crane_rl.walking.hfcddpg`): deviation ``d = q - q_ref`` [rad] of the swing leg's (hip,
 knee); the corrector's increment ``Δ`` moves it to ``d + Δ`` in training and the reference to
 ``q_ref + Δ`` in walking.
 """
@@ -17,11 +17,11 @@ from hypothesis import strategies as st
 
 from crane_dynamics.gait import LEG_JOINTS
 from crane_dynamics.model import default_crane
-from crane_rl.checkpoint import CheckpointError
 from crane_rl.cli import main
-from crane_rl.corrector import Corrector
-from crane_rl.deviation_env import QUADRANT_SIGNS
-from crane_rl.hfcddpg import (
+from crane_rl.learning.checkpoint import CheckpointError
+from crane_rl.learning.corrector import Corrector
+from crane_rl.learning.deviation_env import QUADRANT_SIGNS
+from crane_rl.walking.hfcddpg import (
     DATA_DIR,
     QuadrantCorrector,
     SwingLegCorrection,
@@ -29,7 +29,7 @@ from crane_rl.hfcddpg import (
     quadrant_of,
     swing_leg_deviations,
 )
-from crane_rl.walking import WalkSpec, run_walk
+from crane_rl.walking.walks import WalkSpec, run_walk
 
 LIMIT_TOL_RAD = 1e-12
 
@@ -277,9 +277,9 @@ def test_shipped_correctors_were_trained_on_the_measured_deviation_range(
     quadrant_corrector: QuadrantCorrector,
 ) -> None:
     """Their |e_max| is the largest HF swing-leg deviation of the default walker's walks, as measured by
-    ``python -m crane_rl.hfcddpg`` (0.045, 0.123 rad); checked here on the cell that sets both,
+    ``python -m crane_rl.walking.hfcddpg`` (0.045, 0.123 rad); checked here on the cell that sets both,
     stairs 0.03 m."""
-    from crane_rl.walking import simulate_walk
+    from crane_rl.walking.walks import simulate_walk
 
     trained = {tuple(c.metadata["env_config"]["e_max_rad"]) for c in quadrant_corrector.correctors.values()}
     assert len(trained) == 1

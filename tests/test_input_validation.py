@@ -16,11 +16,11 @@ from crane_dynamics.exceptions import ModelError, StateError
 from crane_dynamics.model import default_crane, default_urdf_path, load_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
-from crane_rl.checkpoint import CheckpointError
 from crane_rl.cli import main
-from crane_rl.deviation_env import DeviationEnvConfig
-from crane_rl.residual import DEFAULT_RESIDUAL_POLICY, load_residual_policy
-from crane_rl.walking import WalkSpec
+from crane_rl.learning.checkpoint import CheckpointError
+from crane_rl.learning.deviation_env import DeviationEnvConfig
+from crane_rl.walking.residual import DEFAULT_RESIDUAL_POLICY, load_residual_policy
+from crane_rl.walking.walks import WalkSpec
 
 # (argv, the option the message must name). Each must fail in argument checking, well under a second of
 # work (the slowest valid command here would run for minutes or forever).
@@ -218,7 +218,7 @@ def test_a_refused_pickle_does_not_suggest_an_unsafe_load(tmp_path) -> None:
 
 
 def test_a_checkpoint_without_its_config_is_an_error_naming_the_key(tmp_path, capsys) -> None:
-    from crane_rl.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, save_atomic
+    from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, save_atomic
 
     out = tmp_path / "run"
     out.mkdir()
@@ -241,7 +241,7 @@ def test_train_grid_runs_and_prints_the_ratio_table(capsys) -> None:
 
 def test_set_overrides_the_named_settings_and_keeps_the_rest() -> None:
     from crane_rl.commands.arguments import apply_overrides
-    from crane_rl.walker import WalkerConfig
+    from crane_rl.walking.walker import WalkerConfig
 
     base = WalkerConfig()
     changed = apply_overrides(

@@ -69,7 +69,7 @@ def timed_rollout(backend: str = "fast") -> dict[str, np.ndarray]:
 def walker_rollout(backend: str = "fast") -> dict[str, np.ndarray]:
     """The product walker: ``crane walk --terrain stairs --height 0.02 --steps 6 --controller hf`` (the
     paper's chain: footholds, swing path, QP IK, HF, contact filter, start-up and the first riser)."""
-    from crane_rl.walking import WalkSpec, simulate_walk
+    from crane_rl.walking.walks import WalkSpec, simulate_walk
 
     spec = WalkSpec(terrain="stairs", height_m=0.02, steps=6, controller="hf", seed=0, backend=backend)
     run = simulate_walk(spec)

@@ -17,7 +17,7 @@ import umsgpack
 
 from crane_dynamics.model import default_crane
 from crane_dynamics.terrain import uniform_stones
-from crane_rl.replay import RecordingWindow, link_poses, replay_html
+from crane_rl.report.replay import RecordingWindow, link_poses, replay_html
 
 
 @pytest.fixture(scope="module")

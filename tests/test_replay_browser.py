@@ -18,7 +18,7 @@ from crane_dynamics.gait import TimedGait, timed_gait_start
 from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
-from crane_rl.replay import COLOURS, write_replay
+from crane_rl.report.replay import COLOURS, write_replay
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (apt-get install chromium)")

@@ -6,9 +6,9 @@ import json
 
 import pytest
 
-import crane_rl.reproduce as rep
+import crane_rl.experiments.reproduce as rep
 from crane_rl.cli import main
-from crane_rl.executors import SerialExecutor
+from crane_rl.experiments.executors import SerialExecutor
 
 FAST = ["ik_singularity", "ik_constraints"]
 
@@ -175,7 +175,7 @@ def test_walk_table_reports_the_contact_of_its_runs():
 
 
 def test_foothold_figures_put_hf_beside_hfcddpg_on_the_same_seed(tmp_path):
-    from crane_rl.executors import SerialExecutor
+    from crane_rl.experiments.executors import SerialExecutor
 
     ctx = rep.Context(out=tmp_path, quick=True, executor=SerialExecutor())
     run = {

@@ -1,6 +1,7 @@
 """The closed-loop residual policy: interface, constraint layer in the loop, policy files, ``hfcddpg-cl``.
 
-Conventions (:mod:`crane_rl.residual`): the policy maps the scaled 7-entry observation to a raw swing-leg
+Conventions (:mod:`crane_rl.walking.residual`): the policy maps the scaled 7-entry observation to a raw
+swing-leg
 reference increment; the constraint layer (eq. 16-17) bounds it to ``|Δ| <= Δq_max`` and keeps
 ``q_ref + Δ`` inside the joint limits at every tick.
 """
@@ -17,11 +18,11 @@ from hypothesis import strategies as st
 
 from crane_dynamics.gait import LEG_JOINTS
 from crane_dynamics.model import default_crane
-from crane_rl.checkpoint import POLICY_FORMAT, CheckpointError, save_atomic
 from crane_rl.cli import main
-from crane_rl.corrector import load_corrector
-from crane_rl.hfcddpg import DATA_DIR
-from crane_rl.residual import (
+from crane_rl.learning.checkpoint import POLICY_FORMAT, CheckpointError, save_atomic
+from crane_rl.learning.corrector import load_corrector
+from crane_rl.walking.hfcddpg import DATA_DIR
+from crane_rl.walking.residual import (
     DEFAULT_RESIDUAL_POLICY,
     OBSERVATION_NAMES,
     ResidualConfig,
@@ -29,7 +30,7 @@ from crane_rl.residual import (
     ResidualPolicy,
     load_residual_policy,
 )
-from crane_rl.walking import WalkSpec, run_walk
+from crane_rl.walking.walks import WalkSpec, run_walk
 
 LIMIT_TOL_RAD = 1e-12
 
@@ -112,7 +113,7 @@ def test_a_reused_walker_resets_the_residual() -> None:
     from crane_dynamics.gait import standing_start
     from crane_dynamics.model import default_crane
     from crane_dynamics.simulator import HybridSimulator
-    from crane_rl.walking import build_controller, build_terrain
+    from crane_rl.walking.walks import build_controller, build_terrain
 
     spec = WalkSpec(terrain="stones", step_length_m=0.3, steps=4, controller="hfcddpg-cl")
     crane = default_crane()

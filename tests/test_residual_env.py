@@ -12,9 +12,9 @@ import torch
 from torchrl.envs.utils import check_env_specs
 
 from crane_dynamics.gait import LEG_JOINTS
-from crane_rl.residual import ResidualCorrection, load_residual_policy
-from crane_rl.residual_env import REWARD_TERMS, ResidualWalkEnv, default_config
-from crane_rl.walking import WalkSpec, simulate_walk
+from crane_rl.closed_loop.residual_env import REWARD_TERMS, ResidualWalkEnv, default_config
+from crane_rl.walking.residual import ResidualCorrection, load_residual_policy
+from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 STONES = (("stones", "step_length_m", 0.3),)
 

@@ -12,10 +12,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from crane_rl.checkpoint import CheckpointError
 from crane_rl.cli import main
-from crane_rl.residual import load_residual_policy
-from crane_rl.residual_training import CURVE_COLUMNS, ResidualTrainConfig, train_residual
+from crane_rl.closed_loop.residual_training import CURVE_COLUMNS, ResidualTrainConfig, train_residual
+from crane_rl.learning.checkpoint import CheckpointError
+from crane_rl.walking.residual import load_residual_policy
 
 TINY = ResidualTrainConfig(
     total_decisions=120,

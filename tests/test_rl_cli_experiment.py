@@ -10,9 +10,7 @@ import pytest
 import torch
 
 from crane_rl.cli import main
-from crane_rl.corrector import load_corrector
-from crane_rl.training import TrainConfig, train
-from crane_rl.training_experiment import (
+from crane_rl.experiments.training_experiment import (
     LocalProcessExecutor,
     SerialExecutor,
     aggregate,
@@ -22,6 +20,8 @@ from crane_rl.training_experiment import (
     plot_state_transitions,
     run_grid,
 )
+from crane_rl.learning.corrector import load_corrector
+from crane_rl.learning.training import TrainConfig, train
 
 matplotlib.use("Agg")
 torch.set_num_threads(1)
@@ -152,8 +152,8 @@ def test_plots_return_figures_and_corrector_matches_torch(tmp_path) -> None:
     plt.close("all")
 
     # the numpy corrector equals the torch actor + constraint layer
-    from crane_rl.agents import make_agent
-    from crane_rl.checkpoint import POLICY_FORMAT, load_checked
+    from crane_rl.learning.agents import make_agent
+    from crane_rl.learning.checkpoint import POLICY_FORMAT, load_checked
 
     payload = load_checked(tmp_path / "r" / "policy.pt", POLICY_FORMAT)
     agent = make_agent("cddpg", res_config := TrainConfig(total_steps=150, **TINY).env, hidden=(16, 16))

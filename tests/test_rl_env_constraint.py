@@ -9,9 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from torchrl.envs.utils import ExplorationType, check_env_specs, set_exploration_type
 
-from crane_rl.agents import make_agent
-from crane_rl.constraint_layer import ConstraintLayer, constrain_increment, constrain_increment_np
-from crane_rl.deviation_env import (
+from crane_rl.learning.agents import make_agent
+from crane_rl.learning.constraint_layer import ConstraintLayer, constrain_increment, constrain_increment_np
+from crane_rl.learning.deviation_env import (
     QUADRANT_SIGNS,
     DeviationEnv,
     DeviationEnvConfig,

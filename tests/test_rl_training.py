@@ -11,9 +11,15 @@ import pytest
 import torch
 
 from crane_dynamics.exceptions import CraneError
-from crane_rl.checkpoint import CHECKPOINT_FORMAT, POLICY_FORMAT, CheckpointError, load_checked, save_atomic
-from crane_rl.corrector import load_corrector
-from crane_rl.training import CURVE_COLUMNS, TrainConfig, steps_to_converge, train
+from crane_rl.learning.checkpoint import (
+    CHECKPOINT_FORMAT,
+    POLICY_FORMAT,
+    CheckpointError,
+    load_checked,
+    save_atomic,
+)
+from crane_rl.learning.corrector import load_corrector
+from crane_rl.learning.training import CURVE_COLUMNS, TrainConfig, steps_to_converge, train
 
 torch.set_num_threads(1)
 
@@ -117,7 +123,7 @@ def test_resume_from_checkpoint(tmp_path) -> None:
 
 @pytest.mark.slow
 def test_interrupt_leaves_a_resumable_checkpoint(tmp_path, monkeypatch) -> None:
-    import crane_rl.training as tr
+    import crane_rl.learning.training as tr
 
     out = tmp_path / "run"
     calls = {"n": 0}

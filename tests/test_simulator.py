@@ -20,7 +20,7 @@ from crane_dynamics.metrics import step_table
 from crane_dynamics.model import FOOT_FRAMES, default_crane
 from crane_dynamics.simulator import HybridSimulator, HybridState, SimConfig, SimResult
 from crane_dynamics.terrain import Terrain, flat, stairs, stepping_stones
-from crane_rl.walking import WalkSpec, run_walk
+from crane_rl.walking.walks import WalkSpec, run_walk
 
 #: Zero-torque / power tests: a start state in motion (rad, rad/s), simulated for T_END seconds.
 QP0 = np.array([0.1, -0.3, 0.2, -0.5, 0.8])

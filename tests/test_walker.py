@@ -1,6 +1,7 @@
 """The paper's control chain walking every terrain of issue 4 (item 3), with PD and HF.
 
-Each terrain run is the layout ``crane walk`` uses (:func:`crane_rl.walking.build_terrain`), short and seeded:
+Each terrain run is the layout ``crane walk`` uses (:func:`crane_rl.walking.walks.build_terrain`), short
+and seeded:
 the start-up, the ramp on the start platform and enough steps to reach past the terrain feature (stairs: up,
 across the landing and down to the ground again). Runs are cached per module so the no-fall, impact-height
 and foothold-metric tests share them.
@@ -21,8 +22,8 @@ import pytest
 from crane_dynamics.controllers.hf import HFController
 from crane_dynamics.controllers.pd import PDController
 from crane_dynamics.terrain import flat, stairs, uniform_stones
-from crane_rl.walk_metrics import foothold_metrics, joint_error_stats
-from crane_rl.walker import (
+from crane_rl.walking.walk_metrics import foothold_metrics, joint_error_stats
+from crane_rl.walking.walker import (
     ClosedFormLegIK,
     CraneIKLegIK,
     FootholdPlanner,
@@ -31,7 +32,7 @@ from crane_rl.walker import (
     swing_point,
     touchdown_hip_x,
 )
-from crane_rl.walking import WalkSpec, simulate_walk
+from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 #: (terrain, height [m], step length [m], seed, steps): the issue's terrains, each walked past its feature.
 TERRAIN_CASES = [
@@ -365,7 +366,7 @@ def test_walker_config_rejects_bad_values(bad: dict) -> None:
 
 def test_ramp_never_splits_a_slightly_long_step_into_tiny_ones() -> None:
     """Landing 1 mm short of the cap used to turn one 0.225 m step into two 0.11 m steps (a fall)."""
-    from crane_rl.walker import ramp_first_step
+    from crane_rl.walking.walker import ramp_first_step
 
     assert ramp_first_step(0.224, 0.2, 0.204, 1.1, 0.34) == pytest.approx(0.224)
     assert ramp_first_step(0.225, 0.2, 0.204, 1.1, 0.34) == pytest.approx(0.225)
@@ -378,7 +379,7 @@ def test_ramp_never_splits_a_slightly_long_step_into_tiny_ones() -> None:
 def test_post_impact_transition_starts_at_the_measured_joints() -> None:
     """With ``transition_time_s`` the first reference of a foothold step equals the measured joints (zero
     error, so no torque step at the impact) and the plan is back in force after the transition."""
-    from crane_rl.walking import WalkSpec, simulate_walk
+    from crane_rl.walking.walks import WalkSpec, simulate_walk
 
     walker = WalkerConfig(transition_time_s=0.1)
     run = simulate_walk(WalkSpec(terrain="flat", steps=3, controller="pd", walker=walker))

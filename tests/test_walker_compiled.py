@@ -12,8 +12,8 @@ from crane_dynamics.coordinates import TORQUE_MAP
 from crane_dynamics.fast.kernel import CompiledTicks, FootholdState, JointCtrl, joint_ctrl
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_ik.kinematics import crane_swing_foot_from_hip
-from crane_rl.walker import CraneIKLegIK, swing_point
-from crane_rl.walking import WalkSpec, simulate_walk
+from crane_rl.walking.walker import CraneIKLegIK, swing_point
+from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 _P = ctypes.POINTER(ctypes.c_double)
 
@@ -201,7 +201,7 @@ WALKS = [
 
 @pytest.mark.parametrize("terrain, controller, ik", WALKS)
 def test_whole_foothold_walks_agree(terrain, controller, ik):
-    from crane_rl.walker import default_walker_config
+    from crane_rl.walking.walker import default_walker_config
 
     runs = []
     for backend in ("reference", "fast"):
@@ -232,8 +232,8 @@ def test_a_correction_without_compiled_form_runs_the_reference_loop():
     """The residual with a training callback (the trainer's rewards, every tick) has no compiled form: the
     walk runs the Python loop on the fast backend too (its IK compiled, equal to 1e-9), with every tick's
     callback."""
-    from crane_rl.residual import ResidualCorrection, load_residual_policy
-    from crane_rl.walking import build_controller, build_terrain
+    from crane_rl.walking.residual import ResidualCorrection, load_residual_policy
+    from crane_rl.walking.walks import build_controller, build_terrain
 
     spec = WalkSpec(terrain="flat", controller="hfcddpg-cl", steps=2)
     runs = []
@@ -268,8 +268,8 @@ def walked_crane():
 def test_hfcddpg_correction_matches_python(walked):
     """The four corrector networks, the quadrant choice and the constraint layer against
     ``SwingLegCorrection`` on random references and deviations (every quadrant, limits binding)."""
-    from crane_rl.hfcddpg import SwingLegCorrection, load_quadrant_corrector
-    from crane_rl.walker_compiled import _correction
+    from crane_rl.walking.hfcddpg import SwingLegCorrection, load_quadrant_corrector
+    from crane_rl.walking.walker_compiled import _correction
 
     run = walked[0]
     params = run.result.crane.params

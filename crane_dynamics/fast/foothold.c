@@ -1,4 +1,4 @@
-/* The foothold walker's control law (crane_rl/walker.py FootholdGait) for the compiled ticks: start-up
+/* The foothold walker's control law (crane_rl/walking/walker.py FootholdGait) for the compiled ticks: start-up
  * steps on the timed reference, then foothold steps: hip state and its low-pass, swing phase, swing-foot
  * point (swing_point), reach clip, the swing leg's IK (the box-QP iteration of crane_ik.solve, or the
  * closed form), the velocity feed-forward, the stance knee's step-down blend, the post-impact transition,
@@ -11,7 +11,7 @@
 #define MLP_MAX_INPUTS 8
 
 /* A corrector network: x = input / obs_scale, (W x + b, ReLU) ..., W x + b, dq_max tanh
- * (crane_rl.corrector.Corrector.raw). */
+ * (crane_rl.learning.corrector.Corrector.raw). */
 typedef struct {
     int n_inputs, n_layers;
     int rows[MLP_MAX_LAYERS], cols[MLP_MAX_LAYERS];
@@ -19,7 +19,7 @@ typedef struct {
     double obs_scale[MLP_MAX_INPUTS], dq_max[2];
 } Mlp;
 
-/* HFCDDPG's swing-leg correction (crane_rl.hfcddpg.SwingLegCorrection with a QuadrantCorrector): one
+/* HFCDDPG's swing-leg correction (crane_rl.walking.hfcddpg.SwingLegCorrection with a QuadrantCorrector): one
  * network per quadrant of the deviation (training states 1..4), the constraint layer, the joint limits. */
 typedef struct {
     int on;
@@ -27,7 +27,7 @@ typedef struct {
     double lower_rad[4], upper_rad[4];
 } Correction;
 
-/* HFCDDPG-CL's residual (crane_rl.residual.ResidualCorrection without a training callback): a decision of
+/* HFCDDPG-CL's residual (crane_rl.walking.residual.ResidualCorrection without a training callback): a decision of
  * the policy every decision_period_ticks (or when the swing leg changes) on the scaled observation, held
  * between decisions, the constraint layer every tick. */
 typedef struct {

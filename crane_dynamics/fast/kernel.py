@@ -3,7 +3,7 @@
 :class:`FastDynamics` wraps the generated ``crane_aba`` / ``crane_rnea`` / ``crane_gravity`` /
 ``crane_frames`` and ``crane_integrate`` for one model. :class:`CompiledTicks` runs the quiet ticks of a
 compiled controller (the timed gait, :class:`CompiledTimedGait`; the foothold walker,
-:class:`crane_rl.walker_compiled.CompiledFootholdGait`) for a
+:class:`crane_rl.walking.walker_compiled.CompiledFootholdGait`) for a
 :class:`~crane_dynamics.simulator.HybridSimulator`; the structures mirror those of ``tick.c``.
 """
 
@@ -175,7 +175,7 @@ class Residual(ctypes.Structure):
 
 
 class FootholdParams(ctypes.Structure):
-    """``foothold.c``'s constant walker parameters (filled by :mod:`crane_rl.walker_compiled`)."""
+    """``foothold.c``'s constant walker parameters (filled by :mod:`crane_rl.walking.walker_compiled`)."""
 
     _fields_ = [
         ("startup", TimedGaitParams),
@@ -489,7 +489,7 @@ class CompiledTicks:
     Args:
         sim: the simulator (its model, terrain and config are read once).
         compiled: the controller's compiled form (:class:`CompiledTimedGait`,
-            :class:`crane_rl.walker_compiled.CompiledFootholdGait`): its kernel name, ``tick.c``
+            :class:`crane_rl.walking.walker_compiled.CompiledFootholdGait`): its kernel name, ``tick.c``
             parameters, per-call state and how it syncs the Python controller after a chunk.
         chunk: ticks per call at most.
     """

@@ -8,11 +8,11 @@ import time
 
 from crane_rl.cli import UsageError, check_out_folder, help_text
 from crane_rl.commands.arguments import int_in
-from crane_rl.executors import EXECUTORS, make_executor
+from crane_rl.experiments.executors import EXECUTORS, make_executor
 
 
 def add_parser(subparsers) -> None:
-    from crane_rl.reproduce import EXPERIMENTS
+    from crane_rl.experiments.reproduce import EXPERIMENTS
 
     parser = subparsers.add_parser(
         "reproduce", help="reproduce the paper's experiments", description=help_text(__doc__)
@@ -51,7 +51,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from crane_rl.reproduce import reproduce
+    from crane_rl.experiments.reproduce import reproduce
 
     out = check_out_folder(args.out)
     if args.address is not None and args.executor != "ray":
@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
             f"--address is a Ray cluster address; use it with --executor ray, not {args.executor}"
         )
     if args.policy is not None:
-        from crane_rl.residual import load_residual_policy
+        from crane_rl.walking.residual import load_residual_policy
 
         load_residual_policy(args.policy)  # a bad file is a one-line error now, not after an hour
     executor = make_executor(args.executor, workers=args.workers, address=args.address)

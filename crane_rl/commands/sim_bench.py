@@ -45,7 +45,7 @@ def add_parser(subparsers) -> None:
 
 def measure_foothold_walk(backend: str, sim_time_s: float) -> WalkerTiming:
     """The foothold walker with HF on flat ground, about ``sim_time_s`` [s] of walking."""
-    from crane_rl.walking import WalkSpec, simulate_walk
+    from crane_rl.walking.walks import WalkSpec, simulate_walk
 
     steps = max(1, math.ceil(sim_time_s / 0.5))
     result = simulate_walk(WalkSpec(terrain="flat", controller="hf", steps=steps, backend=backend)).result

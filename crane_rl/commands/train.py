@@ -12,7 +12,7 @@ from pathlib import Path
 
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, apply_overrides, float_in, int_in, seed
-from crane_rl.deviation_env import MAX_DEVIATION_RAD
+from crane_rl.learning.deviation_env import MAX_DEVIATION_RAD
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -56,7 +56,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help=f"largest initial deviation |e_max| [rad], each in (0, {MAX_DEVIATION_RAD}] (default 0.3 0.4; "
         "also the bound)",
     )
-    add_set_option(parser, "crane_rl.training.TrainConfig", "gamma=0.95")
+    add_set_option(parser, "crane_rl.learning.training.TrainConfig", "gamma=0.95")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(run=run)
     return parser
@@ -65,8 +65,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Validate the arguments, train, print the summary's key numbers."""
     out = check_out_folder(args.out)
-    from crane_rl.deviation_env import DeviationEnvConfig
-    from crane_rl.training import TrainConfig, train
+    from crane_rl.learning.deviation_env import DeviationEnvConfig
+    from crane_rl.learning.training import TrainConfig, train
 
     env = DeviationEnvConfig() if args.e_max is None else DeviationEnvConfig(e_max_rad=tuple(args.e_max))
     config = TrainConfig(

@@ -37,8 +37,8 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from crane_rl.executors import LocalProcessExecutor, SerialExecutor
-    from crane_rl.training_experiment import run_grid
+    from crane_rl.experiments.executors import LocalProcessExecutor, SerialExecutor
+    from crane_rl.experiments.training_experiment import run_grid
 
     out = None if args.out is None else check_out_folder(args.out)
     executor = SerialExecutor() if args.workers == 0 else LocalProcessExecutor(args.workers)

@@ -38,7 +38,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="touchdowns per training walk (2 start-up steps), 3..1000 (default 10)",
     )
     parser.add_argument("--out", type=Path, required=True, help="output folder (its parent must exist)")
-    add_set_option(parser, "crane_rl.residual_training.ResidualTrainConfig", "noise_std_fraction=0.1")
+    add_set_option(
+        parser, "crane_rl.closed_loop.residual_training.ResidualTrainConfig", "noise_std_fraction=0.1"
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(run=run)
     return parser
@@ -47,7 +49,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Validate the arguments, train, print the summary's key numbers."""
     out = check_out_folder(args.out)
-    from crane_rl.residual_training import ResidualTrainConfig, train_residual
+    from crane_rl.closed_loop.residual_training import ResidualTrainConfig, train_residual
 
     config = ResidualTrainConfig(
         seed=args.seed, total_decisions=args.decisions, episode_steps=args.episode_steps

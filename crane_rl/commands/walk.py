@@ -20,8 +20,8 @@ from crane_dynamics.simulator import BACKENDS, PHYSICS_CHECKS
 from crane_dynamics.terrain import TERRAINS
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, apply_overrides, float_in, int_in, seed
-from crane_rl.walker import WALKER_PRESETS
-from crane_rl.walking import (
+from crane_rl.walking.walker import WALKER_PRESETS
+from crane_rl.walking.walks import (
     CONTROLLERS,
     GAITS,
     WALK_LIMITS,
@@ -121,7 +121,7 @@ def add_parser(subparsers) -> None:
         help="stop: end the run when the stance foot would pull or slip or a joint overspeeds; record: "
         "count those samples and keep walking (default: stop)",
     )
-    add_set_option(parser, "crane_rl.walker.WalkerConfig, on top of --preset", "stance_kp=320,150")
+    add_set_option(parser, "crane_rl.walking.walker.WalkerConfig, on top of --preset", "stance_kp=320,150")
     parser.add_argument("--no-replay", action="store_true", help="skip replay.html")
     parser.add_argument(
         "--out", default=None, help="output folder (its parent must exist; default: write nothing)"

@@ -10,8 +10,8 @@ import argparse
 from crane_dynamics.simulator import PHYSICS_CHECKS
 from crane_rl.cli import UsageError, help_text
 from crane_rl.commands.arguments import MAX_SEED, add_set_option, apply_overrides, int_in
-from crane_rl.walker import WALKER_PRESETS
-from crane_rl.walking import CONTROLLERS, WALK_LIMITS
+from crane_rl.walking.walker import WALKER_PRESETS
+from crane_rl.walking.walks import CONTROLLERS, WALK_LIMITS
 
 
 def add_parser(subparsers) -> None:
@@ -46,7 +46,9 @@ def add_parser(subparsers) -> None:
         default="stop",
         help="stop: a pull, slip or over-speed ends the run; record: count them (default: stop)",
     )
-    add_set_option(parser, "crane_rl.walker.WalkerConfig, on top of --preset", "contact_friction_mu=0.6")
+    add_set_option(
+        parser, "crane_rl.walking.walker.WalkerConfig, on top of --preset", "contact_friction_mu=0.6"
+    )
     parser.set_defaults(run=run)
 
 
@@ -70,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         """seeds in [0, 2**32 - 1]"""
         return 0 <= value <= MAX_SEED
 
-    from crane_rl.walk_table import print_table
+    from crane_rl.experiments.walk_table import print_table
 
     return print_table(
         args.steps,

@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from crane_rl.residual import OBSERVATION_NAMES, load_residual_policy
-from crane_rl.walking import WalkSpec, run_walk
+from crane_rl.walking.residual import OBSERVATION_NAMES, load_residual_policy
+from crane_rl.walking.walks import WalkSpec, run_walk
 
 
 def test_residual_policy_call(benchmark) -> None:

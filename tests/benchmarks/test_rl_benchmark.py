@@ -9,8 +9,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from crane_rl.agents import make_agent
-from crane_rl.deviation_env import DeviationEnv, DeviationEnvConfig
+from crane_rl.learning.agents import make_agent
+from crane_rl.learning.deviation_env import DeviationEnv, DeviationEnvConfig
 
 torch.set_num_threads(1)
 
@@ -40,7 +40,7 @@ def test_gradient_updates_per_second(benchmark, hidden: tuple[int, int], loss_cl
     TorchRL's DDPGLoss + SoftUpdate and the trainers' LeanDDPGLoss + LeanSoftUpdate (the same numbers)."""
     from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators, group_optimizers
 
-    from crane_rl.ddpg_loss import LeanDDPGLoss, LeanSoftUpdate
+    from crane_rl.learning.ddpg_loss import LeanDDPGLoss, LeanSoftUpdate
 
     benchmark.group = "rl-gradient-updates"
     cfg = DeviationEnvConfig()
@@ -129,7 +129,7 @@ def test_plain_pytorch_gradient_updates_per_second(benchmark, hidden: tuple[int,
 
 def test_training_run_1k_steps(benchmark) -> None:
     """A whole short training run, default settings (collector + buffer + updates); 20k steps: see README."""
-    from crane_rl.training import TrainConfig, train
+    from crane_rl.learning.training import TrainConfig, train
 
     benchmark.group = "rl-training-run"
     config = TrainConfig(total_steps=1000)
@@ -140,9 +140,9 @@ def test_corrector_call(benchmark, tmp_path) -> None:
     """One numpy corrector call for a single (hip, knee) deviation (the 1 kHz walking-loop budget)."""
     import numpy as np
 
-    from crane_rl.checkpoint import save_atomic
-    from crane_rl.corrector import load_corrector
-    from crane_rl.training import TrainConfig, _policy_payload
+    from crane_rl.learning.checkpoint import save_atomic
+    from crane_rl.learning.corrector import load_corrector
+    from crane_rl.learning.training import TrainConfig, _policy_payload
 
     benchmark.group = "rl-corrector"
     config = TrainConfig()

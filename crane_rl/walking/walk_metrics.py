@@ -146,9 +146,9 @@ def foothold_walk_metrics(
     Args:
         result: the rollout.
         terrain: its terrain.
-        reference_log: the walker's :meth:`~crane_rl.walker.FootholdGait.reference_log` (None: no
+        reference_log: the walker's :meth:`~crane_rl.walking.walker.FootholdGait.reference_log` (None: no
             tracking metrics).
-        footholds: the walker's :meth:`~crane_rl.walker.FootholdGait.foothold_table` (None: none).
+        footholds: the walker's :meth:`~crane_rl.walking.walker.FootholdGait.foothold_table` (None: none).
         requested_steps: steps asked for (for ``success``).
         tolerance_m: misplacement tolerance [m].
     """

@@ -8,10 +8,11 @@ reference, code convention) to a joint-angle increment [rad], shape (2,), behind
 layer as in training (eq. 16–17): ``|increment| <= Δq_max`` and ``low <= deviation + increment <= high``.
 The bounds default to the training box stored in ``policy.pt``; in the walking loop pass the box the
 joint limits allow around the current reference, ``low = q_min − q_r`` and ``high = q_max − q_r``
-(:func:`crane_rl.deviation_env.deviation_bounds_from_joint_limits`), per call.
+(:func:`crane_rl.learning.deviation_env.deviation_bounds_from_joint_limits`), per call.
 
 Loading is weights-only (``torch.load(weights_only=True)``; a corrupt or foreign file raises
-:class:`~crane_rl.checkpoint.CheckpointError`). After loading, torch is not used: the MLP is evaluated
+:class:`~crane_rl.learning.checkpoint.CheckpointError`). After loading, torch is not used: the MLP is
+evaluated
 with numpy float64 matmuls, a few microseconds per call.
 """
 
@@ -21,9 +22,9 @@ import os
 
 import numpy as np
 
-from crane_rl.checkpoint import POLICY_FORMAT, CheckpointError, load_checked
-from crane_rl.constraint_layer import constrain_increment_np
-from crane_rl.deviation_env import DeviationEnvConfig
+from crane_rl.learning.checkpoint import POLICY_FORMAT, CheckpointError, load_checked
+from crane_rl.learning.constraint_layer import constrain_increment_np
+from crane_rl.learning.deviation_env import DeviationEnvConfig
 
 
 class Corrector:
@@ -78,13 +79,13 @@ def mlp_weights(state_dict: dict) -> list[tuple[np.ndarray, np.ndarray]]:
 
 
 def load_corrector(path: str | os.PathLike) -> Corrector:
-    """Load ``policy.pt`` (written by :func:`crane_rl.training.train`) as a numpy :class:`Corrector`.
+    """Load ``policy.pt`` (written by :func:`crane_rl.learning.training.train`) as a numpy :class:`Corrector`.
 
     Raises:
         CheckpointError: the file is missing, corrupt, foreign, or its weights do not form the actor.
     """
     payload = load_checked(path, POLICY_FORMAT)
-    if payload.get("kind") == "closed-loop-residual":  # crane_rl.residual.RESIDUAL_KIND
+    if payload.get("kind") == "closed-loop-residual":  # crane_rl.walking.residual.RESIDUAL_KIND
         raise CheckpointError(
             f"{path}: is a closed-loop residual policy, not an offline deviation corrector "
             "(use it with --controller hfcddpg-cl)"

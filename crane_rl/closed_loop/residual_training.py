@@ -1,10 +1,13 @@
 """Train the swing-leg residual in the closed-loop walking simulator — one file, top to bottom.
 
-The paper trains its corrector offline on a 2-D deviation task (:mod:`crane_rl.training`). Here the same
+The paper trains its corrector offline on a 2-D deviation task (:mod:`crane_rl.learning.training`). Here
+the same
 DDPG machinery of TorchRL (``DDPGLoss``, ``SoftUpdate``, a ``TensorDictReplayBuffer``) trains a residual
-policy (:mod:`crane_rl.residual`) on the walk itself: ``num_walkers`` seeded HF walks of ``episode_steps``
+policy (:mod:`crane_rl.walking.residual`) on the walk itself: ``num_walkers`` seeded HF walks of
+``episode_steps``
 touchdowns on terrain cells drawn from ``cells`` (the cells of Tables 3 and 4 and flat ground) are
-stepped together by a TorchRL ``Collector`` over :class:`crane_rl.residual_env.ResidualWalkEnv`, one
+stepped together by a TorchRL ``Collector`` over
+:class:`crane_rl.closed_loop.residual_env.ResidualWalkEnv`, one
 decision (10 ms) per step; each walk that ends is reset on its own with a new cell. The reward terms
 (tracking, foothold, fall) are the environment's.
 
@@ -12,7 +15,7 @@ Exploration: TorchRL's ``AdditiveGaussianModule`` on the raw increment (before t
 clipped to ±Δq_max); the actor's last layer starts at zero, so training starts from plain HF. Files in
 ``out`` (written atomically after every collector batch in which a walk ended, and at the end; rerunning
 the same call resumes from ``checkpoint.pt``, bit for bit: the walks in progress are replayed from their
-seeds and actions): ``policy.pt`` (weights only, :func:`crane_rl.residual.load_residual_policy`),
+seeds and actions): ``policy.pt`` (weights only, :func:`crane_rl.walking.residual.load_residual_policy`),
 ``checkpoint.pt``, ``curve.csv`` (one row per training walk) and ``summary.json``.
 """
 
@@ -33,11 +36,17 @@ from torchrl.modules import AdditiveGaussianModule, ValueOperator
 from tqdm.auto import tqdm
 
 from crane_dynamics.model import default_crane
-from crane_rl.agents import DeviationActorNet, DeviationCriticNet
-from crane_rl.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, POLICY_FORMAT
-from crane_rl.ddpg_run import LEARNER_CHECKPOINT_KEYS, DDPGLearner, RunFolder, quiet_torchrl, seed_everything
-from crane_rl.residual import OBSERVATION_NAMES, RESIDUAL_KIND, ResidualConfig
-from crane_rl.residual_env import DEFAULT_CELLS, ResidualEnvConfig, ResidualWalkEnv
+from crane_rl.closed_loop.residual_env import DEFAULT_CELLS, ResidualEnvConfig, ResidualWalkEnv
+from crane_rl.learning.agents import DeviationActorNet, DeviationCriticNet
+from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, POLICY_FORMAT
+from crane_rl.learning.ddpg_run import (
+    LEARNER_CHECKPOINT_KEYS,
+    DDPGLearner,
+    RunFolder,
+    quiet_torchrl,
+    seed_everything,
+)
+from crane_rl.walking.residual import OBSERVATION_NAMES, RESIDUAL_KIND, ResidualConfig
 
 CURVE_COLUMNS = (
     "episode",

@@ -1,15 +1,16 @@
 """HFCDDPG-CL's closed-loop walks as a batched, step-able TorchRL ``EnvBase``.
 
-``N`` seeded HF foothold walks (:mod:`crane_rl.walking`) behind one environment with
-``batch_size=[N]``. A step is one decision of the swing-leg residual (:mod:`crane_rl.residual`): the
+``N`` seeded HF foothold walks (:mod:`crane_rl.walking.walks`) behind one environment with
+``batch_size=[N]``. A step is one decision of the swing-leg residual (:mod:`crane_rl.walking.residual`): the
 action, a raw reference increment (hip, knee) [rad], is held for ``decision_period_ticks`` control ticks
 (10 ms at 1 kHz) or until the touchdown, and the walk pauses before the tick of the next decision, where
 the next observation is read. Each walk's rollout is advanced by
 :meth:`Rollout.advance(stop_before=...) <crane_dynamics.rollout.Rollout.advance>`, so a step runs exactly
-the ticks :class:`~crane_rl.residual.ResidualCorrection` with a policy would run, and a walk stepped
+the ticks :class:`~crane_rl.walking.residual.ResidualCorrection` with a policy would run, and a walk stepped
 here with the actions of a policy equals that policy's walk (a test checks it sample by sample).
 
-Keys: ``observation`` (7,) scaled (:data:`crane_rl.residual.OBSERVATION_NAMES`); ``action`` (2,) [rad];
+Keys: ``observation`` (7,) scaled (:data:`crane_rl.walking.residual.OBSERVATION_NAMES`); ``action`` (2,)
+[rad];
 ``reward`` (1,); ``reward_terms`` (``tracking``, ``foothold``, ``fall``; each (1,)); ``done`` /
 ``terminated`` / ``truncated`` (1,) bool. Reward of a step, the sum of its terms:
 
@@ -37,9 +38,9 @@ from torchrl.envs import EnvBase
 
 from crane_dynamics.gait import LEG_JOINTS
 from crane_dynamics.model import CraneModel, default_crane
-from crane_rl.paper import STAIR_HEIGHTS_M, STONE_SPACINGS_M
-from crane_rl.residual import OBSERVATION_NAMES, ExternalDecisions, ResidualConfig, ResidualCorrection
-from crane_rl.walking import finish_walk
+from crane_rl.report.paper import STAIR_HEIGHTS_M, STONE_SPACINGS_M
+from crane_rl.walking.residual import OBSERVATION_NAMES, ExternalDecisions, ResidualConfig, ResidualCorrection
+from crane_rl.walking.walks import finish_walk
 
 #: The training cells: (terrain, WalkSpec parameter, value); Tables 3 and 4 plus flat ground.
 DEFAULT_CELLS: tuple[tuple[str, str | None, float | None], ...] = (
@@ -96,7 +97,7 @@ class _Walk:
     """One walk of the batch: its spec, rollout and the reward bookkeeping of its episode."""
 
     def __init__(self, env: ResidualWalkEnv, cell_index: int, walk_seed: int) -> None:
-        from crane_rl.walking import WalkSpec, start_walk
+        from crane_rl.walking.walks import WalkSpec, start_walk
 
         cfg = env.config
         self.cell = terrain, key, value = cfg.cells[cell_index]

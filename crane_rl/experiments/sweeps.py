@@ -8,8 +8,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from crane_rl.executors import Executor, LocalProcessExecutor
-from crane_rl.walking import WalkSpec, simulate_walk
+from crane_rl.experiments.executors import Executor, LocalProcessExecutor
+from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 
 def walk_task(spec: WalkSpec) -> dict:

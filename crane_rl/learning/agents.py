@@ -5,7 +5,8 @@ Both methods share the same networks:
 * actor ``μ(s) = Δq_max · tanh(MLP(s / e_scale))`` — the raw increment [rad];
 * critic ``Q(s, a) = MLP([s / e_scale, a / Δq_max])``.
 
-CDDPG appends the :class:`~crane_rl.constraint_layer.ConstraintLayer` (eq. 16–17) to the actor, so the
+CDDPG appends the :class:`~crane_rl.learning.constraint_layer.ConstraintLayer` (eq. 16–17) to the actor,
+so the
 output ``action`` is always executable; exploration noise is added to ``raw_action`` *before* the layer.
 The conventional baseline's ``action`` is the raw increment plus noise (projected onto ±Δq_max only).
 
@@ -25,8 +26,8 @@ from torch import nn
 from torchrl.data import Bounded
 from torchrl.modules import MLP, AdditiveGaussianModule, ValueOperator
 
-from crane_rl.constraint_layer import ConstraintLayer
-from crane_rl.deviation_env import DeviationEnvConfig
+from crane_rl.learning.constraint_layer import ConstraintLayer
+from crane_rl.learning.deviation_env import DeviationEnvConfig
 
 METHODS = ("cddpg", "ddpg")
 

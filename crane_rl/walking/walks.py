@@ -2,7 +2,7 @@
 
 This is where planner, IK and joint controller meet (``crane_dynamics`` knows nothing of IK or RL).
 
-The walking controller is the paper's chain (:class:`crane_rl.walker.FootholdGait`: foothold → swing
+The walking controller is the paper's chain (:class:`crane_rl.walking.walker.FootholdGait`: foothold → swing
 trajectory → IK → joint reference → PD or HF), started from standing by timed start-up steps. The old
 time-based baseline (:class:`crane_dynamics.gait.TimedGait`) stays available as ``gait="timed"``.
 
@@ -35,8 +35,8 @@ from crane_dynamics.model import CraneModel, default_crane
 from crane_dynamics.rollout import Rollout
 from crane_dynamics.simulator import BACKENDS, PHYSICS_CHECKS, HybridSimulator, SimConfig, SimResult
 from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
-from crane_rl.walk_metrics import foothold_walk_metrics
-from crane_rl.walker import WALKER_PRESETS, FootholdGait, WalkerConfig, make_joint_controller
+from crane_rl.walking.walk_metrics import foothold_walk_metrics
+from crane_rl.walking.walker import WALKER_PRESETS, FootholdGait, WalkerConfig, make_joint_controller
 
 CONTROLLERS = ("pd", "hf", "hfcddpg", "hfcddpg-cl")
 #: Controllers that are HF tracking a learned correction of the swing-leg reference.
@@ -78,7 +78,8 @@ class WalkSpec:
         terrain: terrain name (``flat``, ``stairs``, ``stones``, ``random-stones``).
         steps: touchdowns to simulate (start-up steps included).
         controller: ``pd``, ``hf``, ``hfcddpg`` (HF + the paper's offline CDDPG corrector) or
-            ``hfcddpg-cl`` (HF + the residual trained in the closed-loop walk, :mod:`crane_rl.residual`).
+            ``hfcddpg-cl`` (HF + the residual trained in the closed-loop walk,
+            :mod:`crane_rl.walking.residual`).
         seed: seeds the random terrain and the initial-state perturbation.
         height_m: stair riser height [m] (stairs) or stone height amplitude [m] (random stones).
         step_length_m: stone spacing / stair tread [m] (stones, stairs).
@@ -89,14 +90,17 @@ class WalkSpec:
         gait: ``foothold`` (the paper's chain) or ``timed`` (the time-based baseline).
         walker: walker configuration (None: :class:`WalkerConfig` defaults with ``controller``).
         policy: the learned correction: for ``hfcddpg`` a ``policy.pt`` or a folder of four (see
-            :mod:`crane_rl.hfcddpg`), for ``hfcddpg-cl`` a residual ``policy.pt``; None: the shipped one.
+            :mod:`crane_rl.walking.hfcddpg`), for ``hfcddpg-cl`` a residual ``policy.pt``; None: the
+            shipped one.
         physics_checks: ``"stop"`` (default) ends the run at the first sample where the stance foot
             pulls, slips or a joint overspeeds, as a fall (``termination`` ``lift_off`` / ``slip`` /
             ``joint_speed``); ``"record"`` keeps going and counts those samples (``metrics.json``:
             ``physical``).
         preset: the walker configuration when ``walker`` is None: ``"default"``
-            (:func:`crane_rl.walker.default_walker_config`, a stance foot that only pushes) or ``"legacy"``
-            (:func:`crane_rl.walker.legacy_walker_config`, the walker of the tables measured before the
+            (:func:`crane_rl.walking.walker.default_walker_config`, a stance foot that only pushes) or
+            ``"legacy"``
+            (:func:`crane_rl.walking.walker.legacy_walker_config`, the walker of the tables measured
+            before the
             ground force was checked; its stance foot pulls, so run it with ``physics_checks="record"``).
         backend: the simulator backend, ``"fast"`` or ``"reference"`` (:class:`SimConfig`).
     """
@@ -221,13 +225,13 @@ def build_controller(spec: WalkSpec, crane: CraneModel, terrain: Terrain | None 
         )
     params = crane.params
     if correction is None and spec.controller == "hfcddpg":
-        from crane_rl.hfcddpg import SwingLegCorrection, load_quadrant_corrector
+        from crane_rl.walking.hfcddpg import SwingLegCorrection, load_quadrant_corrector
 
         correction = SwingLegCorrection(
             load_quadrant_corrector(spec.policy), params.lower_limits_rad, params.upper_limits_rad
         )
     elif correction is None and spec.controller == "hfcddpg-cl":
-        from crane_rl.residual import ResidualCorrection, load_residual_policy
+        from crane_rl.walking.residual import ResidualCorrection, load_residual_policy
 
         policy = load_residual_policy(spec.policy)
         correction = ResidualCorrection(
@@ -425,7 +429,7 @@ def write_walk(
         "metrics": write_json(out / "metrics.json", metrics),
     }
     if gait is not None:
-        from crane_rl.plots import new_axes, plot_footholds, plot_joint_errors, save_figure
+        from crane_rl.report.plots import new_axes, plot_footholds, plot_joint_errors, save_figure
 
         name = f"{run.spec.terrain} / {run.spec.controller}"
         fig = plot_footholds(
@@ -451,7 +455,7 @@ def write_walk(
         save_figure(fig, out / "joint_errors.png")
         paths["joint_errors"] = out / "joint_errors.png"
     if replay and run is not None:
-        from crane_rl.replay import write_replay
+        from crane_rl.report.replay import write_replay
 
         # Every gait gets its replay; only the foothold gait has footholds (and their plots) to show.
         paths["replay"] = write_replay(

@@ -1,7 +1,7 @@
 """Train CDDPG or the conventional-constraint DDPG on the deviation task — one file, top to bottom.
 
 CleanRL-style: :class:`TrainConfig` holds every knob (each field documents itself); :func:`train` seeds
-everything up front, builds env / agent / learner (:mod:`crane_rl.ddpg_run`, shared with the residual
+everything up front, builds env / agent / learner (:mod:`crane_rl.learning.ddpg_run`, shared with the residual
 trainer) / collector, runs the loop, and writes
 
 * ``checkpoint.pt`` — full training state (networks, target networks, optimizer, replay buffer, env step,
@@ -9,12 +9,12 @@ trainer) / collector, runs the loop, and writes
   ``checkpoint_every_steps`` and at the end. Running the same call again resumes from it, bit for bit
   (the episodes in progress continue). A finished run is not retrained; a larger ``total_steps``
   continues it.
-* ``policy.pt`` — the deterministic actor alone, for :func:`crane_rl.corrector.load_corrector`.
+* ``policy.pt`` — the deterministic actor alone, for :func:`crane_rl.learning.corrector.load_corrector`.
 * ``curve.csv`` — one row per finished training episode.
 * ``summary.json`` — steps to converge (definition included), max reward, violations, wall time.
 
 Convergence (:data:`CONVERGENCE_DEFINITION`): each episode's return is normalised by the return of the
-optimal policy from the same initial state (:func:`crane_rl.deviation_env.oracle_return`), so 1 is
+optimal policy from the same initial state (:func:`crane_rl.learning.deviation_env.oracle_return`), so 1 is
 perfect and a violation (−penalty) pulls it below 0. The run has converged at the env step that ends the
 first episode from which on the trailing moving average (``convergence_window`` episodes) of the
 normalised return stays >= ``convergence_threshold`` until the end of training. Because a violating
@@ -34,10 +34,16 @@ from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType
 from tqdm.auto import tqdm
 
-from crane_rl.agents import METHODS, Agent, make_agent
-from crane_rl.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, POLICY_FORMAT
-from crane_rl.ddpg_run import LEARNER_CHECKPOINT_KEYS, DDPGLearner, RunFolder, quiet_torchrl, seed_everything
-from crane_rl.deviation_env import DeviationEnv, DeviationEnvConfig, oracle_return
+from crane_rl.learning.agents import METHODS, Agent, make_agent
+from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, POLICY_FORMAT
+from crane_rl.learning.ddpg_run import (
+    LEARNER_CHECKPOINT_KEYS,
+    DDPGLearner,
+    RunFolder,
+    quiet_torchrl,
+    seed_everything,
+)
+from crane_rl.learning.deviation_env import DeviationEnv, DeviationEnvConfig, oracle_return
 
 CURVE_COLUMNS = (
     "env_step",

@@ -20,8 +20,8 @@ import matplotlib.pyplot as plt
 import numpy as np  # noqa: E402
 
 from crane_dynamics.io import write_json  # noqa: E402
-from crane_rl.executors import Executor
-from crane_rl.paper import (
+from crane_rl.experiments.executors import Executor
+from crane_rl.report.paper import (
     PAPER_JOINT_ERRORS,
     PAPER_RATIOS,
     PAPER_SAME,
@@ -228,7 +228,7 @@ def report_ik_benchmark(r: dict) -> str:
 
 # -- baseline walking --------------------------------------------------------------------------------
 def run_walk_flat(ctx: Context) -> dict:
-    from crane_rl.walking import WalkSpec, run_walk, simulate_walk, write_walk
+    from crane_rl.walking.walks import WalkSpec, run_walk, simulate_walk, write_walk
 
     # The simulator's periodic baseline (time-based references, PD).
     spec = WalkSpec(terrain="flat", steps=20, controller="pd", seed=0, gait="timed")
@@ -278,7 +278,7 @@ def report_walk_flat(r: dict) -> str:
 
 
 def run_training(ctx: Context) -> dict:
-    from crane_rl.training_experiment import plot_ratios, plot_reward_curves, run_grid
+    from crane_rl.experiments.training_experiment import plot_ratios, plot_reward_curves, run_grid
 
     seeds = ctx.seeds[:3] if ctx.quick else ctx.seeds
     steps = 3000 if ctx.quick else 5000
@@ -360,8 +360,8 @@ TABLE_CONTROLLERS = ("hf", "hfcddpg", "hfcddpg-cl")
 def walk_comparison(
     ctx: Context, terrain: str, values: list[float], key: str, seeds: list[int] | None = None
 ) -> dict:
-    from crane_rl.sweeps import run_walk_grid, walk_grid_specs
-    from crane_rl.walking import WalkSpec
+    from crane_rl.experiments.sweeps import run_walk_grid, walk_grid_specs
+    from crane_rl.walking.walks import WalkSpec
 
     seeds = list(ctx.seeds if seeds is None else seeds)
     seeds = seeds[:2] if ctx.quick else seeds
@@ -430,7 +430,7 @@ def walk_comparison(
                     for j in ("q1", "q2", "q3", "q4")
                 },
             }
-    from crane_rl.residual import load_residual_policy
+    from crane_rl.walking.residual import load_residual_policy
 
     residual = load_residual_policy(ctx.residual_policy).metadata
     return {
@@ -455,8 +455,8 @@ def walk_comparison(
 def foothold_figures(ctx: Context, terrain: str, key: str, cells: dict, seed: int) -> list[str]:
     """Fig. 11–14 / 16 style: per cell, HF beside HFCDDPG (and HFCDDPG-CL) on the same terrain and seed,
     planned vs achieved footholds; returns the figure paths."""
-    from crane_rl.plots import plot_footholds
-    from crane_rl.walking import WalkSpec, build_terrain
+    from crane_rl.report.plots import plot_footholds
+    from crane_rl.walking.walks import WalkSpec, build_terrain
 
     paths = []
     for value, by_ctrl in cells.items():
@@ -685,7 +685,7 @@ def run_stones(ctx: Context) -> dict:
 
 
 def run_random_stones(ctx: Context) -> dict:
-    from crane_rl.walking import RANDOM_STONE_HEIGHT_M
+    from crane_rl.walking.walks import RANDOM_STONE_HEIGHT_M
 
     return walk_comparison(
         ctx, "random-stones", [RANDOM_STONE_HEIGHT_M], "height_m", seeds=list(RANDOM_STONE_SEEDS)
@@ -816,7 +816,7 @@ def write_report(out: Path, quick: bool, collected: dict[str, dict]) -> None:
         "(the paper does not state its unit).",
         "",
     ]
-    from crane_rl.claims import claims_markdown, judge_claims
+    from crane_rl.report.claims import claims_markdown, judge_claims
 
     claims = judge_claims({name: p["results"] for name, p in collected.items()})
     lines += ["## Verdicts on the paper's claims", "", claims_markdown(claims, quick), ""]

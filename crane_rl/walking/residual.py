@@ -1,8 +1,8 @@
 """A swing-leg residual policy trained in the closed-loop walking simulator (issue 5, item 6).
 
-The paper's corrector (:mod:`crane_rl.hfcddpg`) is trained offline on a task that knows nothing of
+The paper's corrector (:mod:`crane_rl.walking.hfcddpg`) is trained offline on a task that knows nothing of
 walking: move a 2-D deviation to 0. This module's policy instead sees the walking tick and is trained on
-the walk itself (:mod:`crane_rl.residual_training`):
+the walk itself (:mod:`crane_rl.closed_loop.residual_training`):
 
 * **observation** (7,): swing-leg deviation ``d = q − q_r`` (hip, knee) [rad], its rate ``ḋ = v − v_r``
   [rad/s], the swing phase ``s`` [-] (clipped to [0, 1.5]), the hip's speed error ``v_x − v_des``
@@ -11,10 +11,11 @@ the walk itself (:mod:`crane_rl.residual_training`):
 * **action**: a swing-leg reference increment Δ (hip, knee) [rad], ``Δ = Δq_max tanh(MLP(obs))``, chosen
   every ``decision_period_ticks`` control ticks and held in between;
 * **the same constraint layer** as the offline corrector (eq. 16–17,
-  :func:`crane_rl.constraint_layer.constrain_increment_np`) at every tick: ``|Δ| <= Δq_max`` and the
+  :func:`crane_rl.learning.constraint_layer.constrain_increment_np`) at every tick: ``|Δ| <= Δq_max`` and the
   corrected reference ``q_r + Δ`` inside the joint limits; HF then tracks ``q_r + Δ``.
 
-:class:`ResidualCorrection` is the ``reference_correction`` hook of :class:`crane_rl.walker.FootholdGait`
+:class:`ResidualCorrection` is the ``reference_correction`` hook of
+:class:`crane_rl.walking.walker.FootholdGait`
 (``crane walk --controller hfcddpg-cl``). A trained policy ships as ``crane_rl/data/residual_policy.pt``.
 """
 
@@ -29,11 +30,11 @@ from pathlib import Path
 import numpy as np
 
 from crane_dynamics.gait import LEG_JOINTS
-from crane_rl.checkpoint import POLICY_FORMAT, CheckpointError, load_checked
-from crane_rl.constraint_layer import constrain_increment_np
-from crane_rl.corrector import Corrector, mlp_weights
+from crane_rl.learning.checkpoint import POLICY_FORMAT, CheckpointError, load_checked
+from crane_rl.learning.constraint_layer import constrain_increment_np
+from crane_rl.learning.corrector import Corrector, mlp_weights
 
-DEFAULT_RESIDUAL_POLICY = Path(__file__).resolve().parent / "data" / "residual_policy.pt"
+DEFAULT_RESIDUAL_POLICY = Path(__file__).resolve().parent.parent / "data" / "residual_policy.pt"
 #: ``kind`` of a residual policy file (the offline correctors have none).
 RESIDUAL_KIND = "closed-loop-residual"
 OBSERVATION_NAMES = (
@@ -101,7 +102,7 @@ def residual_observation(
         q_ref: planned joint references q1..q4 [rad].
         q: measured joints q1..q4 [rad].
         stance: stance leg (0 left, 1 right).
-        context: the tick's :class:`crane_rl.walker.CorrectionContext`.
+        context: the tick's :class:`crane_rl.walking.walker.CorrectionContext`.
         max_phase: upper clip of the phase [-].
     """
     idx = list(LEG_JOINTS[1 - stance])
@@ -184,7 +185,8 @@ class ResidualCorrection:
 
 class ExternalDecisions:
     """A residual policy whose decisions come from outside the walking loop (the actions of a TorchRL
-    environment, :mod:`crane_rl.residual_env`): :meth:`set` gives the observation handed out and the action
+    environment, :mod:`crane_rl.closed_loop.residual_env`): :meth:`set` gives the observation handed out
+    and the action
     chosen for it; the call at the decision tick returns that action, once.
 
     The walker's compiled form hands every decision tick of such a policy to Python and runs the held
@@ -224,7 +226,8 @@ class ResidualPolicy:
 
 
 def load_residual_policy(path: str | os.PathLike | None = None) -> ResidualPolicy:
-    """Load a residual ``policy.pt`` (written by :func:`crane_rl.residual_training.train_residual`).
+    """Load a residual ``policy.pt`` (written by
+    :func:`crane_rl.closed_loop.residual_training.train_residual`).
 
     Args:
         path: the file; None for the shipped default.

@@ -27,7 +27,7 @@ PAPER_SAME = {
     },
 }
 #: Tables 3 / 4: the paper's per-joint ME ± SD (unit not stated: read as degrees, see
-#: :func:`crane_rl.reproduce.paper_joint_table`), terrain -> controller -> parameter -> joint -> (ME, SD).
+#: :func:`crane_rl.experiments.reproduce.paper_joint_table`), terrain -> controller -> parameter -> joint -> (ME, SD).
 PAPER_JOINT_ERRORS = {
     "stairs": {
         "hf": {

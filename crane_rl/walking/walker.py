@@ -790,7 +790,8 @@ class FootholdGait:
         startup_config: :class:`GaitConfig` of the timed start-up steps.
         reference_correction: optional ``(q_ref, q, stance, context) -> q_ref'`` applied to the foothold
             steps' joint references before the joint controller (HFCDDPG's deviation corrector,
-            :mod:`crane_rl.hfcddpg`; the closed-loop residual, :mod:`crane_rl.residual`); ``q`` [rad] is
+            :mod:`crane_rl.walking.hfcddpg`; the closed-loop residual, :mod:`crane_rl.walking.residual`);
+            ``q`` [rad] is
             q1..q4 and ``context`` a :class:`CorrectionContext` with the rest of the tick. Joint errors
             are still measured against the planned ``q_ref``.
     """
@@ -893,8 +894,8 @@ class FootholdGait:
 
     def compiled(self, sim: HybridSimulator):
         """This walker's compiled form for the simulator's fast backend
-        (:class:`crane_rl.walker_compiled.CompiledFootholdGait`), or None when it has none."""
-        from crane_rl.walker_compiled import compile_foothold_gait
+        (:class:`crane_rl.walking.walker_compiled.CompiledFootholdGait`), or None when it has none."""
+        from crane_rl.walking.walker_compiled import compile_foothold_gait
 
         return compile_foothold_gait(self, sim)
 

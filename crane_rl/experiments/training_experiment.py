@@ -1,6 +1,6 @@
 """Paper Fig. 7–9: CDDPG vs the conventional-constraint DDPG over training states × seeds.
 
-:func:`run_grid` trains every (method, state, seed) with :func:`crane_rl.training.train` through an
+:func:`run_grid` trains every (method, state, seed) with :func:`crane_rl.learning.training.train` through an
 :class:`Executor` — :class:`SerialExecutor` or :class:`LocalProcessExecutor` (default, 2 processes); a
 later backend (e.g. Ray) only has to implement ``map``. Each run seeds itself and uses one torch thread,
 so identical seeds give identical numbers whatever the executor.
@@ -26,7 +26,7 @@ than the paper's 1.5 / 2.5 / 2 / 2.
 
 Command line (prints the table; ``--out`` keeps per-run folders, and rerunning resumes / reuses them)::
 
-    python -m crane_rl.training_experiment --steps 5000 --seeds 5 --workers 2 --out runs/fig7
+    python -m crane_rl.experiments.training_experiment --steps 5000 --seeds 5 --workers 2 --out runs/fig7
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ from typing import Any
 
 import numpy as np
 
-from crane_rl.executors import Executor, LocalProcessExecutor, SerialExecutor  # noqa: F401
-from crane_rl.paper import PAPER_RATIOS
-from crane_rl.training import TrainConfig, train
+from crane_rl.experiments.executors import Executor, LocalProcessExecutor, SerialExecutor  # noqa: F401
+from crane_rl.learning.training import TrainConfig, train
+from crane_rl.report.paper import PAPER_RATIOS
 
 #: The paper's convergence-rate ratios CDDPG : DDPG for states 1..4 (§4.2).
 
@@ -57,7 +57,8 @@ class RunSpec:
         seed: random seed.
         total_steps: env steps [steps].
         out_dir: run folder (files + resume) or ``None`` (in memory).
-        overrides: extra :class:`~crane_rl.training.TrainConfig` fields (e.g. ``{"hidden": [32, 32]}``).
+        overrides: extra :class:`~crane_rl.learning.training.TrainConfig` fields (e.g. ``{"hidden": [32,
+        32]}``).
     """
 
     method: str
@@ -308,7 +309,7 @@ def plot_state_transitions(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m crane_rl.training_experiment ARGS`` is ``crane train-grid ARGS``."""
+    """``python -m crane_rl.experiments.training_experiment ARGS`` is ``crane train-grid ARGS``."""
     import sys
 
     from crane_rl.cli import main as cli_main

@@ -1,6 +1,6 @@
 """The foothold walker's compiled form for the simulator's fast backend (``crane_dynamics/fast/foothold.c``).
 
-:class:`CompiledFootholdGait` packs a :class:`~crane_rl.walker.FootholdGait`'s configuration into
+:class:`CompiledFootholdGait` packs a :class:`~crane_rl.walking.walker.FootholdGait`'s configuration into
 ``foothold.c``'s parameters once, its per-step plan and per-tick state (hip-velocity low-pass, post-impact
 offset, the IK's warm start) before each compiled chunk, and writes back what the chunk changed, with the
 walker's log (``q_ref``, phase, joints per control call) and the contact filter's call count. A walker
@@ -35,7 +35,8 @@ from crane_ik.compiled import IK_STATUSES, leg_ik_params
 
 
 class CompiledFootholdGait:
-    """``foothold.c``'s view of one :class:`~crane_rl.walker.FootholdGait` (built by its ``compiled``)."""
+    """``foothold.c``'s view of one :class:`~crane_rl.walking.walker.FootholdGait` (built by its
+    ``compiled``)."""
 
     kernel = "crane_foothold_ticks"
     logs = True
@@ -115,7 +116,7 @@ def state_is_foothold(gait, state) -> bool:
 
 def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
     """The compiled form of ``gait`` in ``sim``, or None when it has none (see the module docstring)."""
-    from crane_rl.walker import CraneIKLegIK
+    from crane_rl.walking.walker import CraneIKLegIK
 
     cfg = gait.config
     if cfg.ik_method not in ("closed-form", "qp-daqp"):
@@ -173,9 +174,10 @@ def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
 
 
 def _fill_mlp(mlp: Mlp, net, n_inputs: int, keep: list) -> bool:
-    """``foothold.c``'s view of a numpy :class:`~crane_rl.corrector.Corrector` with ``n_inputs`` inputs and
+    """``foothold.c``'s view of a numpy :class:`~crane_rl.learning.corrector.Corrector` with ``n_inputs``
+    inputs and
     two outputs (its arrays appended to ``keep``); False when it does not fit."""
-    from crane_rl.corrector import Corrector
+    from crane_rl.learning.corrector import Corrector
 
     if type(net) is not Corrector or len(net.weights) > MLP_MAX_LAYERS or n_inputs > MLP_MAX_INPUTS:
         return False
@@ -200,7 +202,7 @@ def _fill_mlp(mlp: Mlp, net, n_inputs: int, keep: list) -> bool:
 def _residual(reference_correction) -> tuple[Residual | None, list]:
     """``foothold.c``'s form of HFCDDPG-CL's residual; None for anything else, or a residual with a
     training callback (``on_tick``: the trainer's rewards, Python)."""
-    from crane_rl.residual import ExternalDecisions, ResidualCorrection, ResidualPolicy
+    from crane_rl.walking.residual import ExternalDecisions, ResidualCorrection, ResidualPolicy
 
     keep: list = []
     r = Residual()
@@ -228,12 +230,13 @@ def _residual(reference_correction) -> tuple[Residual | None, list]:
 
 def _correction(reference_correction) -> tuple[Correction | None, list]:
     """``foothold.c``'s form of HFCDDPG's correction (off for None); None when it has none (a residual,
-    any other callable, a corrector that is not four numpy :class:`~crane_rl.corrector.Corrector` s)."""
+    any other callable, a corrector that is not four numpy
+    :class:`~crane_rl.learning.corrector.Corrector` s)."""
     c, keep = Correction(), []
     if reference_correction is None:  # before the imports: they load torch
         c.on = 0
         return c, keep
-    from crane_rl.hfcddpg import QuadrantCorrector, SwingLegCorrection
+    from crane_rl.walking.hfcddpg import QuadrantCorrector, SwingLegCorrection
 
     if type(reference_correction) is not SwingLegCorrection:
         return None, keep

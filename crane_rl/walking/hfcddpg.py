@@ -14,7 +14,8 @@ states) offline, then combines them with the HF controller. Here:
 
 The default correctors ship with the package (``crane_rl/data/corrector_state{1..4}.pt``, CDDPG, 5000 env
 steps, seed 0, |e_max| = (0.045, 0.123) rad measured as the largest swing-leg deviations of HF walking on
-stairs 0.03 m, stones 0.2/0.4 m and flat ground with the default walker: ``python -m crane_rl.hfcddpg``
+stairs 0.03 m, stones 0.2/0.4 m and flat ground with the default walker: ``python -m
+crane_rl.walking.hfcddpg``
 prints them); ``crane walk --controller hfcddpg --policy PATH`` takes a ``policy.pt`` (used for every
 quadrant) or a folder holding ``state1..4/policy.pt`` instead.
 """
@@ -27,11 +28,11 @@ from pathlib import Path
 import numpy as np
 
 from crane_dynamics.gait import LEG_JOINTS
-from crane_rl.checkpoint import CheckpointError
-from crane_rl.corrector import Corrector, load_corrector
-from crane_rl.deviation_env import QUADRANT_SIGNS
+from crane_rl.learning.checkpoint import CheckpointError
+from crane_rl.learning.corrector import Corrector, load_corrector
+from crane_rl.learning.deviation_env import QUADRANT_SIGNS
 
-DATA_DIR = Path(__file__).resolve().parent / "data"
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
 
 
 def quadrant_of(deviation: np.ndarray) -> int:
@@ -125,7 +126,8 @@ E_MAX_CELLS: tuple[tuple[str, dict], ...] = (
 
 def swing_leg_deviations(reference_log: Mapping[str, np.ndarray]) -> np.ndarray:
     """The swing leg's (hip, knee) deviation ``d = q − q_r`` [rad] at every foothold-step control tick of
-    a walk, shape (M, 2), from :meth:`crane_rl.walker.FootholdGait.reference_log` (start-up ticks, whose
+    a walk, shape (M, 2), from :meth:`crane_rl.walking.walker.FootholdGait.reference_log` (start-up
+    ticks, whose
     phase is NaN, are left out)."""
     foothold = np.isfinite(reference_log["phase"])
     stance = reference_log["stance"][foothold]
@@ -142,7 +144,7 @@ def measure_e_max(steps: int = 20, seed: int = 0) -> dict:
     """|e_max| [rad] as the shipped correctors were trained with: the largest |d| of the swing hip and knee
     over HF walks of :data:`E_MAX_CELLS` with the default walker. Returns per-cell maxima, terminations and
     the overall maximum (``"e_max_rad"``)."""
-    from crane_rl.walking import WalkSpec, simulate_walk
+    from crane_rl.walking.walks import WalkSpec, simulate_walk
 
     cells = []
     for terrain, params in E_MAX_CELLS:

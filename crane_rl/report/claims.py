@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from crane_rl.paper import PAPER_RATIOS
+from crane_rl.report.paper import PAPER_RATIOS
 
 VERDICTS = ("reproduced", "partly reproduced", "not reproduced", "refuted", "not run")
 

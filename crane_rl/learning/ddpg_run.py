@@ -8,7 +8,8 @@
   by the same configuration, but for the settings allowed to change), ``policy.pt``, ``curve.csv`` and
   ``summary.json``, each written atomically; ``None`` for a run kept in memory.
 
-The trainers (:mod:`crane_rl.training`, :mod:`crane_rl.residual_training`) read top to bottom: seeding,
+The trainers (:mod:`crane_rl.learning.training`, :mod:`crane_rl.closed_loop.residual_training`) read top
+to bottom: seeding,
 environment and networks, ``DDPGLearner``, ``RunFolder.resume``, a TorchRL ``Collector`` loop, files.
 """
 
@@ -25,8 +26,8 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.objectives import group_optimizers
 
 from crane_dynamics.io import write_csv, write_json
-from crane_rl.checkpoint import CHECKPOINT_FORMAT, CheckpointError, load_checked, save_atomic
-from crane_rl.ddpg_loss import LeanDDPGLoss, LeanSoftUpdate
+from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, CheckpointError, load_checked, save_atomic
+from crane_rl.learning.ddpg_loss import LeanDDPGLoss, LeanSoftUpdate
 
 
 def seed_everything(seed: int, num_threads: int = 1) -> None:
@@ -56,7 +57,8 @@ def make_ddpg_learner(
     batch_size: int,
 ) -> tuple[LeanDDPGLoss, LeanSoftUpdate, torch.optim.Optimizer, TensorDictReplayBuffer]:
     """TorchRL's DDPG pieces for ``actor`` / ``critic``: loss (TD(0), target networks; DDPGLoss's losses
-    and gradients, computed without its per-call parameter swaps: :class:`crane_rl.ddpg_loss.LeanDDPGLoss`),
+    and gradients, computed without its per-call parameter swaps:
+    :class:`crane_rl.learning.ddpg_loss.LeanDDPGLoss`),
     soft target updater (SoftUpdate's numbers in one fused lerp), grouped Adam optimizers (DESIGN §7) and a
     replay buffer."""
     loss = LeanDDPGLoss(actor, critic, gamma)

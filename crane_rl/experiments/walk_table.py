@@ -2,10 +2,11 @@
 
 Usage::
 
-    python -m crane_rl.walk_table --steps 20 [--controllers pd,hf] [--seeds 0,1,2] [--jobs 2]
+    python -m crane_rl.experiments.walk_table --steps 20 [--controllers pd,hf] [--seeds 0,1,2] [--jobs 2]
         [--preset default|legacy] [--physics-checks stop|record]
 
-Each row is one seeded ``crane walk`` run (:func:`crane_rl.walking.simulate_walk`, the CLI's terrain layouts):
+Each row is one seeded ``crane walk`` run (:func:`crane_rl.walking.walks.simulate_walk`, the CLI's
+terrain layouts):
 steps walked, fell? (the termination reason), mean |foothold error| [cm], misplaced fraction, SAME [deg],
 and the ground-force figures (physical?, samples pulling, min f_z [N], max |f_x|/f_z, max joint speed).
 """
@@ -15,9 +16,9 @@ from __future__ import annotations
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
-from crane_rl.paper import STAIR_HEIGHTS_M, STONE_SPACINGS_M
-from crane_rl.walker import WalkerConfig
-from crane_rl.walking import WalkSpec, failure_reason, simulate_walk
+from crane_rl.report.paper import STAIR_HEIGHTS_M, STONE_SPACINGS_M
+from crane_rl.walking.walker import WalkerConfig
+from crane_rl.walking.walks import WalkSpec, failure_reason, simulate_walk
 
 #: (terrain, height [m], step length [m]) of the issue's terrain list.
 TERRAIN_LIST = [
@@ -110,7 +111,7 @@ def print_table(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m crane_rl.walk_table ARGS`` is ``crane walk-table ARGS``."""
+    """``python -m crane_rl.experiments.walk_table ARGS`` is ``crane walk-table ARGS``."""
     from crane_rl.cli import main as cli_main
 
     return cli_main(["walk-table", *(sys.argv[1:] if argv is None else argv)])

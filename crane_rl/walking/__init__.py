@@ -1,0 +1,1 @@
+"""Walking: the foothold walker, its compiled form, its corrections, walk specs, runs and metrics."""
