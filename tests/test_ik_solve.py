@@ -4,7 +4,7 @@ backends agree)."""
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS
@@ -93,6 +93,9 @@ def test_ik_step_returns_increment_status_and_error():
 
 @settings(max_examples=40, deadline=None)
 @given(q_start=joint, q_goal=joint)
+# Found by hypothesis: from the straight leg to a knee of 0.1°, ProxQP's default proximal term (1e-6, far
+# above the IK's 1e-8 damping) made every step inexact and the solve stalled at 1.6e-9 m.
+@example(q_start=np.array([0.0, 0.0]), q_goal=np.array([-1.0, 0.001953125]))
 def test_qp_methods_reach_reachable_targets_inside_the_limits_and_agree(q_start, q_goal):
     target = LEG.forward(q_goal)
     answers = []

@@ -142,6 +142,11 @@ class ProxsuiteBoxQP(BoxQPMethod):
         qp = self._proxqp.dense.QP(n, 0, 0, True)
         qp.settings.eps_abs = self.eps_abs
         qp.settings.eps_rel = 0.0
+        # ProxQP's primal proximal term (default 1e-6) biases the answer along the Hessian's weak direction
+        # by ~rho / lambda_min even at eps_abs 1e-12: near the straight knee (lambda_min ~ 1e-8, the IK's
+        # damping) the step came out 5e-4 off and the iteration stalled at 1.6e-9 m. rho far below the
+        # damping makes each step DAQP's.
+        qp.settings.default_rho = 1e-11
         qp.settings.check_duality_gap = True
         qp.settings.eps_duality_gap_abs = self.eps_abs
         qp.settings.eps_duality_gap_rel = 0.0
