@@ -16,6 +16,7 @@ minimiser of ‖p(h, k) − p_target‖ over a joint box, also for targets the b
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,15 +65,15 @@ class TwoLinkLeg:
         h, k = float(q_rad[0]), float(q_rad[1])
         return np.array(
             (
-                -self.thigh_m * np.sin(h) - self.shank_m * np.sin(h + k),
-                -self.thigh_m * np.cos(h) - self.shank_m * np.cos(h + k),
+                -self.thigh_m * math.sin(h) - self.shank_m * math.sin(h + k),
+                -self.thigh_m * math.cos(h) - self.shank_m * math.cos(h + k),
             )
         )
 
     def jacobian(self, q_rad: np.ndarray) -> np.ndarray:
         """Analytic Jacobian ∂(x, z)/∂(h, k) (2×2) [m/rad]; ``det J = −l1 l2 sin k`` (singular at k = 0)."""
         h, k = float(q_rad[0]), float(q_rad[1])
-        c1, s1, c12, s12 = np.cos(h), np.sin(h), np.cos(h + k), np.sin(h + k)
+        c1, s1, c12, s12 = math.cos(h), math.sin(h), math.cos(h + k), math.sin(h + k)
         l1, l2 = self.thigh_m, self.shank_m
         return np.array(((-l1 * c1 - l2 * c12, -l2 * c12), (l1 * s1 + l2 * s12, l2 * s12)))
 
@@ -84,14 +85,14 @@ class TwoLinkLeg:
         """
         x, z = float(target_xz_m[0]), float(target_xz_m[1])
         l1, l2 = self.thigh_m, self.shank_m
-        r = float(np.hypot(x, z))
+        r = math.hypot(x, z)
         cos_k = (r * r - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        k = float(np.sign(knee_sign) or 1.0) * float(np.arccos(np.clip(cos_k, -1.0, 1.0)))
-        phi = float(np.arctan2(-x, -z))
-        h = phi - float(np.arctan2(l2 * np.sin(k), l1 + l2 * np.cos(k)))
+        k = (-1.0 if knee_sign < 0 else 1.0) * math.acos(min(max(cos_k, -1.0), 1.0))
+        phi = math.atan2(-x, -z)
+        h = phi - math.atan2(l2 * math.sin(k), l1 + l2 * math.cos(k))
         q = np.array((_wrap(h), k))
         foot = self.forward(q)
-        distance = float(np.hypot(*(foot - (x, z))))
+        distance = math.hypot(foot[0] - x, foot[1] - z)
         return TwoLinkSolution(q, foot, distance, reachable=bool(-1.0 <= cos_k <= 1.0))
 
     def closest_feasible(self, target_xz_m: np.ndarray, limits: JointLimits) -> TwoLinkSolution:
@@ -142,8 +143,11 @@ class TwoLinkLeg:
 
 
 def _wrap(angle: float) -> float:
-    """Angle wrapped into (−π, π] [rad]."""
-    return float(np.pi - np.mod(np.pi - angle, _TWO_PI))
+    """Angle wrapped into (−π, π] [rad] (``π − ((π − a) mod 2π)``, floor-mod; ``foothold.c`` repeats it)."""
+    w = math.fmod(math.pi - angle, _TWO_PI)
+    if w < 0.0:
+        w += _TWO_PI
+    return math.pi - w
 
 
 def _unwrap_into(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

@@ -344,18 +344,19 @@ static int ik_solve(const LegIk *k, double pitch, const double *target, double *
     return 0;
 }
 
-/* ClosedFormLegIK.solve. */
+/* ClosedFormLegIK.solve: crane_ik.analytic.TwoLinkLeg.inverse on the knee >= 0 branch, its wrap included. */
 static void ik_closed_form(const FootholdParams *c, double pitch, const double *rel, double *q)
 {
     const double lt = c->thigh_m, ls = c->shank_m;
-    double d = hypot(rel[0], rel[1]);
-    if (d > lt + ls - 1e-9) d = lt + ls - 1e-9;
-    double cc = (lt * lt + ls * ls - d * d) / (2.0 * lt * ls);
-    cc = cc < -1.0 ? -1.0 : (cc > 1.0 ? 1.0 : cc);
-    const double knee = M_PI - acos(cc);
-    const double psi = atan2(-rel[0], -rel[1]);
-    const double thigh = psi - atan2(ls * sin(knee), lt + ls * cos(knee));
-    q[0] = thigh - pitch;
+    const double r = hypot(rel[0], rel[1]);
+    double cos_k = (r * r - lt * lt - ls * ls) / (2.0 * lt * ls);
+    cos_k = cos_k < -1.0 ? -1.0 : (cos_k > 1.0 ? 1.0 : cos_k);
+    const double knee = acos(cos_k);
+    const double phi = atan2(-rel[0], -rel[1]);
+    const double thigh = phi - atan2(ls * sin(knee), lt + ls * cos(knee));
+    double w = fmod(M_PI - thigh, 2.0 * M_PI); /* _wrap: into (-pi, pi] */
+    if (w < 0.0) w += 2.0 * M_PI;
+    q[0] = (M_PI - w) - pitch;
     q[1] = knee;
 }
 

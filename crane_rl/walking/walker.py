@@ -75,6 +75,7 @@ from crane_dynamics.controllers.pd import PDController
 from crane_dynamics.gait import LEG_JOINTS, TIMED_START_POSE, GaitConfig, TimedGait, gravity_compensation
 from crane_dynamics.simulator import HybridSimulator, HybridState
 from crane_dynamics.terrain import Terrain
+from crane_ik.analytic import TwoLinkLeg
 
 #: IK back-ends of the walker: the closed form, or any crane_ik method name (``qp-daqp`` is exact).
 IK_METHODS = ("closed-form", "qp-daqp", "qp-proxsuite", "qp-osqp", "dls-clip", "dls-barrier")
@@ -623,7 +624,8 @@ def touchdown_hip_x(step_m: float, dz_m: float, stance_leg_m: float, swing_leg_m
 
 # -- IK back-ends ------------------------------------------------------------------------------------------
 class ClosedFormLegIK:
-    """Closed-form 2-link IK of the swing leg (:class:`crane_ik.analytic.TwoLinkLeg`), knee ≥ 0.
+    """The swing leg's closed-form IK, :meth:`crane_ik.analytic.TwoLinkLeg.inverse` on the knee ≥ 0
+    branch, as a walker IK back-end.
 
     Args:
         thigh_m: thigh length [m].
@@ -633,7 +635,7 @@ class ClosedFormLegIK:
     name = "closed-form"
 
     def __init__(self, thigh_m: float, shank_m: float) -> None:
-        self.lt, self.ls = float(thigh_m), float(shank_m)
+        self.leg = TwoLinkLeg(float(thigh_m), float(shank_m))
 
     def reset(self, leg: int, q_rad: np.ndarray) -> None:
         """Start of a swing of ``leg`` (no state)."""
@@ -641,13 +643,7 @@ class ClosedFormLegIK:
     def solve(self, leg: int, foot_rel_xz: tuple[float, float], pitch_rad: float) -> tuple[float, float]:
         """Swing hip (relative to the torso) and knee [rad] putting the foot at ``foot_rel_xz`` [m] from
         the hip (world axes); out-of-reach targets give the straight leg pointing at them."""
-        lt, ls = self.lt, self.ls
-        rx, rz = foot_rel_xz
-        d = min(math.hypot(rx, rz), lt + ls - 1e-9)
-        c = (lt * lt + ls * ls - d * d) / (2.0 * lt * ls)
-        knee = math.pi - math.acos(max(-1.0, min(1.0, c)))
-        psi = math.atan2(-rx, -rz)
-        thigh = psi - math.atan2(ls * math.sin(knee), lt + ls * math.cos(knee))
+        thigh, knee = self.leg.inverse(foot_rel_xz).q_rad.tolist()
         return thigh - pitch_rad, knee
 
 
@@ -866,6 +862,7 @@ class FootholdGait:
                 compiled_ik,
             )
             self._ik_compiled = compiled_ik
+        self._leg = TwoLinkLeg(sim.thigh_length_m, sim.shank_length_m)
         if hasattr(self._ik, "outcomes"):
             self._ik.outcomes = {}
         self._startup.reset(state, sim)
@@ -1039,13 +1036,9 @@ class FootholdGait:
             rx, rz = rx * reach / dist, rz * reach / dist
         rel = (rx, rz)
         hip_rel, knee = self._ik.solve(1 - state.stance, rel, pitch)
-        # Velocity feedforward: foot velocity relative to the hip through the damped leg-Jacobian inverse.
-        lt, ls = self._ik_lengths(sim)
-        phi = hip_rel + pitch
-        c1, s1 = math.cos(phi), math.sin(phi)
-        c12, s12 = math.cos(phi + knee), math.sin(phi + knee)
-        j11, j12 = -lt * c1 - ls * c12, -ls * c12
-        j21, j22 = lt * s1 + ls * s12, ls * s12
+        # Velocity feedforward: foot velocity relative to the hip through the damped leg-Jacobian inverse
+        # (the leg's Jacobian at the thigh's world angle).
+        (j11, j12), (j21, j22) = self._leg.jacobian((hip_rel + pitch, knee)).tolist()
         ex, ez = foot_vx - vx, foot_vz - vz
         lam = cfg.jacobian_damping
         a11 = j11 * j11 + j21 * j21 + lam
@@ -1110,9 +1103,6 @@ class FootholdGait:
         fz = previous[1] + alpha * (vz - previous[1])
         self._hip_velocity_lp = (fx, fz)
         return fx, fz
-
-    def _ik_lengths(self, sim: HybridSimulator) -> tuple[float, float]:
-        return sim.thigh_length_m, sim.shank_length_m
 
     # -- results -------------------------------------------------------------------------------------------
     def reference_log(self) -> dict[str, np.ndarray]:
