@@ -1,23 +1,32 @@
-"""Cubic swing-foot trajectory from lift-off to the foothold (the paper's §3.1 and §3.2 (1)).
+"""The swing-foot trajectory from lift-off to the foothold (the paper's §3.1 and §3.2 (1)), one
+implementation: :func:`swing_point` on a :class:`SwingPlan` (start, foothold, apex) and a
+:class:`SwingShape`, in phase.
 
-With the phase ``s = t / T ∈ [0, 1]`` and the cubic blend ``b(u) = 3u² − 2u³`` (``b(0) = 0``,
-``b(1) = 1``, ``b'(0) = b'(1) = 0``):
+The paper's trajectory is the case ``xfrac = 1``, ``rise = "cubic"``. With the phase ``s = t / T ∈ [0, 1]``
+and the cubic blend ``b(u) = 3u² − 2u³`` (``b(0) = 0``, ``b(1) = 1``, ``b'(0) = b'(1) = 0``):
 
     x(s) = x_0 + (x_f − x_0) b(s)
     z(s) = z_0 + (z_a − z_0) b(s / s_a)                      for s ≤ s_a
     z(s) = z_a + (z_f − z_a) b((s − s_a) / (1 − s_a))        for s > s_a
 
 so the foot leaves and lands with zero velocity and passes the apex ``z_a`` at phase ``s_a`` with zero
-vertical velocity (position and velocity continuous). The apex is
-``z_a = max(z_0, z_f, h_obstacle) + clearance``: ``h_obstacle`` is the highest terrain point under the
-swing (a stair edge, a stone top), so the foot passes at least ``clearance`` above it wherever the height
-is reached before the foot starts its descent; :meth:`SwingTrajectory.height_above` measures it at any x.
+vertical velocity (position and velocity continuous); :class:`SwingTrajectory` is that trajectory in time.
+The apex is ``z_a = max(z_0, z_f, h_obstacle) + clearance``: ``h_obstacle`` is the highest terrain point
+under the swing (a stair edge, a stone top), so the foot passes at least ``clearance`` above it wherever
+the height is reached before the foot starts its descent; :meth:`SwingTrajectory.height_above` measures
+it at any x.
+
+The walker (:mod:`crane_rl.walking.walker`) runs the same function on the hip-travel phase, with its own
+shape: the foot reaches the foothold's x at ``xfrac`` < 1, rises along a quarter sine (it leaves the
+ground with a vertical velocity, clear of the toe), keeps descending past ``s = 1`` until touchdown, and
+optionally a minimum-jerk x and cosine rise (``smooth``); ``foothold.c`` repeats that form in C.
 
 The paper's foothold on flat ground is ``p_d = T_s / 2 · v`` (:func:`flat_ground_foothold_offset_m`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,12 +44,108 @@ def flat_ground_foothold_offset_m(step_duration_s: float, speed_mps: float) -> f
     return 0.5 * step_duration_s * speed_mps
 
 
-def _blend(u: np.ndarray) -> np.ndarray:
-    return u * u * (3.0 - 2.0 * u)
+@dataclass
+class SwingPlan:
+    """One swing: lift-off point, foothold, apex and the hip travel that normalises the phase.
+
+    Attributes:
+        start_xz: swing foot at lift-off (x, z) [m].
+        target_xz: foothold (x, z) [m].
+        apex_z_m: apex height [m].
+        hip_x0_m: hip x at lift-off [m].
+        hip_travel_m: D, hip travel from lift-off to the planned touchdown [m].
+    """
+
+    start_xz: np.ndarray
+    target_xz: np.ndarray
+    apex_z_m: float
+    hip_x0_m: float
+    hip_travel_m: float
 
 
-def _blend_rate(u: np.ndarray) -> np.ndarray:
-    return 6.0 * u * (1.0 - u)
+@dataclass(frozen=True)
+class SwingShape:
+    """The shape of a swing, in phase.
+
+    Attributes:
+        xfrac: phase at which the foot reaches the foothold's x [-] (1: at the end).
+        apex_phase: phase of the apex ``s_a`` ∈ (0, 1) [-].
+        descent_m_per_phase: past ``s = 1`` the foot keeps descending at this rate [m per unit phase].
+        smooth: minimum-jerk x and a cosine rise (zero velocity and acceleration at the ends) instead of
+            the cubic blend in x.
+        rise: the rise to the apex when not ``smooth``: ``"sine"`` (the walker's: it leaves the ground
+            with a vertical velocity) or ``"cubic"`` (the paper's §3.1: zero velocity at lift-off).
+    """
+
+    xfrac: float = 1.0
+    apex_phase: float = 0.5
+    descent_m_per_phase: float = 0.0
+    smooth: bool = False
+    rise: str = "sine"
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.xfrac) and self.xfrac > 0.0):
+            raise InvalidOptionError(f"xfrac must be > 0, got {self.xfrac!r}")
+        if not 0.0 < self.apex_phase < 1.0:
+            raise InvalidOptionError(f"apex_phase must lie in (0, 1), got {self.apex_phase!r}")
+        if not math.isfinite(self.descent_m_per_phase):
+            raise InvalidOptionError(f"descent_m_per_phase must be finite, got {self.descent_m_per_phase!r}")
+        if self.rise not in ("sine", "cubic"):
+            raise InvalidOptionError(f"rise must be 'sine' or 'cubic', got {self.rise!r}")
+
+
+def swing_point(
+    plan: SwingPlan, shape: SwingShape, s: float, s_z: float
+) -> tuple[float, float, float, float]:
+    """Foot reference ``(x, z)`` [m] and its phase derivatives ``(dx/ds, dz/ds_z)`` [m per unit phase].
+
+    Args:
+        plan: the swing.
+        shape: its shape in phase.
+        s: horizontal phase (the walker: hip travel fraction) [-].
+        s_z: vertical phase (the walker: ``max(s, timed lift)``) [-].
+    """
+    x0, z0 = float(plan.start_xz[0]), float(plan.start_xz[1])
+    xt, zt = float(plan.target_xz[0]), float(plan.target_xz[1])
+    xf = shape.xfrac
+    u = min(max(s / xf, 0.0), 1.0)
+    smooth = shape.smooth
+    if smooth:  # minimum jerk: zero velocity and acceleration at both ends
+        x = x0 + (xt - x0) * u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+        dx = (xt - x0) * 30.0 * u * u * (1.0 - u) ** 2 / xf if 0.0 < s < xf else 0.0
+    else:
+        x = x0 + (xt - x0) * u * u * (3.0 - 2.0 * u)
+        dx = (xt - x0) * 6.0 * u * (1.0 - u) / xf if 0.0 < s < xf else 0.0
+    sa = shape.apex_phase
+    top = plan.apex_z_m
+    if s_z < sa and smooth:  # a rise from rest: zero velocity at lift-off and at the apex
+        w = max(s_z, 0.0) / sa
+        z = z0 + (top - z0) * 0.5 * (1.0 - math.cos(math.pi * w))
+        dz = (top - z0) * 0.5 * math.pi * math.sin(math.pi * w) / sa
+    elif s_z < sa and shape.rise == "cubic":
+        w = max(s_z, 0.0) / sa
+        z = z0 + (top - z0) * w * w * (3.0 - 2.0 * w)
+        dz = (top - z0) * 6.0 * w * (1.0 - w) / sa
+    elif s_z < sa:
+        w = max(s_z, 0.0) / sa
+        z = z0 + (top - z0) * math.sin(0.5 * math.pi * w)
+        dz = (top - z0) * 0.5 * math.pi * math.cos(0.5 * math.pi * w) / sa
+    elif s_z <= 1.0 and smooth:
+        # Hermite from the apex (slope 0) to the foothold with the descent's slope: the reference velocity
+        # stays continuous into the descent past s = 1.
+        w = (s_z - sa) / (1.0 - sa)
+        end_slope = -shape.descent_m_per_phase * (1.0 - sa)
+        w2, w3 = w * w, w * w * w
+        z = top + (zt - top) * (3.0 * w2 - 2.0 * w3) + end_slope * (w3 - w2)
+        dz = ((zt - top) * (6.0 * w - 6.0 * w2) + end_slope * (3.0 * w2 - 2.0 * w)) / (1.0 - sa)
+    elif s_z <= 1.0:
+        w = (s_z - sa) / (1.0 - sa)
+        z = top + (zt - top) * w * w * (3.0 - 2.0 * w)
+        dz = (zt - top) * 6.0 * w * (1.0 - w) / (1.0 - sa)
+    else:
+        z = zt - shape.descent_m_per_phase * (s_z - 1.0)
+        dz = -shape.descent_m_per_phase
+    return x, z, dx, dz
 
 
 @dataclass(frozen=True)
@@ -88,29 +193,21 @@ class SwingTrajectory:
         """``z_a = max(z_0, z_f, h_obstacle) + clearance`` [m]."""
         return max(self.start_xz[1], self.foothold_xz[1], self.obstacle_height_m) + self.clearance_m
 
+    def _points(self, phase: float | np.ndarray) -> np.ndarray:
+        """:func:`swing_point` (x, z, dx/ds, dz/ds) at phase ``s`` clipped to [0, 1]; shape (4,) or (N, 4)."""
+        s = np.clip(np.asarray(phase, dtype=float), 0.0, 1.0)
+        plan = SwingPlan(np.array(self.start_xz), np.array(self.foothold_xz), self.apex_height_m, 0.0, 1.0)
+        shape = SwingShape(xfrac=1.0, apex_phase=self.apex_phase, rise="cubic")
+        points = [swing_point(plan, shape, si, si) for si in s.reshape(-1).tolist()]
+        return np.array(points, dtype=float).reshape(*s.shape, 4)
+
     def position_at_phase(self, phase: float | np.ndarray) -> np.ndarray:
         """Foot (x, z) [m] at phase ``s`` (clipped to [0, 1]); shape (2,) or (N, 2)."""
-        s = np.clip(np.asarray(phase, dtype=float), 0.0, 1.0)
-        (x0, z0), (xf, zf), za, sa = self.start_xz, self.foothold_xz, self.apex_height_m, self.apex_phase
-        x = x0 + (xf - x0) * _blend(s)
-        rising = s <= sa
-        u_up = np.clip(s / sa, 0.0, 1.0)
-        u_down = np.clip((s - sa) / (1.0 - sa), 0.0, 1.0)
-        z = np.where(rising, z0 + (za - z0) * _blend(u_up), za + (zf - za) * _blend(u_down))
-        return np.stack((x, z), axis=-1)
+        return self._points(phase)[..., :2]
 
     def velocity_at_phase(self, phase: float | np.ndarray) -> np.ndarray:
         """``d(x, z)/ds`` [m per unit phase] at phase ``s``; zero at s = 0 and s = 1."""
-        s = np.clip(np.asarray(phase, dtype=float), 0.0, 1.0)
-        (x0, z0), (xf, zf), za, sa = self.start_xz, self.foothold_xz, self.apex_height_m, self.apex_phase
-        vx = (xf - x0) * _blend_rate(s)
-        rising = s <= sa
-        u_up = np.clip(s / sa, 0.0, 1.0)
-        u_down = np.clip((s - sa) / (1.0 - sa), 0.0, 1.0)
-        vz = np.where(
-            rising, (za - z0) * _blend_rate(u_up) / sa, (zf - za) * _blend_rate(u_down) / (1.0 - sa)
-        )
-        return np.stack((vx, vz), axis=-1)
+        return self._points(phase)[..., 2:]
 
     def position(self, time_s: float | np.ndarray) -> np.ndarray:
         """Foot (x, z) [m] at time ``t`` [s] since lift-off (held at the ends outside [0, T])."""
@@ -136,3 +233,6 @@ class SwingTrajectory:
         roots = np.roots([-2.0, 3.0, 0.0, -target])
         s = float(min(r.real for r in roots if abs(r.imag) < 1e-9 and -1e-9 <= r.real <= 1.0 + 1e-9))
         return float(self.position_at_phase(s)[1] - terrain_height_m)
+
+
+__all__ = ["SwingPlan", "SwingShape", "SwingTrajectory", "flat_ground_foothold_offset_m", "swing_point"]

@@ -77,3 +77,21 @@ def test_bad_parameters_are_named(kwargs, match):
     base = {"start_xz": (0.0, 0.0), "foothold_xz": (0.2, 0.0), "duration_s": 0.4}
     with pytest.raises(InvalidOptionError, match=match):
         SwingTrajectory(**{**base, **kwargs})
+
+
+def test_the_paper_trajectory_is_the_walkers_swing_point_with_a_cubic_rise() -> None:
+    """SwingTrajectory = swing_point(xfrac 1, cubic rise): the paper's blend written out here again."""
+    from crane_ik.swing_trajectory import SwingPlan, SwingShape, swing_point
+
+    traj = SwingTrajectory((0.05, 0.01), (0.33, 0.04), duration_s=0.4, clearance_m=0.05, apex_phase=0.35)
+    (x0, z0), (xf, zf), za, sa = traj.start_xz, traj.foothold_xz, traj.apex_height_m, traj.apex_phase
+    for s in np.linspace(0.0, 1.0, 41):
+        b = lambda u: u * u * (3.0 - 2.0 * u)  # noqa: E731
+        z = z0 + (za - z0) * b(s / sa) if s <= sa else za + (zf - za) * b((s - sa) / (1.0 - sa))
+        np.testing.assert_allclose(traj.position_at_phase(s), (x0 + (xf - x0) * b(s), z), rtol=0, atol=1e-15)
+    plan = SwingPlan(np.array([x0, z0]), np.array([xf, zf]), za, 0.0, 1.0)
+    sine = swing_point(plan, SwingShape(apex_phase=sa), 0.2, 0.2)
+    cubic = swing_point(plan, SwingShape(apex_phase=sa, rise="cubic"), 0.2, 0.2)
+    assert sine[1] > cubic[1]  # the walker's sine rise leaves the ground faster
+    with pytest.raises(InvalidOptionError, match="rise"):
+        SwingShape(rise="linear")

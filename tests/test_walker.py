@@ -22,16 +22,10 @@ import pytest
 from crane_dynamics.controllers.hf import HFController
 from crane_dynamics.controllers.pd import PDController
 from crane_dynamics.terrain import flat, stairs, uniform_stones
+from crane_ik.footholds import FootholdPlanner, touchdown_hip_x
+from crane_ik.swing_trajectory import SwingPlan, swing_point
 from crane_rl.walking.walk_metrics import foothold_metrics, joint_error_stats
-from crane_rl.walking.walker import (
-    ClosedFormLegIK,
-    CraneIKLegIK,
-    FootholdPlanner,
-    SwingPlan,
-    WalkerConfig,
-    swing_point,
-    touchdown_hip_x,
-)
+from crane_rl.walking.walker import ClosedFormLegIK, CraneIKLegIK, WalkerConfig
 from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 #: (terrain, height [m], step length [m], seed, steps): the issue's terrains, each walked past its feature.
@@ -210,7 +204,7 @@ def test_joint_error_stats_units() -> None:
 def test_planner_ramps_to_the_first_stone_and_takes_stones_in_order() -> None:
     cfg = WalkerConfig()
     terrain = uniform_stones(0.4, count=4, width_m=0.1, first_x_m=1.2)
-    planner = FootholdPlanner(terrain, cfg)
+    planner = FootholdPlanner(terrain, cfg.flat_step_length_m, cfg.max_step_ratio)
     x, steps = 0.3, []
     fixed_flags = []
     while x < 2.3:
@@ -226,35 +220,35 @@ def test_planner_ramps_to_the_first_stone_and_takes_stones_in_order() -> None:
     free = np.array(steps)[~np.array(fixed_flags)]
     np.testing.assert_allclose(free, free[0], atol=1e-12)
     # Flat ground: free steps of the configured length.
-    assert FootholdPlanner(flat(), cfg).next_foothold(1.0)[0][0] == pytest.approx(
-        1.0 + cfg.flat_step_length_m
-    )
+    assert FootholdPlanner(flat(), cfg.flat_step_length_m, cfg.max_step_ratio).next_foothold(1.0)[0][
+        0
+    ] == pytest.approx(1.0 + cfg.flat_step_length_m)
     # A foot that landed a bit short of a stone still counts as on it.
     target, fixed = planner.next_foothold(1.6 - 0.03)
     assert fixed and target[0] == pytest.approx(2.0)
     # Stairs footholds are mid-tread.
     sterrain = stairs(0.02, 0.3, 2, 1, 2, start_x_m=1.0)
-    target, fixed = FootholdPlanner(sterrain, cfg).next_foothold(1.15)
+    target, fixed = FootholdPlanner(sterrain, cfg.flat_step_length_m, cfg.max_step_ratio).next_foothold(1.15)
     assert fixed and target[0] == pytest.approx(1.45) and target[1] == pytest.approx(0.04)
 
 
 def test_swing_trajectory_shape() -> None:
     cfg = WalkerConfig()
     plan = SwingPlan(np.array([0.0, 0.0]), np.array([0.6, 0.02]), 0.08, -0.2, 0.3)
-    x0, z0, _, _ = swing_point(plan, cfg, 0.0, 0.0)
+    x0, z0, _, _ = swing_point(plan, cfg.swing_shape(), 0.0, 0.0)
     assert (x0, z0) == (0.0, 0.0)
-    x, z, dx, _ = swing_point(plan, cfg, cfg.xfrac, cfg.xfrac)
+    x, z, dx, _ = swing_point(plan, cfg.swing_shape(), cfg.xfrac, cfg.xfrac)
     assert x == pytest.approx(0.6) and dx == 0.0  # x reaches the foothold at xfrac and stays
-    _, z, _, dz = swing_point(plan, cfg, cfg.apex_phase, cfg.apex_phase)
+    _, z, _, dz = swing_point(plan, cfg.swing_shape(), cfg.apex_phase, cfg.apex_phase)
     assert z == pytest.approx(0.08) and abs(dz) < 1e-12  # the apex
-    _, z, _, _ = swing_point(plan, cfg, 1.0, 1.0)
+    _, z, _, _ = swing_point(plan, cfg.swing_shape(), 1.0, 1.0)
     assert z == pytest.approx(0.02)  # the foothold height at s = 1
-    _, z2, _, dz2 = swing_point(plan, cfg, 1.2, 1.2)
+    _, z2, _, dz2 = swing_point(plan, cfg.swing_shape(), 1.2, 1.2)
     assert z2 < 0.02 and dz2 < 0  # and on below it, so touchdown always happens
     # Continuous in z across the apex and s = 1.
     for s in (cfg.apex_phase, 1.0):
-        a = swing_point(plan, cfg, s - 1e-9, s - 1e-9)[1]
-        b = swing_point(plan, cfg, s + 1e-9, s + 1e-9)[1]
+        a = swing_point(plan, cfg.swing_shape(), s - 1e-9, s - 1e-9)[1]
+        b = swing_point(plan, cfg.swing_shape(), s + 1e-9, s + 1e-9)[1]
         assert abs(a - b) < 1e-7
 
 
@@ -266,9 +260,9 @@ def test_swing_path_derivatives_match_finite_differences(smooth: bool) -> None:
     plan = SwingPlan(np.array([-0.1, 0.0]), np.array([0.3, 0.03]), 0.09, 0.0, 0.3)
     h = 1e-6
     for s in (0.05, 0.2, 0.45, 0.55, 0.65, 0.8, 0.95, 1.1):
-        _, _, dx, dz = swing_point(plan, cfg, s, s)
-        xp, zp, _, _ = swing_point(plan, cfg, s + h, s + h)
-        xm, zm, _, _ = swing_point(plan, cfg, s - h, s - h)
+        _, _, dx, dz = swing_point(plan, cfg.swing_shape(), s, s)
+        xp, zp, _, _ = swing_point(plan, cfg.swing_shape(), s + h, s + h)
+        xm, zm, _, _ = swing_point(plan, cfg.swing_shape(), s - h, s - h)
         assert dx == pytest.approx((xp - xm) / (2 * h), abs=1e-5), s
         assert dz == pytest.approx((zp - zm) / (2 * h), abs=1e-5), s
 
@@ -278,22 +272,24 @@ def test_smooth_swing_starts_from_rest_and_has_no_velocity_step() -> None:
     the descent past s = 1; the legacy path has a step there (the touchdown kick of the README)."""
     plan = SwingPlan(np.array([-0.1, 0.0]), np.array([0.3, 0.03]), 0.09, 0.0, 0.3)
     smooth, sharp = WalkerConfig(smooth_swing=True), WalkerConfig(smooth_swing=False)
-    _, _, dx0, dz0 = swing_point(plan, smooth, 0.0, 0.0)
+    _, _, dx0, dz0 = swing_point(plan, smooth.swing_shape(), 0.0, 0.0)
     assert dx0 == 0.0 and abs(dz0) < 1e-12
-    assert swing_point(plan, sharp, 0.0, 0.0)[3] > 0.1  # full speed at lift-off
+    assert swing_point(plan, sharp.swing_shape(), 0.0, 0.0)[3] > 0.1  # full speed at lift-off
     before, after = (
-        swing_point(plan, smooth, 1.0 - 1e-9, 1.0 - 1e-9)[3],
-        swing_point(plan, smooth, 1.0 + 1e-9, 1.0 + 1e-9)[3],
+        swing_point(plan, smooth.swing_shape(), 1.0 - 1e-9, 1.0 - 1e-9)[3],
+        swing_point(plan, smooth.swing_shape(), 1.0 + 1e-9, 1.0 + 1e-9)[3],
     )
     assert after == pytest.approx(-smooth.descent_m_per_phase) and before == pytest.approx(after, abs=1e-6)
     before, after = (
-        swing_point(plan, sharp, 1.0 - 1e-9, 1.0 - 1e-9)[3],
-        swing_point(plan, sharp, 1.0 + 1e-9, 1.0 + 1e-9)[3],
+        swing_point(plan, sharp.swing_shape(), 1.0 - 1e-9, 1.0 - 1e-9)[3],
+        swing_point(plan, sharp.swing_shape(), 1.0 + 1e-9, 1.0 + 1e-9)[3],
     )
     assert abs(before - after) > 0.2
     # It still lands on the foothold at s = 1 and reaches the apex.
-    assert swing_point(plan, smooth, 1.0, 1.0)[1] == pytest.approx(0.03)
-    assert swing_point(plan, smooth, smooth.apex_phase, smooth.apex_phase)[1] == pytest.approx(0.09)
+    assert swing_point(plan, smooth.swing_shape(), 1.0, 1.0)[1] == pytest.approx(0.03)
+    assert swing_point(plan, smooth.swing_shape(), smooth.apex_phase, smooth.apex_phase)[1] == pytest.approx(
+        0.09
+    )
 
 
 def test_touchdown_hip_geometry() -> None:
@@ -366,7 +362,7 @@ def test_walker_config_rejects_bad_values(bad: dict) -> None:
 
 def test_ramp_never_splits_a_slightly_long_step_into_tiny_ones() -> None:
     """Landing 1 mm short of the cap used to turn one 0.225 m step into two 0.11 m steps (a fall)."""
-    from crane_rl.walking.walker import ramp_first_step
+    from crane_ik.footholds import ramp_first_step
 
     assert ramp_first_step(0.224, 0.2, 0.204, 1.1, 0.34) == pytest.approx(0.224)
     assert ramp_first_step(0.225, 0.2, 0.204, 1.1, 0.34) == pytest.approx(0.225)

@@ -12,7 +12,8 @@ from crane_dynamics.coordinates import TORQUE_MAP
 from crane_dynamics.fast.kernel import CompiledTicks, FootholdState, JointCtrl, joint_ctrl
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_ik.kinematics import crane_swing_foot_from_hip
-from crane_rl.walking.walker import CraneIKLegIK, swing_point
+from crane_ik.swing_trajectory import swing_point
+from crane_rl.walking.walker import CraneIKLegIK
 from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 _P = ctypes.POINTER(ctypes.c_double)
@@ -127,7 +128,7 @@ def test_swing_point_and_joint_controllers_match_python(walked):
                 _ptr(out),
             )
             np.testing.assert_allclose(
-                out, swing_point(plan, gait.config, float(s), float(s_z)), rtol=0, atol=1e-14
+                out, swing_point(plan, gait.swing_shape, float(s), float(s_z)), rtol=0, atol=1e-14
             )
     rng = np.random.default_rng(1)
     for controller in (*gait.joint_controllers, gait.startup_controller):

@@ -4,13 +4,14 @@
 
 :class:`FootholdGait` implements :class:`crane_dynamics.simulator.GaitController`. Each step:
 
-1. **Foothold.** :class:`FootholdPlanner` gives the next foothold: the terrain's own footholds (mid-tread
-   on stairs, stone centres on stones) in order; before the first of them, free steps on the start
-   platform whose lengths ramp linearly from the last step (the start-up's ≈ 0.3 m) to the terrain's
-   spacing and land exactly on the first fixed foothold, so the gait already walks at the stones' step
-   length when it reaches the first stone; after the last one, free steps of the last spacing. On flat
+1. **Foothold.** :class:`crane_ik.footholds.FootholdPlanner` gives the next foothold: the terrain's own
+   footholds (mid-tread on stairs, stone centres on stones) in order; before the first of them, free steps
+   on the start platform whose lengths ramp linearly from the last step (the start-up's ≈ 0.3 m) to the
+   terrain's spacing and land exactly on the first fixed foothold, so the gait already walks at the stones'
+   step length when it reaches the first stone; after the last one, free steps of the last spacing. On flat
    ground the footholds are spaced ``flat_step_length_m``.
-2. **Swing-foot trajectory.** The trajectory is parametrised by a monotonic phase, the hip's forward
+2. **Swing-foot trajectory** (:func:`crane_ik.swing_trajectory.swing_point` with the walker's
+   :meth:`WalkerConfig.swing_shape`). The trajectory is parametrised by a monotonic phase, the hip's forward
    travel since lift-off, ``s = (x_hip − x_hip,0) / D`` with ``D = x_hip,td − x_hip,0`` and the planned
    touchdown hip position ``x_hip,td`` midway between the stance foot and the foothold (plus
    ``touchdown_hip_offset_m``; stepping down, plus the forward shift the leg geometry needs, see
@@ -27,11 +28,11 @@
    references by :data:`IK_METHODS`: by default the exact box QP of the paper's constrained damped least
    squares through :class:`crane_ik.solve.IKSolver` (``"qp-daqp"``: one persistent DAQP workspace per leg,
    warm-started from the measured joints at lift-off and from the last solution after that; it holds the
-   URDF joint limits), or the closed form (``"closed-form"``, the same planar 2-link solve as
-   :class:`crane_ik.analytic.TwoLinkLeg`, on Python floats; ≈ 40 % faster runs). Both agree to 1e-7 rad on
-   reachable targets inside the limits (tested), and so do the walks they produce. The reference velocity
-   is the foot-trajectory velocity mapped through the damped inverse of the leg Jacobian (feedforward for
-   the joint controller's D term).
+   URDF joint limits), or the closed form (``"closed-form"``, :meth:`crane_ik.analytic.TwoLinkLeg.inverse`;
+   ≈ 40 % faster runs). Both agree to 1e-7 rad on reachable targets inside the limits (tested), and so do
+   the walks they produce. The reference velocity is the foot-trajectory velocity mapped through the damped
+   inverse of the leg Jacobian (:meth:`crane_ik.analytic.TwoLinkLeg.jacobian`; feedforward for the joint
+   controller's D term).
 4. **Stance leg.** The stance hip holds the torso pitch at a forward lean (``q_ref = q + (pitch −
    lean)``, i.e. the error is the pitch error) and the stance knee at ``stance_knee_rad``; on a step
    down the stance knee bends further during the step (``step_down_knee_*``: the hip lowers so the foot
@@ -76,6 +77,8 @@ from crane_dynamics.gait import LEG_JOINTS, TIMED_START_POSE, GaitConfig, TimedG
 from crane_dynamics.simulator import HybridSimulator, HybridState
 from crane_dynamics.terrain import Terrain
 from crane_ik.analytic import TwoLinkLeg
+from crane_ik.footholds import FootholdPlanner, touchdown_hip_x
+from crane_ik.swing_trajectory import SwingPlan, SwingShape, swing_point
 
 #: IK back-ends of the walker: the closed form, or any crane_ik method name (``qp-daqp`` is exact).
 IK_METHODS = ("closed-form", "qp-daqp", "qp-proxsuite", "qp-osqp", "dls-clip", "dls-barrier")
@@ -356,6 +359,10 @@ class WalkerConfig:
                 f"walker config: unknown ik_method {self.ik_method!r}; valid: {', '.join(IK_METHODS)}"
             )
 
+    def swing_shape(self) -> SwingShape:
+        """The swing's shape in phase (:func:`crane_ik.swing_trajectory.swing_point`)."""
+        return SwingShape(self.xfrac, self.apex_phase, self.descent_m_per_phase, self.smooth_swing)
+
     def as_dict(self) -> dict:
         """The configuration as plain JSON-able values."""
         return asdict(self)
@@ -444,184 +451,6 @@ def walker_pd(config: WalkerConfig, stance: int = 0) -> PDController:
 
 
 # -- footholds -----------------------------------------------------------------------------------------
-class FootholdPlanner:
-    """Footholds of a run: the terrain's own ones plus free ones on the start platform and the run-out.
-
-    Args:
-        terrain: the ground.
-        config: walker configuration (``flat_step_length_m``, ``max_step_ratio``).
-    """
-
-    def __init__(self, terrain: Terrain, config: WalkerConfig) -> None:
-        self.terrain = terrain
-        self.config = config
-        holds = terrain.footholds()
-        self.fixed_x_m = holds[:, 0].copy() if holds.shape[0] else np.zeros(0)
-
-    def spacing_at(self, index: int) -> float:
-        """Terrain foothold spacing [m] around fixed foothold ``index`` (the flat step without any)."""
-        xs = self.fixed_x_m
-        if xs.size < 2:
-            return self.config.flat_step_length_m
-        index = min(max(index, 1), xs.size - 1)
-        return float(xs[index] - xs[index - 1])
-
-    def next_foothold(
-        self, stance_x_m: float, previous_step_m: float | None = None
-    ) -> tuple[np.ndarray, bool]:
-        """Next foothold ``(x, z)`` [m] from a stance foot at ``stance_x_m``, and whether it is a terrain
-        (fixed) foothold rather than a free one.
-
-        A fixed foothold less than a quarter of a spacing ahead of the stance foot is taken as already used
-        (the stance foot is on it). Before the first fixed foothold, the free platform steps ramp linearly
-        from ``previous_step_m`` (the step just taken) to the terrain's spacing ℓ and land exactly on the
-        first fixed foothold: ``n = max(1, round(2 d / (ℓ_prev + ℓ)))`` steps for the remaining distance
-        ``d``, lengths ``ℓ_prev + (ℓ − ℓ_prev) i / n`` scaled to sum to ``d`` (each step at most
-        ``max(max_step_ratio · max(ℓ, ℓ_prev), flat_step_length_m)``: more steps if needed). Without
-        ``previous_step_m`` the steps are even. After the last fixed foothold, free steps of the last
-        spacing follow (``flat_step_length_m`` on flat ground).
-        """
-        xs = self.fixed_x_m
-        cfg = self.config
-        if xs.size == 0:
-            x = stance_x_m + cfg.flat_step_length_m
-            return np.array([x, self.terrain.height(x)]), False
-        first_spacing = self.spacing_at(0)
-        if stance_x_m < xs[0] - 0.25 * first_spacing:
-            # On the start platform: divide the way to the first fixed foothold into even steps.
-            distance = float(xs[0] - stance_x_m)
-            step = ramp_first_step(
-                distance, first_spacing, previous_step_m, cfg.max_step_ratio, cfg.flat_step_length_m
-            )
-            if step >= distance - 1e-12:
-                return np.array([xs[0], self.terrain.height(float(xs[0]))]), True
-            x = stance_x_m + step
-            return np.array([x, self.terrain.height(x)]), False
-        ahead = np.flatnonzero(xs > stance_x_m + 0.25 * np.diff(xs, prepend=xs[0] - first_spacing))
-        if ahead.size == 0:
-            x = stance_x_m + self.spacing_at(xs.size - 1)
-            return np.array([x, self.terrain.height(x)]), False
-        k = int(ahead[0])
-        return np.array([xs[k], self.terrain.height(float(xs[k]))]), True
-
-
-def ramp_first_step(
-    distance_m: float,
-    spacing_m: float,
-    previous_step_m: float | None,
-    max_ratio: float,
-    always_allowed_m: float = 0.0,
-) -> float:
-    """First step [m] of a ramp that covers ``distance_m`` with lengths going linearly from
-    ``previous_step_m`` to ``spacing_m`` (even steps when ``previous_step_m`` is None), none longer than
-    ``max(max_ratio · max(spacing, previous), always_allowed_m)``; the step count makes the scale to
-    ``distance_m`` closest to 1.
-
-    ``always_allowed_m`` (the walker passes its free flat-ground step) keeps a short spacing's tight cap
-    from splitting one slightly long step into tiny ones: on 0.2 m stones the cap was 0.2244 m, and a
-    walker landing 1 mm short of it got two 0.11 m steps instead of one 0.225 m step, and fell.
-    """
-    start = spacing_m if previous_step_m is None or not previous_step_m > 0 else float(previous_step_m)
-    longest = max(max_ratio * max(spacing_m, start), always_allowed_m)
-    estimate = 2.0 * distance_m / (start + spacing_m)
-    best = None
-    for n in range(max(1, math.floor(estimate)), max(1, math.ceil(estimate)) + 50):
-        lengths = start + (spacing_m - start) * np.arange(1, n + 1) / n
-        scale = distance_m / lengths.sum()
-        lengths = lengths * scale
-        if lengths.max() > longest + 1e-12:
-            continue
-        if best is None or abs(scale - 1.0) < best[0]:
-            best = (abs(scale - 1.0), float(lengths[0]))
-        if n > estimate + 1:
-            break
-    return best[1] if best is not None else min(distance_m, longest)
-
-
-# -- swing-foot trajectory ------------------------------------------------------------------------------
-@dataclass
-class SwingPlan:
-    """One swing: lift-off point, foothold, apex and the hip travel that normalises the phase.
-
-    Attributes:
-        start_xz: swing foot at lift-off (x, z) [m].
-        target_xz: foothold (x, z) [m].
-        apex_z_m: apex height [m].
-        hip_x0_m: hip x at lift-off [m].
-        hip_travel_m: D, hip travel from lift-off to the planned touchdown [m].
-    """
-
-    start_xz: np.ndarray
-    target_xz: np.ndarray
-    apex_z_m: float
-    hip_x0_m: float
-    hip_travel_m: float
-
-
-def swing_point(
-    plan: SwingPlan, config: WalkerConfig, s: float, s_z: float
-) -> tuple[float, float, float, float]:
-    """Foot reference ``(x, z)`` [m] and its phase derivatives ``(dx/ds, dz/ds_z)`` [m per unit phase].
-
-    Args:
-        plan: the swing.
-        config: walker configuration (``xfrac``, ``apex_phase``, ``descent_m_per_phase``).
-        s: horizontal phase (hip travel fraction) [-].
-        s_z: vertical phase (``max(s, timed lift)``) [-].
-    """
-    x0, z0 = float(plan.start_xz[0]), float(plan.start_xz[1])
-    xt, zt = float(plan.target_xz[0]), float(plan.target_xz[1])
-    xf = config.xfrac
-    u = min(max(s / xf, 0.0), 1.0)
-    smooth = config.smooth_swing
-    if smooth:  # minimum jerk: zero velocity and acceleration at both ends
-        x = x0 + (xt - x0) * u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
-        dx = (xt - x0) * 30.0 * u * u * (1.0 - u) ** 2 / xf if 0.0 < s < xf else 0.0
-    else:
-        x = x0 + (xt - x0) * u * u * (3.0 - 2.0 * u)
-        dx = (xt - x0) * 6.0 * u * (1.0 - u) / xf if 0.0 < s < xf else 0.0
-    sa = config.apex_phase
-    top = plan.apex_z_m
-    if s_z < sa and smooth:  # a rise from rest: zero velocity at lift-off and at the apex
-        w = max(s_z, 0.0) / sa
-        z = z0 + (top - z0) * 0.5 * (1.0 - math.cos(math.pi * w))
-        dz = (top - z0) * 0.5 * math.pi * math.sin(math.pi * w) / sa
-    elif s_z < sa:
-        w = max(s_z, 0.0) / sa
-        z = z0 + (top - z0) * math.sin(0.5 * math.pi * w)
-        dz = (top - z0) * 0.5 * math.pi * math.cos(0.5 * math.pi * w) / sa
-    elif s_z <= 1.0 and smooth:
-        # Hermite from the apex (slope 0) to the foothold with the descent's slope: the reference velocity
-        # stays continuous into the descent past s = 1.
-        w = (s_z - sa) / (1.0 - sa)
-        end_slope = -config.descent_m_per_phase * (1.0 - sa)
-        w2, w3 = w * w, w * w * w
-        z = top + (zt - top) * (3.0 * w2 - 2.0 * w3) + end_slope * (w3 - w2)
-        dz = ((zt - top) * (6.0 * w - 6.0 * w2) + end_slope * (3.0 * w2 - 2.0 * w)) / (1.0 - sa)
-    elif s_z <= 1.0:
-        w = (s_z - sa) / (1.0 - sa)
-        z = top + (zt - top) * w * w * (3.0 - 2.0 * w)
-        dz = (zt - top) * 6.0 * w * (1.0 - w) / (1.0 - sa)
-    else:
-        z = zt - config.descent_m_per_phase * (s_z - 1.0)
-        dz = -config.descent_m_per_phase
-    return x, z, dx, dz
-
-
-def touchdown_hip_x(step_m: float, dz_m: float, stance_leg_m: float, swing_leg_m: float) -> float:
-    """Hip x [m] relative to the stance foot where the stance leg (length ``stance_leg_m`` from the stance
-    foot) and the swing leg (``swing_leg_m`` from a foothold ``step_m`` ahead and ``dz_m`` higher) meet,
-    the upper intersection of the two circles; NaN when they do not meet."""
-    d = math.hypot(step_m, dz_m)
-    if d <= 0.0:
-        return math.nan
-    a = (d * d + stance_leg_m * stance_leg_m - swing_leg_m * swing_leg_m) / (2.0 * d)
-    h2 = stance_leg_m * stance_leg_m - a * a
-    if h2 < 0.0:
-        return math.nan
-    return (a * step_m - math.sqrt(h2) * dz_m) / d
-
-
 # -- IK back-ends ------------------------------------------------------------------------------------------
 class ClosedFormLegIK:
     """The swing leg's closed-form IK, :meth:`crane_ik.analytic.TwoLinkLeg.inverse` on the knee ≥ 0
@@ -807,7 +636,8 @@ class FootholdGait:
             )
         if self.startup_controller is None:
             self.startup_controller = make_joint_controller(cfg.controller, cfg.startup_kp, cfg.startup_kd)
-        self.planner = FootholdPlanner(self.terrain, cfg)
+        self.planner = FootholdPlanner(self.terrain, cfg.flat_step_length_m, cfg.max_step_ratio)
+        self.swing_shape = cfg.swing_shape()
         self.contact_filter = (
             ContactTorqueFilter(
                 ContactFilterConfig(
@@ -1023,7 +853,7 @@ class FootholdGait:
         t_in = state.time_in_step_s
         timed = cfg.lift_phase * min(t_in / cfg.lift_time_s, 1.0)
         s_z = max(s, timed)
-        x, z, dx, dz = swing_point(plan, cfg, s, s_z)
+        x, z, dx, dz = swing_point(plan, self.swing_shape, s, s_z)
         foot_vx = dx * s_dot
         if s_z > s:
             foot_vz = dz * (cfg.lift_phase / cfg.lift_time_s if t_in < cfg.lift_time_s else 0.0)
@@ -1145,9 +975,7 @@ __all__ = [
     "CorrectionContext",
     "CraneIKLegIK",
     "FootholdGait",
-    "FootholdPlanner",
     "FootholdStep",
-    "SwingPlan",
     "WALKER_PRESETS",
     "WalkerConfig",
     "default_walker_config",
@@ -1155,6 +983,5 @@ __all__ = [
     "make_joint_controller",
     "stance_gains",
     "make_leg_ik",
-    "swing_point",
     "walker_pd",
 ]
