@@ -121,7 +121,9 @@ def add_parser(subparsers) -> None:
         help="stop: end the run when the stance foot would pull or slip or a joint overspeeds; record: "
         "count those samples and keep walking (default: stop)",
     )
-    add_set_option(parser, "crane_rl.walking.walker.WalkerConfig, on top of --preset", "stance_kp=320,150")
+    add_set_option(
+        parser, "crane_rl.walking.walker_config.WalkerConfig, on top of --preset", "stance_kp=320,150"
+    )
     parser.add_argument("--no-replay", action="store_true", help="skip replay.html")
     parser.add_argument(
         "--out", default=None, help="output folder (its parent must exist; default: write nothing)"

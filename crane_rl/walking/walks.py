@@ -97,9 +97,9 @@ class WalkSpec:
             ``joint_speed``); ``"record"`` keeps going and counts those samples (``metrics.json``:
             ``physical``).
         preset: the walker configuration when ``walker`` is None: ``"default"``
-            (:func:`crane_rl.walking.walker.default_walker_config`, a stance foot that only pushes) or
+            (:func:`crane_rl.walking.walker_config.default_walker_config`, a stance foot that only pushes) or
             ``"legacy"``
-            (:func:`crane_rl.walking.walker.legacy_walker_config`, the walker of the tables measured
+            (:func:`crane_rl.walking.walker_config.legacy_walker_config`, the walker of the tables measured
             before the
             ground force was checked; its stance foot pulls, so run it with ``physics_checks="record"``).
         backend: the simulator backend, ``"fast"`` or ``"reference"`` (:class:`SimConfig`).
