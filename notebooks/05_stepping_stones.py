@@ -25,9 +25,10 @@ import numpy as np
 from IPython.display import Markdown, display
 
 from crane_rl.experiments.executors import LocalProcessExecutor
-from crane_rl.experiments.reproduce import Context, report_walk_table, walk_comparison
+from crane_rl.experiments.reproduce import Context, walk_comparison
 from crane_rl.report.paper import PAPER_SAME
 from crane_rl.report.plots import plot_footholds
+from crane_rl.report.sections import report_walk_table
 from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 QUICK = os.environ.get("CRANE_QUICK", "1") != "0"  # the notebooks' one rule (README)

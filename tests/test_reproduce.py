@@ -7,8 +7,10 @@ import json
 import pytest
 
 import crane_rl.experiments.reproduce as rep
+import crane_rl.report.sections as sections
 from crane_rl.cli import main
 from crane_rl.experiments.executors import SerialExecutor
+from crane_rl.report.paper import PAPER_SAME
 
 FAST = ["ik_singularity", "ik_constraints"]
 
@@ -51,10 +53,7 @@ def test_resume_skips_finished_experiments(report_dir, monkeypatch):
     def must_not_run(ctx):
         raise AssertionError("a finished experiment was run again")
 
-    experiments = [
-        rep.Experiment(e.name, e.title, must_not_run, e.report) if e.name in FAST else e
-        for e in rep.EXPERIMENTS
-    ]
+    experiments = [rep.Experiment(e.name, must_not_run) if e.name in FAST else e for e in rep.EXPERIMENTS]
     monkeypatch.setattr(rep, "EXPERIMENTS", experiments)
     rep.reproduce(report_dir, quick=True, executor=SerialExecutor(), only=FAST, progress=False)
     assert "IK near the singularity" in (report_dir / "REPORT.md").read_text()
@@ -115,7 +114,7 @@ def test_walk_table_compares_all_three_controllers():
             "0.3": {"hf": _cell(1.0), "hfcddpg": _cell(1.1), "hfcddpg-cl": _cell(0.9)},
         },
     }
-    text = rep.report_walk_table(r, rep.PAPER_SAME["stones"], "step length [m]")
+    text = sections.report_walk_table(r, PAPER_SAME["stones"], "step length [m]")
     main_table = text.split("Per joint, ours")[0]
     for ctrl in ("| HF |", "| HFCDDPG |", "| HFCDDPG-CL |"):
         assert main_table.count(ctrl) == 2, ctrl
@@ -156,19 +155,19 @@ def test_walk_table_reports_the_contact_of_its_runs():
         "init_noise_rad": 0.01,
         "summary": {"0.01": {"hf": cell(0, -740.0), "hfcddpg": cell(1, 12.0), "hfcddpg-cl": cell(2, 30.0)}},
     }
-    text = rep.report_walk_table(r, rep.PAPER_SAME["stairs"], "riser [m]")
+    text = sections.report_walk_table(r, PAPER_SAME["stairs"], "riser [m]")
     assert "**Contact: 3 of 6 runs physical**" in text and "smallest normal force -740 N" in text
     assert "pulls on the ground" in text
     for c in r["summary"]["0.01"].values():
         c["physical_runs"] = 2
-    assert "pulls on the ground" not in rep.report_walk_table(r, rep.PAPER_SAME["stairs"], "riser [m]")
+    assert "pulls on the ground" not in sections.report_walk_table(r, PAPER_SAME["stairs"], "riser [m]")
     legacy = {**r, "summary": {"0.01": {"hf": _cell(1.0)}}}
-    assert "Contact not measured" in rep.report_walk_table(legacy, rep.PAPER_SAME["stairs"], "riser [m]")
+    assert "Contact not measured" in sections.report_walk_table(legacy, PAPER_SAME["stairs"], "riser [m]")
     # Runs the simulator stopped at their first violation: said so, and the walked column says how they ended.
     stopped = {**r, "physics_checks": "stop"}
     hf = stopped["summary"]["0.01"]["hf"]
     hf.update(all_walked=False, walked_runs=1, terminations={"invalid_impact": 1})
-    text = rep.report_walk_table(stopped, rep.PAPER_SAME["stairs"], "riser [m]")
+    text = sections.report_walk_table(stopped, PAPER_SAME["stairs"], "riser [m]")
     assert "ended each run at its first pull, slip or over-speed" in text
     assert "pulls on the ground" not in text
     assert "**no** (1/2; invalid_impact 1)" in text

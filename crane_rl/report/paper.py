@@ -27,7 +27,8 @@ PAPER_SAME = {
     },
 }
 #: Tables 3 / 4: the paper's per-joint ME ± SD (unit not stated: read as degrees, see
-#: :func:`crane_rl.experiments.reproduce.paper_joint_table`), terrain -> controller -> parameter -> joint -> (ME, SD).
+#: :func:`crane_rl.report.sections.paper_joint_table`), terrain -> controller -> parameter -> joint
+#: -> (ME, SD).
 PAPER_JOINT_ERRORS = {
     "stairs": {
         "hf": {
@@ -114,3 +115,7 @@ PAPER_JOINT_ERRORS = {
         },
     },
 }
+#: Controllers of Tables 3 and 4: HF, HF + the paper's offline corrector, HF + the closed-loop residual.
+TABLE_CONTROLLERS = ("hf", "hfcddpg", "hfcddpg-cl")
+
+
