@@ -31,3 +31,27 @@ def test_walk_with_correction(benchmark, controller: str) -> None:
     _, metrics = benchmark.pedantic(run_walk, args=(spec,), rounds=1, iterations=1)
     benchmark.extra_info["sim_time_s"] = metrics["sim_time_s"]
     assert metrics["success"]
+
+
+@pytest.mark.parametrize("backend", ["fast", "reference"])
+@pytest.mark.parametrize("num_walkers", [1, 8])
+def test_residual_env_decisions(benchmark, num_walkers: int, backend: str) -> None:
+    """80 walker-decisions (10 ms each) of the residual's training environment, zero actions, walks reset
+    as they end; per walker-decision = time / 80."""
+    import torch
+
+    from crane_rl.closed_loop.residual_env import ResidualWalkEnv, default_config
+
+    benchmark.group = "residual-env"
+    benchmark.extra_info["walker_decisions_per_round"] = 80
+    env = ResidualWalkEnv(default_config(backend=backend), num_walkers=num_walkers, seed=0)
+    state = {"td": env.reset()}
+    action = torch.zeros(num_walkers, 2)
+
+    def decisions() -> None:
+        td = state["td"]
+        for _ in range(80 // num_walkers):
+            _, td = env.step_and_maybe_reset(td.set("action", action))
+        state["td"] = td
+
+    benchmark.pedantic(decisions, rounds=3 if backend == "fast" else 1, iterations=1)
