@@ -1,0 +1,411 @@
+"""The reproduction's report: one markdown section per experiment beside the paper's numbers, and the
+files ``REPORT.md`` / ``results.json`` (:func:`write_report`). Each section renders the results dict its
+experiment's run wrote (:mod:`crane_rl.experiments.reproduce`); nothing here runs an experiment.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from crane_dynamics.io import write_json
+from crane_rl.report.paper import PAPER_JOINT_ERRORS, PAPER_RATIOS, PAPER_SAME, TABLE_CONTROLLERS
+
+
+@dataclass(frozen=True)
+class Section:
+    """A report section: its heading and ``render(results) -> markdown``."""
+
+    title: str
+    render: Callable[[dict], str]
+
+
+def md_table(header: list[str], rows: list[list]) -> str:
+    """A markdown table."""
+
+    def fmt(v) -> str:
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return "—" if v is None else str(v)
+
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def report_ik_singularity(r: dict) -> str:
+    rows = [
+        ["direct inverse", *[round(v, 2) for v in r["direct_max_speed_radps"]], r["direct_final_error_m"]],
+        [
+            f"DLS (λ = {r['damping']})",
+            *[round(v, 2) for v in r["dls_max_speed_radps"]],
+            r["dls_final_error_m"],
+        ],
+    ]
+    return (
+        "Paper (Fig. 3–4): driving the swing knee to 0° (straight) makes the direct inverse's joint "
+        "velocities jump and shake; DLS keeps them bounded and smooth.\n\n"
+        + md_table(
+            ["method", "max abs hip rate [rad/s]", "max abs knee rate [rad/s]", "final foot error [m]"], rows
+        )
+        + f"\n\n![singularity]({r['figure']})\n"
+    )
+
+
+def report_ik_constraints(r: dict) -> str:
+    rows = [
+        [
+            name,
+            r["final_knee_deg"][name],
+            r["max_violation_rad"][name],
+            "yes" if r["max_violation_rad"][name] <= 1e-9 else "**no**",
+        ]
+        for name in r["max_violation_rad"]
+    ]
+    return (
+        f"Paper (Fig. 5–6): unconstrained, the target knee angle exceeds the 100° safety limit; with its "
+        f"Φ(q) constraint it stays inside. Here the target needs {r['required_knee_deg']:.1f}°.\n\n"
+        + md_table(["method", "final knee [deg]", "max violation [rad]", "holds the limit"], rows)
+        + f"\n\n![constraints]({r['figure']})\n"
+    )
+
+
+def report_ik_benchmark(r: dict) -> str:
+    parts = []
+    for robot in r["robots"]:
+        rows = [
+            [
+                row["method"],
+                row["median_step_us"],
+                row["median_solve_us"],
+                row["max_limit_violation_rad"],
+                row["max_error_m"],
+                row["converged_fraction"],
+                row.get("solver_failures", 0),
+            ]
+            for row in robot["rows"]
+        ]
+        parts.append(
+            f"**{robot['robot']}** (Pinocchio FK + Jacobian floor: "
+            f"{robot['floor_fk_jacobian_us']:.2f} µs)\n\n"
+            + md_table(
+                [
+                    "method",
+                    "median step [µs]",
+                    "median solve [µs]",
+                    "max violation [rad]",
+                    "max error vs oracle [m]",
+                    "converged",
+                    "solver failures",
+                ],
+                rows,
+            )
+        )
+    return (
+        "Not in the paper: the same targets for every method, and pink as the external peer.\n\n"
+        + "\n\n".join(parts)
+    )
+
+
+def report_walk_flat(r: dict) -> str:
+    periodic = r["convergence"]["last"] is not None and r["convergence"]["last"] < 1e-3
+    lines = (
+        f"Baseline PD gait (time-based references) from a standing start: success {r['success']}, "
+        f"{r['steps']} steps, {r['distance_m']:.2f} m at {r['mean_speed_mps']:.2f} m/s; last 10 steps: step "
+        f"{r['step_length_m']['last10_mean']:.3f} ± {r['step_length_m']['last10_std']:.4f} m, period "
+        f"{r['period_s']['last10_mean']:.3f} s; step-to-step change of the post-impact state at the last "
+        f"step {r['convergence']['last']:.1e} ({'a periodic gait' if periodic else 'not yet periodic'}). "
+        f"Files: `{r['folder']}/`.\n\n### 3-D replays\n\nSelf-contained meshcat pages (open in any browser; "
+        "no server): the paper's chain on the terrains of Tables 3 and 4.\n"
+    )
+    for rep in r.get("replays", []):
+        lines += (
+            f"\n- [{rep['name']}]({rep['html']}) (walked all steps: {rep['success']}), "
+            f"footholds: ![]({rep['footholds']})"
+        )
+    return lines + "\n"
+
+
+def report_training(r: dict) -> str:
+    rows = []
+    for state, row in sorted(r["aggregate"].items()):
+        c, d = row["cddpg_steps_to_converge"], row["ddpg_steps_to_converge"]
+        rows.append(
+            [
+                state,
+                PAPER_RATIOS[int(state)],
+                f"{row['ratio'][0]:.2f} ± {row['ratio'][1]:.2f}",
+                f"{c[0]:.0f} ± {c[1]:.0f}",
+                f"{d[0]:.0f} ± {d[1]:.0f} ({row['ddpg_censored']} never)",
+                f"{row['cddpg_max_reward'][0]:.2f} / {row['ddpg_max_reward'][0]:.2f}",
+                sum(row["cddpg_violations"]),
+                sum(row["ddpg_violations"]),
+            ]
+        )
+    return (
+        f"{len(r['seeds'])} seeds per state and method, {r['env_steps_per_run']} env steps per run. "
+        f"Converged: {r['convergence_definition']}. A run that never converges counts with its whole budget, "
+        "so the ratio is a lower bound whenever DDPG runs are censored.\n\n"
+        + md_table(
+            [
+                "state",
+                "paper ratio",
+                "ratio DDPG/CDDPG (mean ± SD)",
+                "CDDPG steps",
+                "DDPG steps",
+                "max reward C / D",
+                "violations C",
+                "violations D",
+            ],
+            rows,
+        )
+        + "".join(f"\n\n![training]({f})" for f in r["figures"])
+        + "\n"
+    )
+
+
+def pct(value: float | None, fmt: str, suffix: str) -> str:
+    """``100 * value`` formatted, or a dash when the value is missing."""
+    return "—" if value is None else f"{100 * value:{fmt}}{suffix}"
+
+
+def walked_text(cell: dict) -> str:
+    """ "all", or how many runs walked and how the others ended (e.g. "**no** (3/5; invalid_impact 2)")."""
+    if cell["all_walked"]:
+        return "all"
+    if "walked_runs" not in cell:
+        return "**no**"
+    ends = ", ".join(f"{kind} {n}" for kind, n in sorted(cell.get("terminations", {}).items()))
+    return f"**no** ({cell['walked_runs']}/{cell['n_runs']}" + (f"; {ends})" if ends else ")")
+
+
+def report_walk_table(r: dict, paper: dict, unit: str) -> str:
+    header = [
+        f"{unit}",
+        "controller",
+        "walked",
+        "q1 ME ± SD [deg]",
+        "q2",
+        "q3",
+        "q4",
+        "SAME [deg] (± over seeds)",
+        "SAME [rad]",
+        "paper SAME",
+        "foothold mean abs error [cm]",
+        "misplaced",
+        "paper misplaced",
+    ]
+    rows = []
+    for value, by_ctrl in r["summary"].items():
+        for ctrl in [c for c in TABLE_CONTROLLERS if c in by_ctrl]:
+            c = by_ctrl[ctrl]
+            paper_same = paper[ctrl].get(float(value)) if ctrl in paper else None
+            rows.append(
+                [
+                    value,
+                    ctrl.upper(),
+                    walked_text(c),
+                    *[
+                        "—"
+                        if c["joint_mean_deg"][j][0] is None
+                        else f"{c['joint_mean_deg'][j][0]:.2f} ± {c['joint_mean_deg'][j][1]:.2f}"
+                        for j in ("q1", "q2", "q3", "q4")
+                    ],
+                    "—" if c["same_deg"][0] is None else f"{c['same_deg'][0]:.3f} ± {c['same_deg'][1]:.3f}",
+                    c["same_rad"],
+                    paper_same,
+                    pct(c["foothold_mean_abs_error_m"], ".2f", ""),
+                    pct(c["misplaced_fraction"], ".0f", "%"),
+                    {"hf": "≈ 30%", "hfcddpg": "≈ 0%"}.get(ctrl, "—")
+                    if r["terrain"] in ("stones", "random-stones")
+                    else "—",
+                ]
+            )
+
+    def lower_same(ctrl: str) -> str:
+        cells = [c for c in r["summary"].values() if ctrl in c]
+        better = sum(
+            None not in (c[ctrl]["same_deg"][0], c["hf"]["same_deg"][0])
+            and c[ctrl]["same_deg"][0] < c["hf"]["same_deg"][0]
+            for c in cells
+        )
+        walked = sum(c[ctrl]["all_walked"] for c in cells)
+        return f"{ctrl.upper()}: lower SAME than HF in {better} of {len(cells)} cells, walked {walked}"
+
+    verdicts = "; ".join(lower_same(c) for c in TABLE_CONTROLLERS[1:])
+    all_cells = [c for by_ctrl in r["summary"].values() for c in by_ctrl.values()]
+    if all("physical_runs" in c for c in all_cells):
+        physical = sum(c["physical_runs"] for c in all_cells)
+        total = sum(c["n_runs"] for c in all_cells)
+        forces = [c["min_normal_force_n"] for c in all_cells if c["min_normal_force_n"] is not None]
+        stopped = r.get("physics_checks") == "stop"
+        contact = (
+            f" **Contact: {physical} of {total} runs physical** (the stance foot never pulls, slips or "
+            f"overspeeds); smallest normal force {min(forces):.0f} N"
+            + (
+                ". The simulator ended each run at its first pull, slip or over-speed (counted as a fall)."
+                if stopped
+                else (
+                    ': these walks are measured on a stance foot that pulls on the ground (README, "Ground '
+                    'force on the stance foot").'
+                    if physical < total
+                    else "."
+                )
+            )
+            if forces
+            else ""
+        )
+    else:
+        contact = " Contact not measured in these (older) results."
+    policy = r.get("residual_policy") or {}
+    where = f"`{policy['path']}`" if policy.get("path") else "the shipped `crane_rl/data/residual_policy.pt`"
+    provenance = (
+        f"{where}, `crane train-residual --seed {policy.get('seed')} "
+        f"--decisions {policy.get('total_decisions')}`, trained on the terrains of Tables 3 and 4 "
+        "and flat ground with other start seeds"
+    )
+    return (
+        f"{len(r['seeds'])} seeds × {r['steps']} steps per cell (seeded start-pose perturbation, std "
+        f"{r['init_noise_rad']} rad). ME ± SD: mean and SD of the tracking error q_ref − q over a run, "
+        "averaged over seeds; SAME = sum over joints of |ME|. The paper does not state its unit: our SAME "
+        "is given in degrees and radians; its numbers are printed as they are. Misplaced: foothold error "
+        "above 2 cm or off the intended support. HFCDDPG: the paper's offline deviation corrector; "
+        "HFCDDPG-CL: the residual trained in the closed-loop walk (not in the paper; "
+        f"{provenance}). "
+        f"{verdicts}.{contact}\n\n"
+        + md_table(header, rows)
+        + paper_joint_table(r)
+        + "".join(f"\n\n![footholds]({f})" for f in r.get("foothold_figures", []))
+        + "\n"
+    )
+
+
+def paper_joint_table(r: dict) -> str:
+    """Our per-joint ME ± SD beside the paper's (Tables 3 / 4) where the paper has the cell, with the
+    reading of its unit and the gap."""
+    paper = PAPER_JOINT_ERRORS.get(r["terrain"])
+    if paper is None:
+        return ""
+    rows, ratios = [], []
+    for value, by_ctrl in r["summary"].items():
+        for ctrl in ("hf", "hfcddpg"):
+            theirs = paper[ctrl].get(float(value))
+            ours = by_ctrl.get(ctrl)
+            if theirs is None or ours is None:
+                continue
+            cells = []
+            for j in ("q1", "q2", "q3", "q4"):
+                me, sd = ours["joint_mean_deg"][j]
+                mine = "—" if me is None else f"{me:+.3f} ± {sd:.3f}"
+                cells.append(f"{mine} / {theirs[j][0]:+.4f} ± {theirs[j][1]:.4f}")
+            paper_same = sum(abs(theirs[j][0]) for j in theirs)
+            same = ours["same_deg"][0]
+            if same is not None:
+                ratios.append(paper_same / same)
+            rows.append(
+                [value, ctrl.upper(), *cells, f"{'—' if same is None else f'{same:.3f}'} / {paper_same:.4f}"]
+            )
+    sd_ratios = [
+        ours["joint_mean_deg"][j][1] / theirs[j][1]
+        for value, by_ctrl in r["summary"].items()
+        for ctrl in ("hf", "hfcddpg")
+        if (theirs := paper[ctrl].get(float(value))) is not None and (ours := by_ctrl.get(ctrl)) is not None
+        for j in ("q1", "q2", "q3", "q4")
+        if ours["joint_mean_deg"][j][1] is not None
+    ]
+    gap = (
+        f" Read so, the paper's SAME is {min(ratios):.2f}–{max(ratios):.2f}× ours in these cells and our SDs "
+        f"are {min(sd_ratios):.0f}–{max(sd_ratios):.0f}× the paper's."
+        if ratios and sd_ratios
+        else ""
+    )
+    return (
+        "\n\nPer joint, ours [deg] / the paper's (Table 3 / 4, as printed). **Reading of the paper's unit:** "
+        "degrees: in radians its mean errors would reach 27° and its SDs 20°, not the tracking of a robot "
+        "that walks the terrain, while in degrees its mean errors are of the size of ours (hundredths to "
+        f"tenths of a degree).{gap} Its controller gains, reference trajectories and simulator are not "
+        "given, so the gap cannot be put down to one cause.\n\n"
+        + md_table(
+            [
+                r.get("parameter", "parameter"),
+                "controller",
+                "q1 ours / paper",
+                "q2",
+                "q3",
+                "q4",
+                "SAME ours / paper",
+            ],
+            rows,
+        )
+        + "\n"
+    )
+
+
+SECTIONS: dict[str, Section] = {
+    "walk_flat": Section("Baseline walking on flat ground", report_walk_flat),
+    "ik_singularity": Section(
+        "§4.1 (1) IK near the singularity (Fig. 3–4)",
+        report_ik_singularity,
+    ),
+    "ik_constraints": Section(
+        "§4.1 (2) IK with joint-angle constraints (Fig. 5–6)",
+        report_ik_constraints,
+    ),
+    "ik_benchmark": Section("IK solver comparison", report_ik_benchmark),
+    "training": Section("§4.2 Constrained DDPG training (Fig. 7–9)", report_training),
+    "stairs": Section(
+        "§4.3 Up and down stairs (Table 3)",
+        lambda r: report_walk_table(r, PAPER_SAME["stairs"], "stair height [m]"),
+    ),
+    "stones": Section(
+        "§4.4 Uniform stepping stones (Table 4)",
+        lambda r: report_walk_table(r, PAPER_SAME["stones"], "step length [m]"),
+    ),
+    "random_stones": Section(
+        "§4.4 Non-uniform stepping stones (Fig. 15–16)",
+        lambda r: (
+            "Seeded spacings 0.2–0.32 m and heights within ± the amplitude; one layout per seed "
+            "(the paper gives no SAME for this terrain). "
+            + report_walk_table(r, {}, "stone height amplitude [m]")
+        ),
+    ),
+}
+
+
+def write_report(out: Path, quick: bool, collected: dict[str, dict]) -> None:
+    """``REPORT.md`` (the verdicts, then one section per experiment in :data:`SECTIONS` order) and
+    ``results.json`` from the experiments' result payloads, both written atomically."""
+    from crane_dynamics.io import atomic_write_bytes
+
+    lines = [
+        "# CRANE: reproduction of *DDPG with Constraints for Gait Optimisation of Biped Robots*",
+        "",
+        f"Mode: {'quick (small budgets)' if quick else 'full'}. Every number below is in `results.json`; "
+        "each experiment's own file is under `results/`. Joint errors are reported in degrees and radians "
+        "(the paper does not state its unit).",
+        "",
+    ]
+    from crane_rl.report.claims import claims_markdown, judge_claims
+
+    claims = judge_claims({name: p["results"] for name, p in collected.items()})
+    lines += ["## Verdicts on the paper's claims", "", claims_markdown(claims, quick), ""]
+    for name, section in SECTIONS.items():
+        if name not in collected:
+            continue
+        payload = collected[name]
+        lines += [
+            f"## {section.title}",
+            "",
+            section.render(payload["results"]),
+            "",
+            f"*(wall time {payload['wall_time_s']:.1f} s)*",
+            "",
+        ]
+    atomic_write_bytes(out / "REPORT.md", "\n".join(lines).encode())
+    write_json(
+        out / "results.json", {"claims": claims, **{name: p["results"] for name, p in collected.items()}}
+    )
+
+
+__all__ = ["SECTIONS", "Section", "md_table", "report_walk_table", "walked_text", "write_report"]
