@@ -69,3 +69,21 @@ def test_every_crane_rl_module_lives_in_a_layer() -> None:
     for sub in ("learning", "walking", "closed_loop", "report", "experiments", "commands"):
         init = ROOT / "crane_rl" / sub / "__init__.py"
         assert ast.get_docstring(ast.parse(init.read_text())), f"{init} needs its one-line docstring"
+
+
+def test_no_source_file_is_git_ignored() -> None:
+    """A .gitignore pattern once swallowed a new package (``report/``): CI's clone then lacked it."""
+    import shutil
+    import subprocess
+
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+    files = [
+        str(p.relative_to(ROOT))
+        for pkg in ("crane_dynamics", "crane_ik", "crane_rl")
+        for p in (ROOT / pkg).rglob("*.py")
+    ]
+    ignored = subprocess.run(
+        ["git", "check-ignore", "--no-index", *files], cwd=ROOT, capture_output=True, text=True
+    ).stdout.split()
+    assert not ignored, f"ignored by .gitignore: {ignored}"
