@@ -29,9 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from tensordict.nn import TensorDictModule, TensorDictSequential
-from torchrl.collectors import Collector
 from torchrl.data import Bounded
-from torchrl.envs.utils import ExplorationType
 from torchrl.modules import AdditiveGaussianModule, ValueOperator
 from tqdm.auto import tqdm
 
@@ -43,6 +41,7 @@ from crane_rl.learning.ddpg_run import (
     LEARNER_CHECKPOINT_KEYS,
     DDPGLearner,
     RunFolder,
+    make_collector,
     quiet_torchrl,
     seed_everything,
 )
@@ -303,18 +302,8 @@ def train_residual(
 
     collector = None
     if decisions < config.total_decisions:
-        collector = Collector(
-            env,
-            exploration,
-            frames_per_batch=config.frames_per_batch,
-            total_frames=-1,
-            exploration_type=ExplorationType.RANDOM,
-            auto_register_policy_transforms=False,
-        )
-    if ck is not None:
-        # After the collector's set-up (its policy probe draws numbers): the generator goes on exactly
-        # where the checkpoint left it, so a resumed run is bit-identical.
-        torch.set_rng_state(ck["torch_rng"])
+        resumed_rng = None if ck is None else ck["torch_rng"]
+        collector = make_collector(env, exploration, config.frames_per_batch, resumed_rng)
     bar = tqdm(
         total=config.total_decisions,
         initial=min(decisions, config.total_decisions),

@@ -22,7 +22,9 @@ from pathlib import Path
 import numpy as np
 import torch
 from tensordict import TensorDictBase
+from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs.utils import ExplorationType
 from torchrl.objectives import group_optimizers
 
 from crane_dynamics.io import write_csv, write_json
@@ -145,6 +147,29 @@ class DDPGLearner:
             raise CheckpointError(f"{path}: training state does not fit this model: {err}") from err
 
 
+def make_collector(env, policy, frames_per_batch: int, resumed_rng: torch.Tensor | None = None) -> Collector:
+    """A TorchRL ``Collector`` of ``frames_per_batch`` env steps per batch, without end, exploring.
+
+    Args:
+        env: the environment (a resumed one continues its episodes at the collector's first reset).
+        policy: the exploration policy.
+        frames_per_batch: env steps per batch (all environments together).
+        resumed_rng: the checkpoint's torch RNG state: set back after the collector's set-up (its first
+            reset and policy probe draw numbers), so a resumed run goes on bit for bit.
+    """
+    collector = Collector(
+        env,
+        policy,
+        frames_per_batch=frames_per_batch,
+        total_frames=-1,
+        exploration_type=ExplorationType.RANDOM,
+        auto_register_policy_transforms=False,
+    )
+    if resumed_rng is not None:
+        torch.set_rng_state(resumed_rng)
+    return collector
+
+
 #: What every training checkpoint holds besides the trainer's own entries.
 LEARNER_CHECKPOINT_KEYS = ("config", "wall_time_s", "loss", "optimizer", "replay", "updates", "update_credit")
 
@@ -236,6 +261,7 @@ __all__ = [
     "LEARNER_CHECKPOINT_KEYS",
     "RunFolder",
     "config_mismatch",
+    "make_collector",
     "ddpg_update",
     "make_ddpg_learner",
     "quiet_torchrl",

@@ -30,7 +30,6 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType
 from tqdm.auto import tqdm
 
@@ -40,6 +39,7 @@ from crane_rl.learning.ddpg_run import (
     LEARNER_CHECKPOINT_KEYS,
     DDPGLearner,
     RunFolder,
+    make_collector,
     quiet_torchrl,
     seed_everything,
 )
@@ -322,18 +322,8 @@ def train(
     collector = None
     if env_step < config.total_steps:
         agent.warmup.active = env_step < config.warmup_steps
-        collector = Collector(
-            env,
-            agent.exploration_policy,
-            frames_per_batch=config.frames_per_batch,
-            total_frames=-1,
-            exploration_type=ExplorationType.RANDOM,
-            auto_register_policy_transforms=False,
-        )
-    if ck is not None:
-        # After the collector's set-up (its first reset and policy probe draw numbers): the run continues
-        # with the generator exactly where the checkpoint left it, so a resumed run is bit-identical.
-        torch.set_rng_state(ck["torch_rng"])
+        resumed_rng = None if ck is None else ck["torch_rng"]
+        collector = make_collector(env, agent.exploration_policy, config.frames_per_batch, resumed_rng)
     bar = tqdm(
         total=config.total_steps,
         initial=env_step,

@@ -117,5 +117,3 @@ PAPER_JOINT_ERRORS = {
 }
 #: Controllers of Tables 3 and 4: HF, HF + the paper's offline corrector, HF + the closed-loop residual.
 TABLE_CONTROLLERS = ("hf", "hfcddpg", "hfcddpg-cl")
-
-
