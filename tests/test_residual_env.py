@@ -176,3 +176,28 @@ def test_bad_arguments_are_clear_errors() -> None:
         default_config(episode_steps=2)
     with pytest.raises(ValueError, match="cells"):
         default_config(cells=())
+
+
+def test_the_fast_backend_runs_the_held_ticks_compiled() -> None:
+    """On the fast backend the environment's walks have a compiled form (decision ticks handed to Python):
+    without it the env would still be right, ten times slower."""
+    env = ResidualWalkEnv(default_config(episode_steps=3), num_walkers=1, seed=0)
+    env.reset()
+    assert env.walks[0].walk.rollout._compiled is not None
+    slow = ResidualWalkEnv(default_config(episode_steps=3, backend="reference"), num_walkers=1, seed=0)
+    slow.reset()
+    assert slow.walks[0].walk.rollout._compiled is None
+
+
+def test_external_decisions_are_used_once_and_only_for_their_observation() -> None:
+    from crane_rl.walking.residual import ExternalDecisions
+
+    decisions = ExternalDecisions()
+    with pytest.raises(RuntimeError, match="not handed out"):
+        decisions(np.zeros(7))
+    decisions.set(np.ones(7), np.array([0.01, -0.02]))
+    with pytest.raises(RuntimeError, match="not handed out"):
+        decisions(np.zeros(7))  # another tick's observation
+    np.testing.assert_array_equal(decisions(np.ones(7)), [0.01, -0.02])
+    with pytest.raises(RuntimeError, match="not handed out"):
+        decisions(np.ones(7))  # used once
