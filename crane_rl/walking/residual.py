@@ -125,7 +125,7 @@ class ResidualCorrection:
         lower_rad, upper_rad: joint limits q1..q4 [rad] that the corrected reference must respect.
         config: the interface (decision period, Δq_max, scales).
         on_tick: optional ``(deviation (2,) [rad], stance, context)`` callback, called every tick before
-            the decision (training: rewards).
+            the decision (a per-tick hook, e.g. a log; it keeps the walker on the Python loop).
     """
 
     def __init__(

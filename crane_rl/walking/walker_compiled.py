@@ -5,7 +5,8 @@
 offset, the IK's warm start) before each compiled chunk, and writes back what the chunk changed, with the
 walker's log (``q_ref``, phase, joints per control call) and the contact filter's call count. A walker
 has a compiled form when its reference correction is none, HFCDDPG's (four corrector networks) or
-HFCDDPG-CL's residual without a training callback (any other callable stays Python), its joint
+HFCDDPG-CL's residual without a per-tick callback (its policy's MLP in C, or decisions from a TorchRL
+environment: then each decision tick runs in Python; any other callable stays Python), its joint
 controllers are PD or HF, and its IK is ``closed-form`` or ``qp-daqp`` (an exact box QP, which
 ``foothold.c`` solves exactly too). Whatever the compiled code cannot decide (an IK saddle probe, a
 contact filter that would change the torque, every guard of the simulator) runs in the walker's Python.
@@ -200,8 +201,9 @@ def _fill_mlp(mlp: Mlp, net, n_inputs: int, keep: list) -> bool:
 
 
 def _residual(reference_correction) -> tuple[Residual | None, list]:
-    """``foothold.c``'s form of HFCDDPG-CL's residual; None for anything else, or a residual with a
-    training callback (``on_tick``: the trainer's rewards, Python)."""
+    """``foothold.c``'s form of HFCDDPG-CL's residual (its policy's MLP, or decisions from outside:
+    :class:`~crane_rl.walking.residual.ExternalDecisions`); None for anything else, or a residual with a
+    per-tick callback (``on_tick``, Python)."""
     from crane_rl.walking.residual import ExternalDecisions, ResidualCorrection, ResidualPolicy
 
     keep: list = []
