@@ -57,6 +57,9 @@ BAD_CLI = [
     (["walk", "--set", "stance_kp=3"], "--set stance_kp=3"),
     (["walk", "--set", "contact_filter=maybe"], "--set contact_filter"),
     (["walk", "--set", "no-equals-sign"], "--set"),
+    (["walk", "--set", "sim.frictoin_mu=0.5"], "--set sim.frictoin_mu"),
+    (["walk", "--set", "sim.friction_mu=-1"], "friction_mu"),
+    (["walk", "--set", "sim.backend=reference"], "use --backend"),
     (["train", "--set", "gamma=2", "--out", "OUT"], "gamma"),
 ]
 
@@ -250,3 +253,19 @@ def test_set_overrides_the_named_settings_and_keeps_the_rest() -> None:
     assert changed.stance_kp == (320.0, 150.0) and changed.contact_min_normal_force_n == 8.0
     assert changed.smooth_swing is False and changed.swing_kd == base.swing_kd
     assert apply_overrides(base, None) is base
+
+
+def test_sim_overrides_reach_the_simulator() -> None:
+    """``--set sim.KEY=VALUE`` sets the walk's SimConfig field; the other keys set the walker's."""
+    from crane_rl.commands.arguments import walk_overrides
+    from crane_rl.walking.walker import WalkerConfig
+    from crane_rl.walking.walks import WalkSpec, simulate_walk
+
+    walker, sim = walk_overrides(WalkerConfig(), [("sim.friction_mu", "0.3"), ("clearance_m", "0.07")])
+    assert sim == {"friction_mu": 0.3} and walker.clearance_m == 0.07
+    assert walk_overrides(WalkerConfig(), None) == (None, {})
+    spec = WalkSpec(terrain="flat", steps=4, controller="pd", sim=sim)
+    run = simulate_walk(spec)
+    assert run.result.friction_mu == 0.3 and run.metrics["spec"]["sim"] == {"friction_mu": 0.3}
+    # μ = 0.3 is below the ratio the walker's stance foot needs (it holds 0.7): the walk slips.
+    assert run.metrics["termination"] == "slip"

@@ -106,7 +106,12 @@ def add_set_option(parser: argparse.ArgumentParser, config: str, example: str) -
         type=key_value,
         action="append",
         metavar="KEY=VALUE",
-        help=f"override a setting (repeatable; e.g. --set {example}; the fields of {config})",
+        help=f"override a setting (repeatable; e.g. --set {example}; the fields of {config}"
+        + (
+            "; sim.KEY=VALUE: a SimConfig field, e.g. sim.friction_mu=0.6)"
+            if "WalkerConfig" in config
+            else ")"
+        ),
     )
 
 
@@ -129,7 +134,39 @@ def apply_overrides(config, pairs: list[tuple[str, str]] | None):
     return dataclasses.replace(config, **changes)
 
 
+#: ``--set`` keys with this prefix set :class:`crane_dynamics.simulator.SimConfig` fields of a walk.
+SIM_PREFIX = "sim."
+
+
+def walk_overrides(preset_config, pairs: list[tuple[str, str]] | None):
+    """``crane walk`` / ``walk-table``'s ``--set`` pairs: ``(walker config or None, sim dict)``.
+
+    ``sim.KEY=VALUE`` sets a simulator field (checked against :class:`SimConfig`), any other key a
+    walker field on top of ``preset_config``.
+
+    Raises:
+        ValueError: an unknown key or a bad value (the message names it and what is valid).
+    """
+    from crane_dynamics.simulator import SimConfig
+
+    pairs = pairs or []
+    sim_pairs = [(k[len(SIM_PREFIX) :], v) for k, v in pairs if k.startswith(SIM_PREFIX)]
+    own_options = {"control_dt_s": "--dt", "integrator": "--integrator", "physics_checks": "--physics-checks"}
+    own_options["backend"] = "--backend"
+    for key, _ in sim_pairs:
+        if key in own_options:
+            raise ValueError(f"--set {SIM_PREFIX}{key}: use {own_options[key]}")
+    walker_pairs = [(k, v) for k, v in pairs if not k.startswith(SIM_PREFIX)]
+    walker = apply_overrides(preset_config, walker_pairs) if walker_pairs else None
+    try:
+        sim_config = apply_overrides(SimConfig(), sim_pairs)
+    except ValueError as err:
+        raise ValueError(str(err).replace("--set ", f"--set {SIM_PREFIX}", 1)) from None
+    return walker, {key: getattr(sim_config, key) for key, _ in sim_pairs}
+
+
 __all__ = [
+    "SIM_PREFIX",
     "MAX_SEED",
     "add_set_option",
     "apply_overrides",
@@ -137,5 +174,6 @@ __all__ = [
     "int_in",
     "key_value",
     "seed",
+    "walk_overrides",
     "writable_file",
 ]

@@ -19,7 +19,7 @@ import sys
 from crane_dynamics.simulator import BACKENDS, PHYSICS_CHECKS
 from crane_dynamics.terrain import TERRAINS
 from crane_rl.cli import check_out_folder, help_text
-from crane_rl.commands.arguments import add_set_option, apply_overrides, float_in, int_in, seed
+from crane_rl.commands.arguments import add_set_option, float_in, int_in, seed, walk_overrides
 from crane_rl.walking.walker import WALKER_PRESETS
 from crane_rl.walking.walks import (
     CONTROLLERS,
@@ -132,6 +132,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    walker, sim = walk_overrides(WALKER_PRESETS[args.preset](), args.set)
     spec = WalkSpec(
         terrain=args.terrain,
         steps=args.steps,
@@ -147,7 +148,8 @@ def run(args: argparse.Namespace) -> int:
         physics_checks=args.physics_checks,
         backend=args.backend,
         preset=args.preset,
-        walker=apply_overrides(WALKER_PRESETS[args.preset](), args.set) if args.set else None,
+        walker=walker,
+        sim=sim,
     )
     spec.validate()
     if args.out is not None:

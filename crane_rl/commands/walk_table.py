@@ -9,7 +9,7 @@ import argparse
 
 from crane_dynamics.simulator import PHYSICS_CHECKS
 from crane_rl.cli import UsageError, help_text
-from crane_rl.commands.arguments import MAX_SEED, add_set_option, apply_overrides, int_in
+from crane_rl.commands.arguments import MAX_SEED, add_set_option, int_in, walk_overrides
 from crane_rl.walking.walker import WALKER_PRESETS
 from crane_rl.walking.walks import CONTROLLERS, WALK_LIMITS
 
@@ -81,5 +81,5 @@ def run(args: argparse.Namespace) -> int:
         args.jobs,
         args.preset,
         args.physics_checks,
-        apply_overrides(WALKER_PRESETS[args.preset](), args.set) if args.set else None,
+        *walk_overrides(WALKER_PRESETS[args.preset](), args.set),
     )

@@ -48,7 +48,7 @@ def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:
 
 
 def _row(args: tuple) -> str:
-    (name, height, length), controller, seed, steps, preset, checks, walker = args
+    (name, height, length), controller, seed, steps, preset, checks, walker, sim = args
     spec = WalkSpec(
         terrain=name,
         steps=steps,
@@ -59,6 +59,7 @@ def _row(args: tuple) -> str:
         preset=preset,
         physics_checks=checks,
         walker=walker,
+        sim=sim,
     )
     m = simulate_walk(spec).metrics
     label = name + (f" {height} m" if height else "") + (f" {length} m" if length else "")
@@ -94,14 +95,15 @@ def print_table(
     preset: str,
     physics_checks: str,
     walker: WalkerConfig | None = None,
+    sim: dict | None = None,
 ) -> int:
     """Print the walk table (markdown) to stdout, one row per run as it finishes in order; ``walker``
-    replaces the preset's configuration (``crane walk-table --set``)."""
+    replaces the preset's configuration and ``sim`` sets simulator fields (``crane walk-table --set``)."""
     runs = []
     for terrain in TERRAIN_LIST:
         for controller in controllers:
             for seed in seeds if terrain[0] == "random-stones" else [0]:
-                runs.append((terrain, controller, seed, steps, preset, physics_checks, walker))
+                runs.append((terrain, controller, seed, steps, preset, physics_checks, walker, sim or {}))
     print("| " + " | ".join(HEADER) + " |")
     print("|" + "---|" * len(HEADER))
     with ProcessPoolExecutor(max_workers=jobs) as pool:

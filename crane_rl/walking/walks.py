@@ -22,7 +22,7 @@ level ground before the terrain feature, and documented in the README):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -70,6 +70,10 @@ WALK_LIMITS: dict[str, tuple[float, float]] = {
 }
 
 
+#: SimConfig fields a WalkSpec sets through its own attributes.
+SPEC_SIM_FIELDS = ("control_dt_s", "integrator", "physics_checks", "backend")
+
+
 @dataclass
 class WalkSpec:
     """One walking run.
@@ -97,12 +101,13 @@ class WalkSpec:
             ``joint_speed``); ``"record"`` keeps going and counts those samples (``metrics.json``:
             ``physical``).
         preset: the walker configuration when ``walker`` is None: ``"default"``
-            (:func:`crane_rl.walking.walker_config.default_walker_config`, a stance foot that only pushes) or
-            ``"legacy"``
-            (:func:`crane_rl.walking.walker_config.legacy_walker_config`, the walker of the tables measured
-            before the
-            ground force was checked; its stance foot pulls, so run it with ``physics_checks="record"``).
+            (:func:`crane_rl.walking.walker_config.default_walker_config`, a stance foot that only pushes)
+            or ``"legacy"`` (:func:`crane_rl.walking.walker_config.legacy_walker_config`, the walker of
+            the tables measured before the ground force was checked; its stance foot pulls, so run it
+            with ``physics_checks="record"``).
         backend: the simulator backend, ``"fast"`` or ``"reference"`` (:class:`SimConfig`).
+        sim: any other :class:`SimConfig` fields, by name (e.g. ``{"friction_mu": 0.6}``; the ones above
+            have their own attributes; ``max_time_s`` defaults to ``2 s × steps + 5 s``).
     """
 
     terrain: str = "flat"
@@ -120,6 +125,7 @@ class WalkSpec:
     physics_checks: str = "stop"
     preset: str = "default"
     backend: str = "fast"
+    sim: dict = field(default_factory=dict)
 
     def validate(self) -> None:
         if self.backend not in BACKENDS:
@@ -163,6 +169,14 @@ class WalkSpec:
             )
         if self.walker is not None and not isinstance(self.walker, WalkerConfig):
             raise ValueError(f"walker must be a WalkerConfig, got {type(self.walker).__name__}")
+        own = set(SPEC_SIM_FIELDS)
+        settable = sorted({f.name for f in fields(SimConfig)} - own)
+        for key in self.sim:
+            if key in own:
+                raise ValueError(f"sim.{key}: set it with the spec's own {key} (not through sim)")
+            if key not in settable:
+                raise ValueError(f"sim.{key}: no such simulator setting; valid: {', '.join(settable)}")
+        self.sim_config()  # SimConfig validates the values
 
     def walker_config(self) -> WalkerConfig:
         """The walker configuration of the run: ``controller`` set to this spec's; on flat ground
@@ -175,6 +189,16 @@ class WalkSpec:
         if self.terrain == "flat" and self.step_length_m is not None:
             cfg = replace(cfg, flat_step_length_m=self.step_length_m)
         return cfg
+
+    def sim_config(self) -> SimConfig:
+        """The run's simulator configuration."""
+        return SimConfig(
+            control_dt_s=self.control_dt_s,
+            integrator=self.integrator,
+            physics_checks=self.physics_checks,
+            backend=self.backend,
+            **{"max_time_s": 2.0 * self.steps + 5.0, **self.sim},
+        )
 
     def as_dict(self) -> dict:
         """JSON-able description (the walker config expanded)."""
@@ -284,17 +308,7 @@ def start_walk(
     spec.validate()
     crane = crane or default_crane()
     terrain = build_terrain(spec)
-    sim = HybridSimulator(
-        crane,
-        terrain,
-        SimConfig(
-            control_dt_s=spec.control_dt_s,
-            integrator=spec.integrator,
-            max_time_s=2.0 * spec.steps + 5.0,
-            physics_checks=spec.physics_checks,
-            backend=spec.backend,
-        ),
-    )
+    sim = HybridSimulator(crane, terrain, spec.sim_config())
     import inspect
 
     pose = {k: p.default for k, p in inspect.signature(standing_start).parameters.items() if k != "sim"}
