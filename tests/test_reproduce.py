@@ -191,3 +191,23 @@ def test_foothold_figures_put_hf_beside_hfcddpg_on_the_same_seed(tmp_path):
     paths = rep.foothold_figures(ctx, "stones", "step_length_m", cells, 0)
     assert paths == ["figures/footholds_stones_0.3.png"]
     assert (tmp_path / paths[0]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_cached_table_is_recomputed_when_the_policy_file_changes(tmp_path, monkeypatch):
+    """The shipped HFCDDPG-CL policy is named by its path (None) and its bytes: retraining it invalidates
+    the walking tables cached with the old one."""
+    import shutil
+
+    import crane_rl.walking.residual as residual
+
+    shipped = tmp_path / "residual_policy.pt"
+    shutil.copy(residual.DEFAULT_RESIDUAL_POLICY, shipped)
+    monkeypatch.setattr(residual, "DEFAULT_RESIDUAL_POLICY", shipped)
+    before = rep.policy_identity(None)
+    result = tmp_path / "stairs.json"
+    payload = {"version": rep.RESULT_VERSION, "quick": True, "residual_policy": before, "results": {}}
+    result.write_text(json.dumps(payload))
+    assert rep._load(result, True, rep.policy_identity(None)) is not None
+    shipped.write_bytes(shipped.read_bytes() + b"\0")  # another policy file at the same path
+    assert rep.policy_identity(None)["path"] is None and rep.policy_identity(None) != before
+    assert rep._load(result, True, rep.policy_identity(None)) is None

@@ -112,7 +112,9 @@ def test_rewards_are_the_documented_terms() -> None:
             break
     scale = cfg.residual.obs_scale
     ticks = []
-    for k in range(start, len(gait.log_t)):
+    # Each step earns the states its action led to: every logged tick but the first decision tick (the
+    # state before any action); the others are earned by the step before them, as the state it paused at.
+    for k in range(start + 1, len(gait.log_t)):
         idx = list(LEG_JOINTS[1 - gait.log_stance[k]])
         d = gait.log_q[k][idx] - gait.log_q_ref[k][idx]
         ticks.append(1.0 - min(0.5 * (abs(d[0]) / scale[0] + abs(d[1]) / scale[1]), 1.0))

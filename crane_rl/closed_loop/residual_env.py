@@ -14,9 +14,10 @@ Keys: ``observation`` (7,) scaled (:data:`crane_rl.walking.residual.OBSERVATION_
 ``reward`` (1,); ``reward_terms`` (``tracking``, ``foothold``, ``fall``; each (1,)); ``done`` /
 ``terminated`` / ``truncated`` (1,) bool. Reward of a step, the sum of its terms:
 
-* tracking: ``Σ_ticks (1 − min((|d_hip|/e_hip + |d_knee|/e_knee)/2, 1)) / decision_period_ticks`` with
-  ``d = q − q_r`` the swing leg's deviation from the *planned* reference (what the tables measure), in
-  [0, 1];
+* tracking: ``Σ_ticks (1 − min((|d_hip|/e_hip + |d_knee|/e_knee)/2, 1)) / decision_period_ticks`` over the
+  states the held action led to (the ticks after the decision tick, and the state of the next decision),
+  with ``d = q − q_r`` the swing leg's deviation from the *planned* reference (what the tables measure),
+  in [0, 1];
 * foothold: for each touchdown in the step, ``− foothold_weight · min(|error| / tolerance, foothold_cap)``;
 * fall: ``− fall_penalty`` when the walk ends without walking its ``episode_steps`` (terminated);
   a walk that did is truncated (its next observation is the next step's first decision).
@@ -148,15 +149,23 @@ class _Walk:
         self._pause()
         cfg, gait = env.config, self.gait
         scale = cfg.residual.obs_scale
-        tracking = 0.0
-        for k in range(self._logged, len(gait.log_t)):
+        # The states the held action led to: every tick after the decision tick (whose state precedes the
+        # action) and the state the walk paused at (the next decision's; its deviation is the first two
+        # entries of the observation just read, already divided by the scales).
+        deviations = []
+        for k in range(self._logged + 1, len(gait.log_t)):
             idx = list(LEG_JOINTS[1 - gait.log_stance[k]])
             d = gait.log_q[k][idx] - gait.log_q_ref[k][idx]
-            tick = 1.0 - min(0.5 * (abs(d[0]) / scale[0] + abs(d[1]) / scale[1]), 1.0)
+            deviations.append((abs(d[0]) / scale[0], abs(d[1]) / scale[1]))
+        self._logged = len(gait.log_t)
+        if not self.done:
+            deviations.append((abs(self.observation[0]), abs(self.observation[1])))
+        tracking = 0.0
+        for hip, knee in deviations:
+            tick = 1.0 - min(0.5 * (hip + knee), 1.0)
             tracking += tick
             self.tracking_sum += tick
             self.tracking_ticks += 1
-        self._logged = len(gait.log_t)
         foothold = 0.0
         landed = [s for s in gait.steps if s.achieved_xz is not None]
         tolerance = gait.config.foothold_tolerance_m

@@ -383,7 +383,22 @@ EXPERIMENTS: list[Experiment] = [
 POLICY_EXPERIMENTS = ("stairs", "stones", "random_stones")
 
 
-def _load(path: Path, quick: bool, residual_policy: str | None = None) -> dict | None:
+def policy_identity(residual_policy: str | None) -> dict:
+    """The HFCDDPG-CL policy a walking table used: its path (None: the shipped one) and its file's SHA-256,
+    so a cached table is recomputed when the policy file changes, the shipped one included."""
+    import hashlib
+
+    from crane_rl.walking.residual import DEFAULT_RESIDUAL_POLICY
+
+    file = Path(residual_policy) if residual_policy is not None else DEFAULT_RESIDUAL_POLICY
+    try:
+        digest = hashlib.sha256(file.read_bytes()).hexdigest()
+    except OSError:
+        digest = None  # a missing file: the experiment itself reports it
+    return {"path": residual_policy, "sha256": digest}
+
+
+def _load(path: Path, quick: bool, residual_policy: dict | None = None) -> dict | None:
     try:
         payload = json.loads(path.read_text())
     except (OSError, ValueError):
@@ -422,7 +437,7 @@ def reproduce(
     for exp in bar:
         bar.set_postfix_str(exp.name)
         path = results_dir / f"{exp.name}.json"
-        policy = residual_policy if exp.name in POLICY_EXPERIMENTS else None
+        policy = policy_identity(residual_policy) if exp.name in POLICY_EXPERIMENTS else None
         payload = _load(path, quick, policy)
         if payload is None:
             t0 = time.perf_counter()
