@@ -12,7 +12,8 @@
 #
 # `CRANE_QUICK=1` (as in the tests): a 300-decision training (a smoke run, no learning to speak of) and
 # 8-step walks; otherwise 3000 decisions and 20-step walks. The shipped policy
-# (`crane_rl/data/residual_policy.pt`) is `crane train-residual --seed 0 --decisions 30000` (≈ 3.5 min).
+# (`crane_rl/data/residual_policy.pt`) is `crane train-residual --seed 2 --decisions 30000` (≈ 2.5 min; the
+# best of seeds 0–2 by its training curve's last-fifth return).
 
 # %%
 import os
@@ -130,7 +131,8 @@ plt.show()
 # ## Reading the results
 # In the reproduction with the default walker (`crane reproduce`, 5 seeds × 20 steps per cell, runs
 # stopped at the first pull or slip; numbers in the README) HF already puts every foot within 2 cm of its
-# target, and the closed-loop residual raises SAME in every Table 3/4 cell it walks (0.61–1.00° against HF's
-# 0.23–0.32°); over the training seeds measured none beats HF. On the legacy walker, whose stance foot pulled on
+# target; the shipped closed-loop residual walks every cell HF walks and lowers SAME below HF's on the 0.3
+# and 0.4 m stones (0.219 / 0.215° against 0.229 / 0.278°), raising it elsewhere; over training seeds it is
+# fragile (seed 0's policy collapses to 2.2–2.6°). On the legacy walker, whose stance foot pulled on
 # the ground, it had lowered SAME in 5 of 7 cells and fixed HF's misplaced feet — a gain that came from the
 # unphysical contact.
