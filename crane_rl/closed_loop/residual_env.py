@@ -34,11 +34,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
-from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from crane_dynamics.gait import LEG_JOINTS
 from crane_dynamics.model import CraneModel, default_crane
+from crane_rl.learning.env_specs import done_spec
 from crane_rl.report.paper import STAIR_HEIGHTS_M, STONE_SPACINGS_M
 from crane_rl.walking.residual import OBSERVATION_NAMES, ExternalDecisions, ResidualConfig, ResidualCorrection
 from crane_rl.walking.walks import finish_walk
@@ -250,12 +251,7 @@ class ResidualWalkEnv(EnvBase):
         )
         self.action_spec = Bounded(-dq.expand(*bs, 2), dq.expand(*bs, 2), shape=(*bs, 2), dtype=f32)
         self.reward_spec = Unbounded(shape=(*bs, 1), dtype=f32)
-        self.done_spec = Composite(
-            done=Categorical(2, shape=(*bs, 1), dtype=torch.bool),
-            terminated=Categorical(2, shape=(*bs, 1), dtype=torch.bool),
-            truncated=Categorical(2, shape=(*bs, 1), dtype=torch.bool),
-            shape=bs,
-        )
+        self.done_spec = done_spec(bs)
         self._rng = torch.Generator()
         self._rng.manual_seed(0 if seed is None else int(seed))
         self.walks: list[_Walk | None] = [None] * num_walkers

@@ -53,6 +53,7 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS, JointLimits
+from crane_rl.learning.env_specs import done_spec
 
 #: Sign of (hip, knee) in each training state (quadrant) 1..4.
 QUADRANT_SIGNS = {1: (1.0, 1.0), 2: (-1.0, 1.0), 3: (-1.0, -1.0), 4: (1.0, -1.0)}
@@ -205,12 +206,7 @@ class DeviationEnv(EnvBase):
             -self.dq_max.expand(*bs, 2), self.dq_max.expand(*bs, 2), shape=(*bs, 2), dtype=f32
         )
         self.reward_spec = Unbounded(shape=(*bs, 1), dtype=f32)
-        self.done_spec = Composite(
-            done=Categorical(2, shape=(*bs, 1), dtype=torch.bool),
-            terminated=Categorical(2, shape=(*bs, 1), dtype=torch.bool),
-            truncated=Categorical(2, shape=(*bs, 1), dtype=torch.bool),
-            shape=bs,
-        )
+        self.done_spec = done_spec(bs)
         self._count = torch.zeros(*bs, 1, dtype=torch.int64)
         self._state = torch.zeros(*bs, 2)
         self._rng = torch.Generator()
