@@ -282,8 +282,9 @@ class ResidualWalkEnv(EnvBase):
         mask = None
         if tensordict is not None and "_reset" in tensordict.keys():
             mask = tensordict.get("_reset").reshape(-1)
-        if mask is None and self._resume:
-            self._resume = False  # the first reset after load_state_dict: the walks in progress go on
+        resume, self._resume = self._resume, False  # only the very next reset may continue the walks
+        if mask is None and resume:
+            pass  # the first reset after resume_from: the walks in progress go on
         else:
             for i in range(bs.numel()):
                 if mask is None or bool(mask[i]):
