@@ -229,11 +229,11 @@ class DeviationEnv(EnvBase):
         mask = None
         if tensordict is not None and "_reset" in tensordict.keys():
             mask = tensordict.get("_reset").reshape(*bs)
-        if mask is None and self._resume is not None:
+        resume, self._resume = self._resume, None  # only the very next reset may continue the episodes
+        if mask is None and resume is not None:
             # The first reset after :meth:`resume_from`: the episodes in progress continue.
-            obs, self._count = self._resume["state"].clone(), self._resume["count"].clone()
-            self._rng.set_state(self._resume["rng"])
-            self._resume = None
+            obs, self._count = resume["state"].clone(), resume["count"].clone()
+            self._rng.set_state(resume["rng"])
         elif mask is None:
             obs = self._initial_states(bs.numel()).reshape(*bs, 2)
             self._count.zero_()
