@@ -235,3 +235,28 @@ def test_same_seed_gives_identical_trajectory(tmp_path: Path) -> None:
     assert arrays[0].keys() == arrays[1].keys()
     for key in arrays[0]:
         np.testing.assert_array_equal(arrays[0][key], arrays[1][key], err_msg=key)
+
+
+def test_foothold_step_errors_leave_out_the_start_up_and_do_not_cancel() -> None:
+    """The foothold-step tracking figures recomputed here from the walker's log: SAME over the ticks with
+    a swing phase, and the sum of the mean |e|, which bounds it."""
+    from crane_rl.walking.walk_metrics import foothold_step_errors
+    from crane_rl.walking.walks import WalkSpec, simulate_walk
+
+    run = simulate_walk(WalkSpec(terrain="stones", step_length_m=0.3, steps=6, controller="hf", seed=1))
+    log = run.controller.reference_log()
+    phase = log["phase"]
+    e = np.degrees(log["q_ref"] - log["q"])
+    foot = ~np.isnan(phase)
+    assert 0 < foot.sum() < foot.size  # start-up ticks exist and are left out
+    expected_same = sum(abs(e[foot, j].mean()) for j in range(4))
+    expected_mae = sum(np.abs(e[foot, j]).mean() for j in range(4))
+    assert run.metrics["same_foothold_deg"] == pytest.approx(expected_same, rel=1e-12)
+    assert run.metrics["mae_foothold_deg"] == pytest.approx(expected_mae, rel=1e-12)
+    assert run.metrics["same_foothold_deg"] <= run.metrics["mae_foothold_deg"]
+    # The whole-run SAME mixes the start-up's signed errors in: it is not the foothold steps' figure.
+    assert run.metrics["same_deg"] != pytest.approx(run.metrics["same_foothold_deg"], rel=1e-3)
+    assert foothold_step_errors({**log, "phase": np.full_like(phase, np.nan)}) == {
+        "same_foothold_deg": None,
+        "mae_foothold_deg": None,
+    }

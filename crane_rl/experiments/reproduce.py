@@ -24,7 +24,7 @@ from crane_rl.experiments.executors import Executor
 from crane_rl.report.paper import RANDOM_STONE_SEEDS, STAIR_HEIGHTS_M, STONE_SPACINGS_M, TABLE_CONTROLLERS
 from crane_rl.report.sections import SECTIONS, write_report
 
-RESULT_VERSION = 5  # 4: walking cells carry the ground-force figures; 5: the walker that only pushes
+RESULT_VERSION = 6  # 4: ground-force figures; 5: the walker that only pushes; 6: foothold-step errors
 
 
 @dataclass
@@ -235,6 +235,8 @@ def walk_comparison(
                 "steps": m["steps"],
                 "same_deg": m["same_deg"],
                 "same_rad": m["same_rad"],
+                "same_foothold_deg": m.get("same_foothold_deg"),
+                "mae_foothold_deg": m.get("mae_foothold_deg"),
                 "misplaced_fraction": m["misplaced_fraction"],
                 "foothold_mean_abs_error_m": m["foothold_mean_abs_error_m"],
                 "joint_error": m["joint_error"],
@@ -260,6 +262,8 @@ def walk_comparison(
                 "all_walked": all(r["success"] for r in runs),
                 "same_deg": [float(same.mean()), float(same.std())] if same.size else [None, None],
                 "same_rad": mean([r["same_rad"] for r in runs]),
+                "same_foothold_deg": mean([r.get("same_foothold_deg") for r in runs]),
+                "mae_foothold_deg": mean([r.get("mae_foothold_deg") for r in runs]),
                 "misplaced_fraction": mean([r["misplaced_fraction"] for r in runs]),
                 "foothold_mean_abs_error_m": mean([r["foothold_mean_abs_error_m"] for r in runs]),
                 "physical_runs": sum(bool(r.get("physical")) for r in runs),

@@ -275,9 +275,39 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
         f"{provenance}). "
         f"{verdicts}.{contact}\n\n"
         + md_table(header, rows)
+        + foothold_step_table(r, unit)
         + paper_joint_table(r)
         + "".join(f"\n\n![footholds]({f})" for f in r.get("foothold_figures", []))
         + "\n"
+    )
+
+
+def foothold_step_table(r: dict, unit: str) -> str:
+    """The tracking error over the foothold steps alone (where the correctors act), SAME there and the
+    sum of the mean |error| (no sign cancellation between parts of a run); empty for older results."""
+    rows = []
+    for value, by_ctrl in r["summary"].items():
+        for ctrl in [c for c in TABLE_CONTROLLERS if c in by_ctrl]:
+            cell = by_ctrl[ctrl]
+            if cell.get("mae_foothold_deg") is None:
+                continue
+            rows.append(
+                [
+                    value,
+                    ctrl.upper(),
+                    f"{cell['same_foothold_deg']:.3f}",
+                    f"{cell['mae_foothold_deg']:.3f}",
+                ]
+            )
+    if not rows:
+        return ""
+    return (
+        "\n\nThe same runs over their foothold steps alone (the start-up steps, the same timed gait for "
+        "every controller, left out). SAME sums signed means, which can cancel between the start-up and "
+        "the foothold steps; Σ mean |e| cannot.\n\n"
+        + md_table(
+            [unit, "controller", "SAME, foothold steps [deg]", "Σ mean |e|, foothold steps [deg]"], rows
+        )
     )
 
 

@@ -4,6 +4,8 @@
 * **Joint tracking error** ``e = q_ref − q`` [rad] per joint, sampled at every control call of the run (the
   error the joint controller saw, start-up steps included): mean and standard deviation, in degrees and in
   radians. ``same_deg`` / ``same_rad`` is the paper's SAME, the sum over the four joints of |mean error|.
+  The same over the foothold steps alone, and the sum of the mean |error| there (no sign cancellation):
+  :func:`foothold_step_errors` (``same_foothold_deg``, ``mae_foothold_deg``).
   For the stance hip the reference holds the torso pitch, so its error is the torso-pitch error.
 * **Foothold error** per foothold step: achieved touchdown x minus planned foothold x [m] (start-up steps
   have no planned foothold and are not included; a step that never landed is not included either).
@@ -133,6 +135,24 @@ def joint_limit_report(result: SimResult) -> dict:
     }
 
 
+def foothold_step_errors(reference_log: dict[str, np.ndarray]) -> dict:
+    """The tracking error over the foothold steps alone (the ticks whose swing phase is defined: where
+    the foothold chain, and any correction of it, acts; the start-up steps are left out).
+
+    ``same_foothold_deg`` is SAME over those ticks (Σ_j |mean e_j|, whose signed means can cancel between
+    parts of a run), ``mae_foothold_deg`` the sum over joints of the mean |e_j| (no cancellation) [deg];
+    None without a foothold tick.
+    """
+    foothold = np.isfinite(np.asarray(reference_log["phase"], dtype=float))
+    if not foothold.any():
+        return {"same_foothold_deg": None, "mae_foothold_deg": None}
+    e = np.degrees(np.asarray(reference_log["q_ref"])[foothold] - np.asarray(reference_log["q"])[foothold])
+    return {
+        "same_foothold_deg": float(np.abs(e.mean(axis=0)).sum()),
+        "mae_foothold_deg": float(np.abs(e).mean(axis=0).sum()),
+    }
+
+
 def foothold_walk_metrics(
     result: SimResult,
     terrain: Terrain,
@@ -159,6 +179,7 @@ def foothold_walk_metrics(
             "e = q_ref - q at every control call of the run (start-up steps included); mean and std per "
             "joint; SAME = sum over joints of |mean error|"
         )
+        metrics.update(foothold_step_errors(reference_log))
     if footholds is not None:
         metrics.update(
             foothold_metrics(terrain, footholds["target_xz"], footholds["achieved_xz"], tolerance_m)
@@ -176,6 +197,7 @@ def foothold_walk_metrics(
 __all__ = [
     "DEFAULT_FOOTHOLD_TOLERANCE_M",
     "foothold_metrics",
+    "foothold_step_errors",
     "foothold_walk_metrics",
     "impact_height_error_m",
     "joint_error_stats",
