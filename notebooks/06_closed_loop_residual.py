@@ -131,8 +131,9 @@ plt.show()
 # ## Reading the results
 # In the reproduction with the default walker (`crane reproduce`, 5 seeds × 20 steps per cell, runs
 # stopped at the first pull or slip; numbers in the README) HF already puts every foot within 2 cm of its
-# target; the shipped closed-loop residual walks every cell HF walks and lowers SAME below HF's on the 0.3
-# and 0.4 m stones (0.219 / 0.215° against 0.229 / 0.278°), raising it elsewhere; over training seeds it is
-# fragile (seed 0's policy collapses to 2.2–2.6°). On the legacy walker, whose stance foot pulled on
+# target; the shipped closed-loop residual walks every cell HF walks and lowers whole-run SAME below HF's
+# on the 0.3 and 0.4 m stones (0.219 / 0.215° against 0.229 / 0.278°) — by sign cancellation: over the
+# foothold steps alone its mean |e| is above HF's in every cell, while the paper's offline corrector's is
+# 15–47 % below; over training seeds the residual is fragile (seed 0's policy collapses to 2.2–2.6°). On the legacy walker, whose stance foot pulled on
 # the ground, it had lowered SAME in 5 of 7 cells and fixed HF's misplaced feet — a gain that came from the
 # unphysical contact.
