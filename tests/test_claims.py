@@ -125,3 +125,14 @@ def test_markdown_has_the_summary_table_and_a_quick_mode_note() -> None:
     assert text.startswith("| claim | paper | verdict | measured |")
     assert text.count("| **C") == 6 and "| **C1** " in text and "**reproduced**" in text
     assert "Quick mode" in text and "Quick mode" not in claims_markdown(claims, quick=False)
+
+
+def test_c5_reports_the_foothold_step_error_beside_its_criterion() -> None:
+    """The verdict stays SAME's; the summary adds how often HFCDDPG's foothold-step mean |e| is lower."""
+    cells = {"0.2": _cell(0.2, 0.3), "0.3": _cell(0.2, 0.3)}
+    cells["0.2"]["hf"]["mae_foothold_deg"], cells["0.2"]["hfcddpg"]["mae_foothold_deg"] = 3.0, 2.0
+    cells["0.3"]["hf"]["mae_foothold_deg"], cells["0.3"]["hfcddpg"]["mae_foothold_deg"] = 2.0, 2.5
+    claim = judge_c5({"stones": {"summary": cells}})
+    assert claim["verdict"] == "refuted"
+    assert claim["summary"].endswith("over the foothold steps alone its mean |e| is lower in 1/2 cells")
+    assert "foothold steps" not in judge_c5({"stones": {"summary": {"0.2": _cell(0.2, 0.3)}}})["summary"]

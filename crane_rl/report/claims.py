@@ -236,12 +236,30 @@ def judge_c5(results: dict) -> dict:
         verdict = "refuted"
     else:
         verdict = "not reproduced"
+    # Not the criterion, reported beside it: the error's magnitude over the foothold steps alone (where the
+    # corrector acts; SAME's signed means can cancel between the start-up and the foothold steps).
+    magnitude = [
+        (c["hf"]["mae_foothold_deg"], c["hfcddpg"]["mae_foothold_deg"])
+        for _, _, c in cells
+        if c.get("hf", {}).get("mae_foothold_deg") is not None
+        and c.get("hfcddpg", {}).get("mae_foothold_deg") is not None
+    ]
+    aside = (
+        f"; over the foothold steps alone its mean |e| is lower in {sum(h > x for h, x in magnitude)}/"
+        f"{len(magnitude)} cells"
+        if magnitude
+        else ""
+    )
     return {
         **claim,
-        "measured": {"cells": measured, "cells_not_walked": skipped},
+        "measured": {
+            "cells": measured,
+            "cells_not_walked": skipped,
+            "foothold_step_mae_deg": [{"hf": h, "hfcddpg": x} for h, x in magnitude],
+        },
         "verdict": verdict,
         "summary": f"HFCDDPG lower in {lower}/{compared} walked cells, higher beyond the seed SD in "
-        f"{higher_beyond_sd}; not walked by both: {', '.join(skipped) or 'none'}",
+        f"{higher_beyond_sd}; not walked by both: {', '.join(skipped) or 'none'}" + aside,
     }
 
 
