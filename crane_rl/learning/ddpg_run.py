@@ -1,6 +1,6 @@
 """The DDPG run skeleton both trainers share: the learner and the run folder.
 
-* :class:`DDPGLearner`: TorchRL's DDPG pieces (:func:`make_ddpg_learner`: loss, target updater, grouped
+* :class:`DDPGLearner`: TorchRL's DDPG pieces (loss, target updater, grouped
   Adam, replay buffer), the collected transitions into the buffer, and gradient updates paid from an
   update credit (``updates per env step × env steps``, fractional credit carried over), with the state a
   checkpoint needs.
@@ -48,49 +48,16 @@ def quiet_torchrl() -> None:
         logger.setLevel(logging.WARNING)
 
 
-def make_ddpg_learner(
-    actor,
-    critic,
-    gamma: float,
-    tau: float,
-    actor_lr: float,
-    critic_lr: float,
-    buffer_size: int,
-    batch_size: int,
-) -> tuple[LeanDDPGLoss, LeanSoftUpdate, torch.optim.Optimizer, TensorDictReplayBuffer]:
-    """TorchRL's DDPG pieces for ``actor`` / ``critic``: loss (TD(0), target networks; DDPGLoss's losses
-    and gradients, computed without its per-call parameter swaps:
-    :class:`crane_rl.learning.ddpg_loss.LeanDDPGLoss`),
-    soft target updater (SoftUpdate's numbers in one fused lerp), grouped Adam optimizers (DESIGN §7) and a
-    replay buffer."""
-    loss = LeanDDPGLoss(actor, critic, gamma)
-    target = LeanSoftUpdate(loss, tau=tau)
-    actor_params = [p for p in loss.actor_network_params.flatten_keys().values() if p.requires_grad]
-    critic_params = [p for p in loss.value_network_params.flatten_keys().values() if p.requires_grad]
-    optimizer = group_optimizers(
-        torch.optim.Adam(actor_params, lr=actor_lr), torch.optim.Adam(critic_params, lr=critic_lr)
-    )
-    buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(buffer_size), batch_size=batch_size)
-    return loss, target, optimizer, buffer
-
-
-def ddpg_update(loss, optimizer, target, batch, update_actor: bool = True) -> None:
-    """One gradient step on a sampled ``batch``: loss_value (+ loss_actor), one backward, then the soft
-    target update. ``update_actor=False``: a critic-only step (the actor's gradient is not computed)."""
-    losses = loss(batch)
-    optimizer.zero_grad(set_to_none=True)
-    total = losses["loss_value"] + losses["loss_actor"] if update_actor else losses["loss_value"]
-    total.backward()
-    optimizer.step()
-    target.step()
-
-
 class DDPGLearner:
     """A DDPG learner for ``actor`` and ``critic`` (TensorDict modules, ``observation`` → ``action`` and
     ``(observation, action)`` → ``state_action_value``).
 
     Attributes:
-        loss, target, optimizer, buffer: the pieces of :func:`make_ddpg_learner`.
+        loss: TD(0) critic loss and actor loss with target networks
+            (:class:`crane_rl.learning.ddpg_loss.LeanDDPGLoss`: DDPGLoss's losses and gradients).
+        target: the soft target updater (SoftUpdate's numbers in one fused lerp).
+        optimizer: grouped Adam, actor and critic (DESIGN §7).
+        buffer: the replay buffer.
         updates: gradient updates made [-].
         update_credit: updates paid for but not made yet (< 1) [-].
     """
@@ -107,9 +74,14 @@ class DDPGLearner:
         buffer_size: int,
         batch_size: int,
     ) -> None:
-        self.loss, self.target, self.optimizer, self.buffer = make_ddpg_learner(
-            actor, critic, gamma, tau, actor_lr, critic_lr, buffer_size, batch_size
+        self.loss = LeanDDPGLoss(actor, critic, gamma)
+        self.target = LeanSoftUpdate(self.loss, tau=tau)
+        actor_params = [p for p in self.loss.actor_network_params.flatten_keys().values() if p.requires_grad]
+        critic_params = [p for p in self.loss.value_network_params.flatten_keys().values() if p.requires_grad]
+        self.optimizer = group_optimizers(
+            torch.optim.Adam(actor_params, lr=actor_lr), torch.optim.Adam(critic_params, lr=critic_lr)
         )
+        self.buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(buffer_size), batch_size=batch_size)
         self.updates = 0
         self.update_credit = 0.0
 
@@ -122,8 +94,18 @@ class DDPGLearner:
         self.update_credit += credit
         while self.update_credit >= 1.0:
             self.update_credit -= 1.0
-            ddpg_update(self.loss, self.optimizer, self.target, self.buffer.sample(), update_actor)
-            self.updates += 1
+            self.update(self.buffer.sample(), update_actor)
+
+    def update(self, batch: TensorDictBase, update_actor: bool = True) -> None:
+        """One gradient step on ``batch``: loss_value (+ loss_actor), one backward, then the soft target
+        update. ``update_actor=False``: a critic-only step (the actor's gradient is not computed)."""
+        losses = self.loss(batch)
+        self.optimizer.zero_grad(set_to_none=True)
+        total = losses["loss_value"] + losses["loss_actor"] if update_actor else losses["loss_value"]
+        total.backward()
+        self.optimizer.step()
+        self.target.step()
+        self.updates += 1
 
     def state_dict(self) -> dict:
         """The checkpoint entries: networks with targets, optimiser, replay buffer, update counters."""
@@ -262,8 +244,6 @@ __all__ = [
     "RunFolder",
     "config_mismatch",
     "make_collector",
-    "ddpg_update",
-    "make_ddpg_learner",
     "quiet_torchrl",
     "seed_everything",
 ]
