@@ -59,7 +59,7 @@ BAD_CLI = [
     (["walk", "--set", "no-equals-sign"], "--set"),
     (["walk", "--set", "sim.frictoin_mu=0.5"], "--set sim.frictoin_mu"),
     (["walk", "--set", "sim.friction_mu=-1"], "friction_mu"),
-    (["walk", "--set", "sim.backend=reference"], "use --backend"),
+    (["walk", "--set", "sim.backend=reference"], "spec's own backend"),
     (["train", "--set", "gamma=2", "--out", "OUT"], "gamma"),
 ]
 
@@ -244,7 +244,7 @@ def test_train_grid_runs_and_prints_the_ratio_table(capsys) -> None:
 
 def test_set_overrides_the_named_settings_and_keeps_the_rest() -> None:
     from crane_rl.commands.arguments import apply_overrides
-    from crane_rl.walking.walker import WalkerConfig
+    from crane_rl.walking.walker_config import WalkerConfig
 
     base = WalkerConfig()
     changed = apply_overrides(
@@ -258,7 +258,7 @@ def test_set_overrides_the_named_settings_and_keeps_the_rest() -> None:
 def test_sim_overrides_reach_the_simulator() -> None:
     """``--set sim.KEY=VALUE`` sets the walk's SimConfig field; the other keys set the walker's."""
     from crane_rl.commands.arguments import walk_overrides
-    from crane_rl.walking.walker import WalkerConfig
+    from crane_rl.walking.walker_config import WalkerConfig
     from crane_rl.walking.walks import WalkSpec, simulate_walk
 
     walker, sim = walk_overrides(WalkerConfig(), [("sim.friction_mu", "0.3"), ("clearance_m", "0.07")])

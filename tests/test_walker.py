@@ -24,8 +24,9 @@ from crane_dynamics.controllers.pd import PDController
 from crane_dynamics.terrain import flat, stairs, uniform_stones
 from crane_ik.footholds import FootholdPlanner, touchdown_hip_x
 from crane_ik.swing_trajectory import SwingPlan, swing_point
+from crane_rl.walking.leg_ik import ClosedFormLegIK, CraneIKLegIK
 from crane_rl.walking.walk_metrics import foothold_metrics, joint_error_stats
-from crane_rl.walking.walker import ClosedFormLegIK, CraneIKLegIK, WalkerConfig
+from crane_rl.walking.walker_config import WalkerConfig
 from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 #: (terrain, height [m], step length [m], seed, steps): the issue's terrains, each walked past its feature.

@@ -13,7 +13,7 @@ from crane_dynamics.fast.kernel import CompiledTicks, FootholdState, JointCtrl, 
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_ik.kinematics import crane_swing_foot_from_hip
 from crane_ik.swing_trajectory import swing_point
-from crane_rl.walking.walker import CraneIKLegIK
+from crane_rl.walking.leg_ik import CraneIKLegIK
 from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 _P = ctypes.POINTER(ctypes.c_double)
@@ -202,7 +202,7 @@ WALKS = [
 
 @pytest.mark.parametrize("terrain, controller, ik", WALKS)
 def test_whole_foothold_walks_agree(terrain, controller, ik):
-    from crane_rl.walking.walker import default_walker_config
+    from crane_rl.walking.walker_config import default_walker_config
 
     runs = []
     for backend in ("reference", "fast"):

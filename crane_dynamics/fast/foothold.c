@@ -119,6 +119,12 @@ static double constrain_increment(double state, double raw, double dq, double lo
     return x - state;
 }
 
+/* ResidualCorrection.decision_due: a new decision every decision_period_ticks, and when the swing leg changes. */
+static int residual_decision_due(const Residual *r, const FootholdState *w, int stance)
+{
+    return stance != w->residual_stance || w->residual_ticks % r->decision_period_ticks == 0;
+}
+
 /* ResidualCorrection.__call__ with residual_observation: the command for the swing leg. */
 static void residual_swing_leg(const Residual *r, FootholdState *w, const WalkerState *st, const double *joints,
                                const double *rates, const double *v_ref, double phase, double hip_velocity_x,
@@ -130,7 +136,7 @@ static void residual_swing_leg(const Residual *r, FootholdState *w, const Walker
         ref[k] = q_ref[idx[k]];
         d[k] = joints[1 + idx[k]] - ref[k];
     }
-    if (st->stance != w->residual_stance || w->residual_ticks % r->decision_period_ticks == 0) {
+    if (residual_decision_due(r, w, st->stance)) {
         w->residual_ticks = 0;
         w->residual_stance = st->stance;
         double ph = phase < 0.0 ? 0.0 : phase;
@@ -395,8 +401,7 @@ static int foothold_controller(const SimParams *p, const void *params, const Wal
         timed_torque(p, &c->startup, st, tau, q_ref_log);
         *phase = NAN;
     } else {
-        if (c->residual.on && c->residual.external &&
-            (st->stance != w->residual_stance || w->residual_ticks % c->residual.decision_period_ticks == 0)) {
+        if (c->residual.on && c->residual.external && residual_decision_due(&c->residual, w, st->stance)) {
             w->handover = 3;
             return 1;
         }

@@ -105,7 +105,7 @@ class _Walk:
         self.cell = terrain, key, value = cfg.cells[cell_index]
         self.cell_index, self.walk_seed = cell_index, walk_seed
         self.run = None  # the WalkRun once the walk has ended
-        self.spec = WalkSpec(
+        spec = WalkSpec(
             terrain=terrain,
             steps=cfg.episode_steps,
             controller="hf",
@@ -116,17 +116,16 @@ class _Walk:
         )
         self.policy = ExternalDecisions()
         self.correction = ResidualCorrection(self.policy, env.lower_rad, env.upper_rad, cfg.residual)
-        self.walk = start_walk(self.spec, env.crane, correction=self.correction)
+        self.walk = start_walk(spec, env.crane, correction=self.correction)
         self.gait = self.walk.controller
         self.actions: list[np.ndarray] = []
         self.episode_return = 0.0
         self.tracking_sum = 0.0
         self.tracking_ticks = 0
-        self._logged = 0  # reference-log entries already rewarded
         self._landed = 0  # foothold steps already rewarded
         self.observation = np.zeros(len(OBSERVATION_NAMES))
         self._pause()
-        self._logged = len(self.gait.log_t)  # the start-up ticks earn nothing
+        self._logged = len(self.gait.log_t)  # log entries already rewarded (the start-up earns nothing)
 
     def _decision_due(self, state) -> bool:
         foothold_step = state.step_index >= self.gait.config.startup_steps

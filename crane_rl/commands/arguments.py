@@ -151,18 +151,17 @@ def walk_overrides(preset_config, pairs: list[tuple[str, str]] | None):
 
     pairs = pairs or []
     sim_pairs = [(k[len(SIM_PREFIX) :], v) for k, v in pairs if k.startswith(SIM_PREFIX)]
-    own_options = {"control_dt_s": "--dt", "integrator": "--integrator", "physics_checks": "--physics-checks"}
-    own_options["backend"] = "--backend"
-    for key, _ in sim_pairs:
-        if key in own_options:
-            raise ValueError(f"--set {SIM_PREFIX}{key}: use {own_options[key]}")
     walker_pairs = [(k, v) for k, v in pairs if not k.startswith(SIM_PREFIX)]
     walker = apply_overrides(preset_config, walker_pairs) if walker_pairs else None
     try:
         sim_config = apply_overrides(SimConfig(), sim_pairs)
     except ValueError as err:
         raise ValueError(str(err).replace("--set ", f"--set {SIM_PREFIX}", 1)) from None
-    return walker, {key: getattr(sim_config, key) for key, _ in sim_pairs}
+    sim = {key: getattr(sim_config, key) for key, _ in sim_pairs}
+    from crane_rl.walking.walks import WalkSpec
+
+    WalkSpec(sim=sim).validate()  # the spec's own fields (period, integrator, ...) are not set through sim
+    return walker, sim
 
 
 __all__ = [

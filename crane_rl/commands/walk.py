@@ -20,7 +20,7 @@ from crane_dynamics.simulator import BACKENDS, PHYSICS_CHECKS
 from crane_dynamics.terrain import TERRAINS
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, float_in, int_in, seed, walk_overrides
-from crane_rl.walking.walker import WALKER_PRESETS
+from crane_rl.walking.walker_config import WALKER_PRESETS
 from crane_rl.walking.walks import (
     CONTROLLERS,
     GAITS,

@@ -10,7 +10,7 @@ import argparse
 from crane_dynamics.simulator import PHYSICS_CHECKS
 from crane_rl.cli import UsageError, help_text
 from crane_rl.commands.arguments import MAX_SEED, add_set_option, int_in, walk_overrides
-from crane_rl.walking.walker import WALKER_PRESETS
+from crane_rl.walking.walker_config import WALKER_PRESETS
 from crane_rl.walking.walks import CONTROLLERS, WALK_LIMITS
 
 

@@ -17,7 +17,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 
 from crane_rl.report.paper import STAIR_HEIGHTS_M, STONE_SPACINGS_M
-from crane_rl.walking.walker import WalkerConfig
+from crane_rl.walking.walker_config import WalkerConfig
 from crane_rl.walking.walks import WalkSpec, failure_reason, simulate_walk
 
 #: (terrain, height [m], step length [m]) of the issue's terrain list.

@@ -78,18 +78,8 @@ from crane_dynamics.terrain import Terrain
 from crane_ik.analytic import TwoLinkLeg
 from crane_ik.footholds import FootholdPlanner, touchdown_hip_x
 from crane_ik.swing_trajectory import SwingPlan, swing_point
-from crane_rl.walking.leg_ik import ClosedFormLegIK, CraneIKLegIK, make_leg_ik  # noqa: F401 (re-exported)
-from crane_rl.walking.walker_config import (  # noqa: F401 (re-exported: the walker's one config)
-    IK_METHODS,
-    JOINT_CONTROLLERS,
-    WALKER_PRESETS,
-    WalkerConfig,
-    default_walker_config,
-    legacy_walker_config,
-    make_joint_controller,
-    stance_gains,
-    walker_pd,
-)
+from crane_rl.walking.leg_ik import make_leg_ik
+from crane_rl.walking.walker_config import WalkerConfig, make_joint_controller, stance_gains
 
 
 # -- the walker ----------------------------------------------------------------------------------------

@@ -117,7 +117,7 @@ def state_is_foothold(gait, state) -> bool:
 
 def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
     """The compiled form of ``gait`` in ``sim``, or None when it has none (see the module docstring)."""
-    from crane_rl.walking.walker import CraneIKLegIK
+    from crane_rl.walking.leg_ik import CraneIKLegIK
 
     cfg = gait.config
     if cfg.ik_method not in ("closed-form", "qp-daqp"):

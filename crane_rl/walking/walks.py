@@ -36,7 +36,8 @@ from crane_dynamics.rollout import Rollout
 from crane_dynamics.simulator import BACKENDS, PHYSICS_CHECKS, HybridSimulator, SimConfig, SimResult
 from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
 from crane_rl.walking.walk_metrics import foothold_walk_metrics
-from crane_rl.walking.walker import WALKER_PRESETS, FootholdGait, WalkerConfig, make_joint_controller
+from crane_rl.walking.walker import FootholdGait
+from crane_rl.walking.walker_config import WALKER_PRESETS, WalkerConfig, make_joint_controller
 
 CONTROLLERS = ("pd", "hf", "hfcddpg", "hfcddpg-cl")
 #: Controllers that are HF tracking a learned correction of the swing-leg reference.
