@@ -133,8 +133,8 @@ class Rollout:
 
         The last period may end past ``until_t_s`` by less than one. ``stop_before`` is checked before
         every period but the first of the call (so a rollout paused there moves on when advanced again):
-        a learner's decision points (:mod:`crane_rl.closed_loop.residual_env`). A compiled controller stops before
-        such a period itself (its compiled form hands the decision tick to Python).
+        a learner's decision points (:mod:`crane_rl.closed_loop.residual_env`). A compiled controller
+        stops before such a period itself (its compiled form hands the decision tick to Python).
         """
         t0 = time.perf_counter()
         max_time = self.sim.config.max_time_s

@@ -106,7 +106,7 @@ for row, height in enumerate(HEIGHTS_M):
             run.terrain,
             tab["target_xz"],
             tab["achieved_xz"],
-            run.controller.config.foothold_tolerance_m,
+            run.controller.config.footholds.tolerance_m,
             title=(
                 f"stairs {height} m / {ctrl.upper()}: {'walked' if m['success'] else m['termination']}\n"
                 f"foothold |err| {100 * m['foothold_mean_abs_error_m']:.1f} cm, "

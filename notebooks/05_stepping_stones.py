@@ -104,7 +104,7 @@ def foothold_run(spec: WalkSpec, ax, label: str) -> dict:
         run.terrain,
         tab["target_xz"],
         tab["achieved_xz"],
-        run.controller.config.foothold_tolerance_m,
+        run.controller.config.footholds.tolerance_m,
         title=(
             f"{label} / {spec.controller.upper()}: {'walked' if m['success'] else m['termination']}\n"
             f"foothold |err| {100 * m['foothold_mean_abs_error_m']:.1f} cm, "

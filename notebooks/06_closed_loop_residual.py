@@ -118,7 +118,7 @@ for ax, controller in zip(axes, ("hf", "hfcddpg", "hfcddpg-cl"), strict=True):
         run.terrain,
         table["target_xz"],
         table["achieved_xz"],
-        run.controller.config.foothold_tolerance_m,
+        run.controller.config.footholds.tolerance_m,
         title=(
             f"{controller.upper()}: {'walked' if m['success'] else m['termination']}, SAME "
             f"{m['same_deg']:.3f}°, foothold |err| {100 * m['foothold_mean_abs_error_m']:.2f} cm, "

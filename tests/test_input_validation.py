@@ -54,13 +54,16 @@ BAD_CLI = [
     (["train-grid", "--seeds", "0"], "--seeds"),
     (["train-grid", "--workers", "99"], "--workers"),
     (["walk", "--set", "stance_kpp=3"], "--set stance_kpp"),
-    (["walk", "--set", "stance_kp=3"], "--set stance_kp=3"),
-    (["walk", "--set", "contact_filter=maybe"], "--set contact_filter"),
+    (["walk", "--set", "control.stance_kp=3"], "--set control.stance_kp=3"),
+    (["walk", "--set", "contact.filter=maybe"], "--set contact.filter"),
+    (["walk", "--set", "smooth_swing=false"], "did you mean swing.smooth"),
+    (["walk", "--set", "swing=1"], "swing.clearance_m"),
     (["walk", "--set", "no-equals-sign"], "--set"),
     (["walk", "--set", "sim.frictoin_mu=0.5"], "--set sim.frictoin_mu"),
     (["walk", "--set", "sim.friction_mu=-1"], "friction_mu"),
     (["walk", "--set", "sim.backend=reference"], "spec's own backend"),
     (["train", "--set", "gamma=2", "--out", "OUT"], "gamma"),
+    (["train", "--set", "env.quadrant=3", "--out", "OUT"], "env.quadrant: derived by TrainConfig"),
 ]
 
 
@@ -248,10 +251,17 @@ def test_set_overrides_the_named_settings_and_keeps_the_rest() -> None:
 
     base = WalkerConfig()
     changed = apply_overrides(
-        base, [("stance_kp", "320,150"), ("contact_min_normal_force_n", "8"), ("smooth_swing", "false")]
+        base,
+        [
+            ("control.stance_kp", "320,150"),
+            ("contact.min_normal_force_n", "8"),
+            ("swing.smooth", "false"),
+            ("speed.desired_mps", "none"),
+        ],
     )
-    assert changed.stance_kp == (320.0, 150.0) and changed.contact_min_normal_force_n == 8.0
-    assert changed.smooth_swing is False and changed.swing_kd == base.swing_kd
+    assert changed.control.stance_kp == (320.0, 150.0) and changed.contact.min_normal_force_n == 8.0
+    assert changed.swing.smooth is False and changed.speed.desired_mps is None
+    assert changed.control.swing_kd == base.control.swing_kd and changed.lean == base.lean
     assert apply_overrides(base, None) is base
 
 
@@ -261,8 +271,8 @@ def test_sim_overrides_reach_the_simulator() -> None:
     from crane_rl.walking.walker_config import WalkerConfig
     from crane_rl.walking.walks import WalkSpec, simulate_walk
 
-    walker, sim = walk_overrides(WalkerConfig(), [("sim.friction_mu", "0.3"), ("clearance_m", "0.07")])
-    assert sim == {"friction_mu": 0.3} and walker.clearance_m == 0.07
+    walker, sim = walk_overrides(WalkerConfig(), [("sim.friction_mu", "0.3"), ("swing.clearance_m", "0.07")])
+    assert sim == {"friction_mu": 0.3} and walker.swing.clearance_m == 0.07
     assert walk_overrides(WalkerConfig(), None) == (None, {})
     spec = WalkSpec(terrain="flat", steps=4, controller="pd", sim=sim)
     run = simulate_walk(spec)

@@ -120,7 +120,7 @@ def test_rewards_are_the_documented_terms() -> None:
         ticks.append(1.0 - min(0.5 * (abs(d[0]) / scale[0] + abs(d[1]) / scale[1]), 1.0))
     assert tracked == pytest.approx(sum(ticks) / cfg.residual.decision_period_ticks, rel=1e-6)
     errors = [np.linalg.norm(s.achieved_xz - s.target_xz) for s in gait.steps if s.achieved_xz is not None]
-    tol = gait.config.foothold_tolerance_m
+    tol = gait.config.footholds.tolerance_m
     expected = -sum(cfg.foothold_weight * min(e / tol, cfg.foothold_cap) for e in errors)
     assert foothold_total == pytest.approx(expected, rel=1e-6, abs=1e-6)
     assert len(errors) >= 1

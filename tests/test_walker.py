@@ -14,7 +14,9 @@ at a foot error of 1e-9 m; with the leg Jacobian's smallest singular value ≳ 0
 
 from __future__ import annotations
 
+import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -26,7 +28,7 @@ from crane_ik.footholds import FootholdPlanner, touchdown_hip_x
 from crane_ik.swing_trajectory import SwingPlan, swing_point
 from crane_rl.walking.leg_ik import ClosedFormLegIK, CraneIKLegIK
 from crane_rl.walking.walk_metrics import foothold_metrics, joint_error_stats
-from crane_rl.walking.walker_config import WalkerConfig
+from crane_rl.walking.walker_config import IKConfig, SwingConfig, WalkerConfig, legacy_walker_config
 from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 #: (terrain, height [m], step length [m], seed, steps): the issue's terrains, each walked past its feature.
@@ -79,7 +81,7 @@ def walk(case, controller: str):
             seed=seed,
             height_m=h,
             step_length_m=length,
-            walker=WalkerConfig(ik_method="closed-form"),
+            walker=WalkerConfig(ik=IKConfig(method="closed-form")),
         )
         _RUNS[key] = simulate_walk(spec)
     return _RUNS[key]
@@ -99,7 +101,7 @@ def test_walks_terrain_without_falling(case, controller: str) -> None:
     assert all(isinstance(c, expected) for c in run.controller.joint_controllers)
     assert isinstance(run.controller.startup_controller, expected)
     # The foothold gait takes over after the timed start-up steps.
-    assert run.controller.foothold_table()["step_index"][0] == run.controller.config.startup_steps
+    assert run.controller.foothold_table()["step_index"][0] == run.controller.config.start.steps
     # Every foothold step landed; the planner's fixed footholds (treads, stones) were all on the support.
     assert m["foothold_landed"] == m["foothold_planned"] - 1  # the last one is in flight when the run stops
     assert m["off_support_steps"] == 0
@@ -154,7 +156,7 @@ def test_foothold_metrics_match_the_touchdowns(case, controller: str) -> None:
     np.testing.assert_allclose(m["foothold_errors_m"], expected, rtol=0, atol=0)
     # The achieved points are the impact points of the foothold steps.
     impacts = np.array([imp.foot_xz for imp in run.result.impacts])
-    startup = run.controller.config.startup_steps
+    startup = run.controller.config.start.steps
     np.testing.assert_allclose(
         table["achieved_xz"][landed], impacts[startup : startup + landed.sum()], atol=0
     )
@@ -205,7 +207,7 @@ def test_joint_error_stats_units() -> None:
 def test_planner_ramps_to_the_first_stone_and_takes_stones_in_order() -> None:
     cfg = WalkerConfig()
     terrain = uniform_stones(0.4, count=4, width_m=0.1, first_x_m=1.2)
-    planner = FootholdPlanner(terrain, cfg.flat_step_length_m, cfg.max_step_ratio)
+    planner = FootholdPlanner(terrain, cfg.footholds.flat_step_length_m, cfg.footholds.max_step_ratio)
     x, steps = 0.3, []
     fixed_flags = []
     while x < 2.3:
@@ -213,7 +215,7 @@ def test_planner_ramps_to_the_first_stone_and_takes_stones_in_order() -> None:
         steps.append(target[0] - x)
         fixed_flags.append(fixed)
         x = float(target[0])
-    assert max(steps) <= cfg.max_step_ratio * 0.4 + 1e-12
+    assert max(steps) <= cfg.footholds.max_step_ratio * 0.4 + 1e-12
     lands = np.cumsum(steps) + 0.3
     assert np.any(np.isclose(lands, 1.2, atol=1e-12))
     np.testing.assert_allclose(lands[np.array(fixed_flags)], [1.2, 1.6, 2.0, 2.4], atol=1e-12)
@@ -221,35 +223,37 @@ def test_planner_ramps_to_the_first_stone_and_takes_stones_in_order() -> None:
     free = np.array(steps)[~np.array(fixed_flags)]
     np.testing.assert_allclose(free, free[0], atol=1e-12)
     # Flat ground: free steps of the configured length.
-    assert FootholdPlanner(flat(), cfg.flat_step_length_m, cfg.max_step_ratio).next_foothold(1.0)[0][
-        0
-    ] == pytest.approx(1.0 + cfg.flat_step_length_m)
+    assert FootholdPlanner(
+        flat(), cfg.footholds.flat_step_length_m, cfg.footholds.max_step_ratio
+    ).next_foothold(1.0)[0][0] == pytest.approx(1.0 + cfg.footholds.flat_step_length_m)
     # A foot that landed a bit short of a stone still counts as on it.
     target, fixed = planner.next_foothold(1.6 - 0.03)
     assert fixed and target[0] == pytest.approx(2.0)
     # Stairs footholds are mid-tread.
     sterrain = stairs(0.02, 0.3, 2, 1, 2, start_x_m=1.0)
-    target, fixed = FootholdPlanner(sterrain, cfg.flat_step_length_m, cfg.max_step_ratio).next_foothold(1.15)
+    target, fixed = FootholdPlanner(
+        sterrain, cfg.footholds.flat_step_length_m, cfg.footholds.max_step_ratio
+    ).next_foothold(1.15)
     assert fixed and target[0] == pytest.approx(1.45) and target[1] == pytest.approx(0.04)
 
 
 def test_swing_trajectory_shape() -> None:
     cfg = WalkerConfig()
     plan = SwingPlan(np.array([0.0, 0.0]), np.array([0.6, 0.02]), 0.08, -0.2, 0.3)
-    x0, z0, _, _ = swing_point(plan, cfg.swing_shape(), 0.0, 0.0)
+    x0, z0, _, _ = swing_point(plan, cfg.swing.shape(), 0.0, 0.0)
     assert (x0, z0) == (0.0, 0.0)
-    x, z, dx, _ = swing_point(plan, cfg.swing_shape(), cfg.xfrac, cfg.xfrac)
+    x, z, dx, _ = swing_point(plan, cfg.swing.shape(), cfg.swing.xfrac, cfg.swing.xfrac)
     assert x == pytest.approx(0.6) and dx == 0.0  # x reaches the foothold at xfrac and stays
-    _, z, _, dz = swing_point(plan, cfg.swing_shape(), cfg.apex_phase, cfg.apex_phase)
+    _, z, _, dz = swing_point(plan, cfg.swing.shape(), cfg.swing.apex_phase, cfg.swing.apex_phase)
     assert z == pytest.approx(0.08) and abs(dz) < 1e-12  # the apex
-    _, z, _, _ = swing_point(plan, cfg.swing_shape(), 1.0, 1.0)
+    _, z, _, _ = swing_point(plan, cfg.swing.shape(), 1.0, 1.0)
     assert z == pytest.approx(0.02)  # the foothold height at s = 1
-    _, z2, _, dz2 = swing_point(plan, cfg.swing_shape(), 1.2, 1.2)
+    _, z2, _, dz2 = swing_point(plan, cfg.swing.shape(), 1.2, 1.2)
     assert z2 < 0.02 and dz2 < 0  # and on below it, so touchdown always happens
     # Continuous in z across the apex and s = 1.
-    for s in (cfg.apex_phase, 1.0):
-        a = swing_point(plan, cfg.swing_shape(), s - 1e-9, s - 1e-9)[1]
-        b = swing_point(plan, cfg.swing_shape(), s + 1e-9, s + 1e-9)[1]
+    for s in (cfg.swing.apex_phase, 1.0):
+        a = swing_point(plan, cfg.swing.shape(), s - 1e-9, s - 1e-9)[1]
+        b = swing_point(plan, cfg.swing.shape(), s + 1e-9, s + 1e-9)[1]
         assert abs(a - b) < 1e-7
 
 
@@ -257,13 +261,13 @@ def test_swing_trajectory_shape() -> None:
 def test_swing_path_derivatives_match_finite_differences(smooth: bool) -> None:
     """dx/ds and dz/ds against central differences (step 1e-6, tolerance 1e-5 m per unit phase) at phases
     inside every segment."""
-    cfg = WalkerConfig(smooth_swing=smooth)
+    cfg = WalkerConfig(swing=SwingConfig(smooth=smooth))
     plan = SwingPlan(np.array([-0.1, 0.0]), np.array([0.3, 0.03]), 0.09, 0.0, 0.3)
     h = 1e-6
     for s in (0.05, 0.2, 0.45, 0.55, 0.65, 0.8, 0.95, 1.1):
-        _, _, dx, dz = swing_point(plan, cfg.swing_shape(), s, s)
-        xp, zp, _, _ = swing_point(plan, cfg.swing_shape(), s + h, s + h)
-        xm, zm, _, _ = swing_point(plan, cfg.swing_shape(), s - h, s - h)
+        _, _, dx, dz = swing_point(plan, cfg.swing.shape(), s, s)
+        xp, zp, _, _ = swing_point(plan, cfg.swing.shape(), s + h, s + h)
+        xm, zm, _, _ = swing_point(plan, cfg.swing.shape(), s - h, s - h)
         assert dx == pytest.approx((xp - xm) / (2 * h), abs=1e-5), s
         assert dz == pytest.approx((zp - zm) / (2 * h), abs=1e-5), s
 
@@ -272,25 +276,30 @@ def test_smooth_swing_starts_from_rest_and_has_no_velocity_step() -> None:
     """The smooth path leaves the ground with zero velocity and its vertical velocity is continuous into
     the descent past s = 1; the legacy path has a step there (the touchdown kick of the README)."""
     plan = SwingPlan(np.array([-0.1, 0.0]), np.array([0.3, 0.03]), 0.09, 0.0, 0.3)
-    smooth, sharp = WalkerConfig(smooth_swing=True), WalkerConfig(smooth_swing=False)
-    _, _, dx0, dz0 = swing_point(plan, smooth.swing_shape(), 0.0, 0.0)
-    assert dx0 == 0.0 and abs(dz0) < 1e-12
-    assert swing_point(plan, sharp.swing_shape(), 0.0, 0.0)[3] > 0.1  # full speed at lift-off
-    before, after = (
-        swing_point(plan, smooth.swing_shape(), 1.0 - 1e-9, 1.0 - 1e-9)[3],
-        swing_point(plan, smooth.swing_shape(), 1.0 + 1e-9, 1.0 + 1e-9)[3],
+    smooth, sharp = (
+        WalkerConfig(swing=SwingConfig(smooth=True)),
+        WalkerConfig(swing=SwingConfig(smooth=False)),
     )
-    assert after == pytest.approx(-smooth.descent_m_per_phase) and before == pytest.approx(after, abs=1e-6)
+    _, _, dx0, dz0 = swing_point(plan, smooth.swing.shape(), 0.0, 0.0)
+    assert dx0 == 0.0 and abs(dz0) < 1e-12
+    assert swing_point(plan, sharp.swing.shape(), 0.0, 0.0)[3] > 0.1  # full speed at lift-off
     before, after = (
-        swing_point(plan, sharp.swing_shape(), 1.0 - 1e-9, 1.0 - 1e-9)[3],
-        swing_point(plan, sharp.swing_shape(), 1.0 + 1e-9, 1.0 + 1e-9)[3],
+        swing_point(plan, smooth.swing.shape(), 1.0 - 1e-9, 1.0 - 1e-9)[3],
+        swing_point(plan, smooth.swing.shape(), 1.0 + 1e-9, 1.0 + 1e-9)[3],
+    )
+    assert after == pytest.approx(-smooth.swing.descent_m_per_phase) and before == pytest.approx(
+        after, abs=1e-6
+    )
+    before, after = (
+        swing_point(plan, sharp.swing.shape(), 1.0 - 1e-9, 1.0 - 1e-9)[3],
+        swing_point(plan, sharp.swing.shape(), 1.0 + 1e-9, 1.0 + 1e-9)[3],
     )
     assert abs(before - after) > 0.2
     # It still lands on the foothold at s = 1 and reaches the apex.
-    assert swing_point(plan, smooth.swing_shape(), 1.0, 1.0)[1] == pytest.approx(0.03)
-    assert swing_point(plan, smooth.swing_shape(), smooth.apex_phase, smooth.apex_phase)[1] == pytest.approx(
-        0.09
-    )
+    assert swing_point(plan, smooth.swing.shape(), 1.0, 1.0)[1] == pytest.approx(0.03)
+    assert swing_point(plan, smooth.swing.shape(), smooth.swing.apex_phase, smooth.swing.apex_phase)[
+        1
+    ] == pytest.approx(0.09)
 
 
 def test_touchdown_hip_geometry() -> None:
@@ -333,8 +342,8 @@ def test_walking_with_qp_ik_matches_closed_form() -> None:
     from dataclasses import replace
 
     spec = WalkSpec(terrain="stones", steps=5, controller="hf", step_length_m=0.3)
-    a = simulate_walk(replace(spec, walker=WalkerConfig(ik_method="closed-form")))
-    b = simulate_walk(replace(spec, walker=WalkerConfig(ik_method="qp-daqp")))
+    a = simulate_walk(replace(spec, walker=WalkerConfig(ik=IKConfig(method="closed-form"))))
+    b = simulate_walk(replace(spec, walker=WalkerConfig(ik=IKConfig(method="qp-daqp"))))
     assert b.metrics["success"] and a.metrics["success"]
     la, lb = a.controller.reference_log(), b.controller.reference_log()
     n = min(la["q_ref"].shape[0], lb["q_ref"].shape[0])
@@ -343,22 +352,39 @@ def test_walking_with_qp_ik_matches_closed_form() -> None:
 
 
 @pytest.mark.parametrize(
-    "bad",
+    ("bad", "named"),
     [
-        dict(speed_mps=0.0),
-        dict(xfrac=1.5),
-        dict(apex_phase=1.0),
-        dict(stance_kp=(1.0, 2.0, 3.0)),
-        dict(swing_kd=(-1.0, 1.0)),
-        dict(ik_method="nope"),
-        dict(controller="lqr"),
-        dict(startup_steps=-1),
-        dict(lean_min_rad=0.5, lean_max_rad=0.1),
+        ({"speed.desired_mps": 0.0}, "speed.desired_mps"),
+        ({"swing.xfrac": 1.5}, "swing.xfrac"),
+        ({"swing.apex_phase": 1.0}, "swing.apex_phase"),
+        ({"control.stance_kp": (1.0, 2.0, 3.0)}, "control.stance_kp"),
+        ({"control.swing_kd": (-1.0, 1.0)}, "control.swing_kd"),
+        ({"ik.method": "nope"}, "ik.method"),
+        ({"control.controller": "lqr"}, "control.controller"),
+        ({"start.steps": -1}, "start.steps"),
+        ({"lean.min_rad": 0.5, "lean.max_rad": 0.1}, "lean.min_rad"),
+        ({"contact.friction_mu": 0.0}, "contact.friction_mu"),
+        ({"stance.step_down_knee_release": 1.5}, "stance.step_down_knee_release"),
+        ({"touchdown.leg_fraction": 0.0}, "touchdown.leg_fraction"),
+        ({"swing.clearnce_m": 0.1}, "swing.clearance_m"),  # misspelt: the message names the right one
+        ({"clearance_m": 0.1}, "swing.clearance_m"),  # a flat name: the message names its group
+        ({"swing": 0.1}, "swing.clearance_m"),  # a group is not a value
     ],
 )
-def test_walker_config_rejects_bad_values(bad: dict) -> None:
-    with pytest.raises(ValueError):
-        WalkerConfig(**bad)
+def test_walker_config_rejects_bad_values_naming_the_setting(bad: dict, named: str) -> None:
+    with pytest.raises(ValueError, match=re.escape(named)):
+        WalkerConfig().with_overrides(bad)
+
+
+def test_walker_config_groups_are_checked_and_round_trip() -> None:
+    """A group must be its own class; ``as_dict`` (what ``metrics.json`` stores) reads back equal."""
+    with pytest.raises(ValueError, match="swing must be a SwingConfig"):
+        WalkerConfig(swing={"clearance_m": 0.1})  # type: ignore[arg-type]
+    legacy = legacy_walker_config({"swing.clearance_m": 0.08})
+    assert legacy.swing.clearance_m == 0.08 and legacy.contact.filter is False
+    assert WalkerConfig.from_dict(json.loads(json.dumps(legacy.as_dict()))) == legacy
+    with pytest.raises(ValueError, match="unknown field.*clearnce_m"):
+        WalkerConfig.from_dict({"swing": {"clearnce_m": 0.1}})
 
 
 def test_ramp_never_splits_a_slightly_long_step_into_tiny_ones() -> None:
@@ -374,11 +400,12 @@ def test_ramp_never_splits_a_slightly_long_step_into_tiny_ones() -> None:
 
 
 def test_post_impact_transition_starts_at_the_measured_joints() -> None:
-    """With ``transition_time_s`` the first reference of a foothold step equals the measured joints (zero
-    error, so no torque step at the impact) and the plan is back in force after the transition."""
+    """With ``control.transition_time_s`` the first reference of a foothold step equals the measured
+    joints (zero error, so no torque step at the impact) and the plan is back in force after the
+    transition."""
     from crane_rl.walking.walks import WalkSpec, simulate_walk
 
-    walker = WalkerConfig(transition_time_s=0.1)
+    walker = WalkerConfig().with_overrides({"control.transition_time_s": 0.1})
     run = simulate_walk(WalkSpec(terrain="flat", steps=3, controller="pd", walker=walker))
     log = run.controller.reference_log()
     foothold = np.flatnonzero(np.isfinite(log["phase"]))

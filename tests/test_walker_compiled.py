@@ -207,7 +207,7 @@ def test_whole_foothold_walks_agree(terrain, controller, ik):
     runs = []
     for backend in ("reference", "fast"):
         joint = "hf" if controller.startswith("hfcddpg") else controller
-        walker = default_walker_config(ik_method=ik, controller=joint)
+        walker = default_walker_config({"ik.method": ik, "control.controller": joint})
         spec = WalkSpec(terrain=terrain, controller=controller, steps=8, backend=backend, walker=walker)
         runs.append(simulate_walk(spec))
     ref, fast = runs[0].result, runs[1].result

@@ -128,7 +128,7 @@ class _Walk:
         self._logged = len(self.gait.log_t)  # log entries already rewarded (the start-up earns nothing)
 
     def _decision_due(self, state) -> bool:
-        foothold_step = state.step_index >= self.gait.config.startup_steps
+        foothold_step = state.step_index >= self.gait.config.start.steps
         return foothold_step and self.correction.decision_due(state.stance)
 
     def _pause(self) -> None:
@@ -168,7 +168,7 @@ class _Walk:
             self.tracking_ticks += 1
         foothold = 0.0
         landed = [s for s in gait.steps if s.achieved_xz is not None]
-        tolerance = gait.config.foothold_tolerance_m
+        tolerance = gait.config.footholds.tolerance_m
         for s in landed[self._landed :]:
             error = float(np.linalg.norm(s.achieved_xz - s.target_xz))
             foothold -= cfg.foothold_weight * min(error / tolerance, cfg.foothold_cap)

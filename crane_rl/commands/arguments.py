@@ -71,8 +71,11 @@ def key_value(text: str) -> tuple[str, str]:
 
 
 def _convert(name: str, hint: str, text: str):
-    """``text`` as the field's type: float, int, bool, str or a tuple of floats ("1,2")."""
+    """``text`` as the field's type: float, int, bool, str, a tuple of floats ("1,2"), or any of these
+    or ``none`` for an optional field."""
     hint = hint.replace(" ", "")
+    if hint.endswith("|None"):  # an optional setting: "none" clears it
+        return None if text.lower() == "none" else _convert(name, hint[: -len("|None")], text)
     try:
         if hint == "bool":
             if text.lower() not in ("true", "false", "1", "0"):
@@ -116,22 +119,24 @@ def add_set_option(parser: argparse.ArgumentParser, config: str, example: str) -
 
 
 def apply_overrides(config, pairs: list[tuple[str, str]] | None):
-    """``config`` (a dataclass) with ``--set KEY=VALUE`` pairs applied; the dataclass validates the values.
+    """``config`` (a dataclass, possibly of groups) with ``--set KEY=VALUE`` pairs applied, a key the
+    dotted path of a setting (``swing.clearance_m``); the dataclasses validate the values.
 
     Raises:
-        ValueError: an unknown key (the message lists the valid ones) or a value of the wrong type.
+        ValueError: an unknown key (the message names the closest and the valid ones) or a value of the
+            wrong type.
     """
-    import dataclasses
+    from crane_dynamics.config_paths import leaf_fields, replace_paths, unknown_path_message
 
     if not pairs:
         return config
-    fields = {f.name: str(f.type) for f in dataclasses.fields(config)}
+    leaves = leaf_fields(config)
     changes = {}
     for key, text in pairs:
-        if key not in fields:
-            raise ValueError(f"--set {key}: no such setting; valid: {', '.join(sorted(fields))}")
-        changes[key] = _convert(key, fields[key], text)
-    return dataclasses.replace(config, **changes)
+        if key not in leaves:
+            raise ValueError(f"--set {unknown_path_message(key, config)}")
+        changes[key] = _convert(key, leaves[key], text)
+    return replace_paths(config, changes)
 
 
 #: ``--set`` keys with this prefix set :class:`crane_dynamics.simulator.SimConfig` fields of a walk.

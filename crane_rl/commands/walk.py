@@ -122,7 +122,7 @@ def add_parser(subparsers) -> None:
         "count those samples and keep walking (default: stop)",
     )
     add_set_option(
-        parser, "crane_rl.walking.walker_config.WalkerConfig, on top of --preset", "stance_kp=320,150"
+        parser, "crane_rl.walking.walker_config.WalkerConfig, on top of --preset", "control.stance_kp=320,150"
     )
     parser.add_argument("--no-replay", action="store_true", help="skip replay.html")
     parser.add_argument(

@@ -47,7 +47,7 @@ def add_parser(subparsers) -> None:
         help="stop: a pull, slip or over-speed ends the run; record: count them (default: stop)",
     )
     add_set_option(
-        parser, "crane_rl.walking.walker_config.WalkerConfig, on top of --preset", "contact_friction_mu=0.6"
+        parser, "crane_rl.walking.walker_config.WalkerConfig, on top of --preset", "contact.friction_mu=0.6"
     )
     parser.set_defaults(run=run)
 

@@ -24,7 +24,8 @@ from crane_rl.experiments.executors import Executor
 from crane_rl.report.paper import RANDOM_STONE_SEEDS, STAIR_HEIGHTS_M, STONE_SPACINGS_M, TABLE_CONTROLLERS
 from crane_rl.report.sections import SECTIONS, write_report
 
-RESULT_VERSION = 6  # 4: ground-force figures; 5: the walker that only pushes; 6: foothold-step errors
+RESULT_VERSION = 7  # 4: ground-force figures; 5: the walker that only pushes; 6: foothold-step errors;
+# 7: specs store the walker config by group (the numbers are those of 6)
 
 
 @dataclass

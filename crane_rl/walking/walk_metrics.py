@@ -10,7 +10,7 @@
 * **Foothold error** per foothold step: achieved touchdown x minus planned foothold x [m] (start-up steps
   have no planned foothold and are not included; a step that never landed is not included either).
 * **Misplaced fraction**: share of the landed foothold steps whose |foothold error| exceeds
-  :data:`DEFAULT_FOOTHOLD_TOLERANCE_M` (the walker config's ``foothold_tolerance_m``), or that landed on a
+  :data:`DEFAULT_FOOTHOLD_TOLERANCE_M` (the walker config's ``footholds.tolerance_m``), or that landed on a
   different support segment than the target (off the stone, on the wrong tread).
 * **Impact height**: the largest |z_foot − h(x_foot)| over the impacts [m] (impacts happen on the surface).
 * **Joint limits**: per joint, the number of samples outside the URDF limits and the largest excursion.

@@ -9,18 +9,19 @@
    on the start platform whose lengths ramp linearly from the last step (the start-up's ≈ 0.3 m) to the
    terrain's spacing and land exactly on the first fixed foothold, so the gait already walks at the stones'
    step length when it reaches the first stone; after the last one, free steps of the last spacing. On flat
-   ground the footholds are spaced ``flat_step_length_m``.
+   ground the footholds are spaced ``footholds.flat_step_length_m``.
 2. **Swing-foot trajectory** (:func:`crane_ik.swing_trajectory.swing_point` with the walker's
-   :meth:`WalkerConfig.swing_shape`). The trajectory is parametrised by a monotonic phase, the hip's forward
+   :meth:`SwingConfig.shape`). The trajectory is parametrised by a monotonic phase, the hip's forward
    travel since lift-off, ``s = (x_hip − x_hip,0) / D`` with ``D = x_hip,td − x_hip,0`` and the planned
    touchdown hip position ``x_hip,td`` midway between the stance foot and the foothold (plus
-   ``touchdown_hip_offset_m``; stepping down, plus the forward shift the leg geometry needs, see
-   ``touchdown_leg_fraction``). The foot x follows a minimum-jerk blend from the lift-off point to the
-   foothold, reached at ``s = xfrac``; z rises from rest to an apex ``clearance_m`` above the highest
-   terrain between lift-off and foothold at ``s = apex_phase`` and descends to the foothold height at
-   ``s = 1`` with the slope of the descent past it (``smooth_swing``; the legacy path is a cubic x blend,
-   a sine rise and a cubic descent); past ``s = 1`` it continues downward at ``descent_m_per_phase`` so
-   the touchdown always happens. A timed lift ``s_z = max(s, lift_phase · min(t / lift_time_s, 1))``
+   ``touchdown.hip_offset_m``; stepping down, plus the forward shift the leg geometry needs, see
+   ``touchdown.leg_fraction``). The foot x follows a minimum-jerk blend from the lift-off point to the
+   foothold, reached at ``s = swing.xfrac``; z rises from rest to an apex ``swing.clearance_m`` above the
+   highest terrain between lift-off and foothold at ``s = swing.apex_phase`` and descends to the foothold
+   height at ``s = 1`` with the slope of the descent past it (``swing.smooth``; the legacy path is a cubic
+   x blend, a sine rise and a cubic descent); past ``s = 1`` it continues downward at
+   ``swing.descent_m_per_phase`` so the touchdown always happens. A timed lift
+   ``s_z = max(s, swing.lift_phase · min(t / swing.lift_time_s, 1))``
    raises the foot even before the hip moves (no toe scuff at a slow start). A phase variable instead of
    a clock is the classic robust choice for point-foot walkers (HZD, RABBIT; DESIGN.md §5): the swing
    keeps step with the body whatever its speed.
@@ -34,8 +35,8 @@
    inverse of the leg Jacobian (:meth:`crane_ik.analytic.TwoLinkLeg.jacobian`; feedforward for the joint
    controller's D term).
 4. **Stance leg.** The stance hip holds the torso pitch at a forward lean (``q_ref = q + (pitch −
-   lean)``, i.e. the error is the pitch error) and the stance knee at ``stance_knee_rad``; on a step
-   down the stance knee bends further during the step (``step_down_knee_*``: the hip lowers so the foot
+   lean)``, i.e. the error is the pitch error) and the stance knee at ``stance.knee_rad``; on a step
+   down the stance knee bends further during the step (``stance.step_down_knee_*``: the hip lowers so the foot
    reaches the lower foothold, and the knee absorbs the step's potential energy, which would otherwise
    accelerate the robot on every step down), then partly re-extends before touchdown (a push-off that
    keeps the trailing foot lifting off at the impact).
@@ -50,16 +51,17 @@ Speed regulation: the stance ankle of a point foot is unactuated, so speed is se
 reaction of the torque that holds a forward-leaning torso pushes the stance leg forward). At each
 touchdown the lean is a feedforward of the next step's length (longer steps lose more energy at impact
 and need more lean for the same speed) plus an integral of the speed error:
-``lean = clip(lean_ref + lean_per_step (ℓ_next − ℓ_ref) + b, lean_min, lean_max)``,
-``b ← b + lean_gain (v_des − v_last)``, with ``v_des = speed_mps`` (or ``ℓ / step_time_s``).
+``lean = clip(ref + per_step (ℓ_next − ℓ_ref) + b, min, max)``,
+``b ← b + gain (v_des − v_last)`` (the ``lean`` group), with ``v_des = speed.desired_mps`` (or
+``ℓ / speed.step_time_s``).
 
 Start-up: the walker starts from :func:`crane_dynamics.gait.standing_start` (both feet on the ground, at
 rest). The foothold chain does not start well from rest (the hip barely moves, the phase stalls), so the
-first ``startup_steps`` steps use the time-based :class:`crane_dynamics.gait.TimedGait` (same joint
+first ``start.steps`` steps use the time-based :class:`crane_dynamics.gait.TimedGait` (same joint
 controller), which walks from rest; then the foothold gait takes over. Start-up steps are not foothold
 steps: they are not counted in the foothold errors.
 
-Everything is configured by one :class:`WalkerConfig`.
+Everything is configured by one :class:`WalkerConfig` (groups by concern; a setting by its dotted path).
 """
 
 from __future__ import annotations
@@ -71,7 +73,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from crane_dynamics.controllers.base import JointController
-from crane_dynamics.controllers.contact_filter import ContactFilterConfig, ContactTorqueFilter
+from crane_dynamics.controllers.contact_filter import ContactTorqueFilter
 from crane_dynamics.gait import LEG_JOINTS, GaitConfig, TimedGait, gravity_compensation
 from crane_dynamics.simulator import HybridSimulator, HybridState
 from crane_dynamics.terrain import Terrain
@@ -139,10 +141,10 @@ class FootholdGait:
         terrain: the ground (footholds come from it).
         config: gait parameters.
         joint_controllers: the foothold steps' joint controllers for left and right stance (any
-            :class:`~crane_dynamics.controllers.base.JointController`); built from ``config.controller``
-            and the stance/swing gains when None.
-        startup_controller: the start-up steps' joint controller; ``config.controller`` with
-            ``config.startup_kp/kd`` when None.
+            :class:`~crane_dynamics.controllers.base.JointController`); built from
+            ``config.control.controller`` and the stance/swing gains when None.
+        startup_controller: the start-up steps' joint controller; ``config.control.controller`` with
+            ``config.start.kp/kd`` when None.
         startup_config: :class:`GaitConfig` of the timed start-up steps.
         reference_correction: optional ``(q_ref, q, stance, context) -> q_ref'`` applied to the foothold
             steps' joint references before the joint controller (HFCDDPG's deviation corrector,
@@ -163,24 +165,17 @@ class FootholdGait:
         cfg = self.config
         if self.joint_controllers is None:
             self.joint_controllers = tuple(
-                make_joint_controller(cfg.controller, *stance_gains(cfg, stance)) for stance in (0, 1)
+                make_joint_controller(cfg.control.controller, *stance_gains(cfg, stance)) for stance in (0, 1)
             )
         if self.startup_controller is None:
-            self.startup_controller = make_joint_controller(cfg.controller, cfg.startup_kp, cfg.startup_kd)
-        self.planner = FootholdPlanner(self.terrain, cfg.flat_step_length_m, cfg.max_step_ratio)
-        self.swing_shape = cfg.swing_shape()
-        self.contact_filter = (
-            ContactTorqueFilter(
-                ContactFilterConfig(
-                    cfg.contact_min_normal_force_n,
-                    cfg.contact_friction_mu,
-                    cfg.contact_speed_fraction,
-                    cfg.contact_acceleration_weighted,
-                )
+            self.startup_controller = make_joint_controller(
+                cfg.control.controller, cfg.start.kp, cfg.start.kd
             )
-            if cfg.contact_filter
-            else None
+        self.planner = FootholdPlanner(
+            self.terrain, cfg.footholds.flat_step_length_m, cfg.footholds.max_step_ratio
         )
+        self.swing_shape = cfg.swing.shape()
+        self.contact_filter = ContactTorqueFilter(cfg.contact.filter_config()) if cfg.contact.filter else None
         self._startup = TimedGait(self.startup_config, self.startup_controller)
         self._ik = None
         self._clear()
@@ -192,7 +187,7 @@ class FootholdGait:
         self.log_q: list[np.ndarray] = []
         self.log_phase: list[float] = []
         self.log_stance: list[int] = []
-        self.lean_rad = self.config.lean_ref_rad
+        self.lean_rad = self.config.lean.ref_rad
         self.lean_bias_rad = 0.0
         self._knee_extra = 0.0
         self._hip_velocity_lp: tuple[float, float] | None = None  # low-passed hip velocity [m/s]
@@ -216,10 +211,10 @@ class FootholdGait:
         compiled_ik = None if sim.config.backend == "fast" else False
         if self._ik is None or getattr(self, "_ik_compiled", None) != compiled_ik:
             self._ik = make_leg_ik(
-                self.config.ik_method,
+                self.config.ik.method,
                 sim.params.thigh.length_m,
                 sim.params.shank.length_m,
-                self.config.ik_damping,
+                self.config.ik.damping,
                 compiled_ik,
             )
             self._ik_compiled = compiled_ik
@@ -231,7 +226,7 @@ class FootholdGait:
             self.contact_filter.reset()
         self._stance_xs.append(float(state.stance_foot_xz[0]))
         self._last_td = (state.t_s, float(sim.hip_xz(state)[0][0]))
-        if self.config.startup_steps == 0:
+        if self.config.start.steps == 0:
             self._start_step(state, sim)
 
     def on_touchdown(self, state: HybridState, sim: HybridSimulator) -> None:
@@ -245,7 +240,7 @@ class FootholdGait:
                 landed.speed_mps = self._speeds[-1]
         self._last_td = (state.t_s, hip_x)
         self._stance_xs.append(float(state.stance_foot_xz[0]))
-        if state.step_index < self.config.startup_steps:
+        if state.step_index < self.config.start.steps:
             self._startup.on_touchdown(state, sim)
         else:
             self._start_step(state, sim)
@@ -258,7 +253,7 @@ class FootholdGait:
         return compile_foothold_gait(self, sim)
 
     def torque(self, state: HybridState, sim: HybridSimulator) -> np.ndarray:
-        if state.step_index < self.config.startup_steps:
+        if state.step_index < self.config.start.steps:
             tau = self._startup.torque(state, sim)
             q_ref = self._startup.last_reference[0]
             self._log(state, q_ref, float("nan"))
@@ -270,7 +265,7 @@ class FootholdGait:
         if self.reference_correction is not None:
             command = self.reference_correction(q_ref, joints[1:], state.stance, context)
         tau = self.joint_controllers[state.stance].torque(joints[1:], context.v, command, context.v_ref)
-        if self.config.gravity_compensation:
+        if self.config.control.gravity_compensation:
             tau = tau + gravity_compensation(state, sim)
         self._log(state, q_ref, context.phase)
         return tau if self.contact_filter is None else self.contact_filter(state, sim, tau)
@@ -288,7 +283,7 @@ class FootholdGait:
         key = (state.t_s, state.step_index, state.stance)
         if self._prepared is not None and self._prepared[0] == key:
             return self._prepared[1], self._prepared[2]
-        if state.step_index < self.config.startup_steps:
+        if state.step_index < self.config.start.steps:
             raise ValueError(f"step {state.step_index} is a start-up step: it has no foothold reference")
         q_ref, v_ref, phase = self.reference(state, sim)
         joints = state.joint_positions()
@@ -309,9 +304,9 @@ class FootholdGait:
     def desired_speed(self, step_length_m: float) -> float:
         """v_des [m/s] of a step of length ``step_length_m`` [m]."""
         cfg = self.config
-        if cfg.speed_mps is not None:
-            return cfg.speed_mps
-        return min(max(step_length_m / cfg.step_time_s, cfg.min_speed_mps), cfg.max_speed_mps)
+        if cfg.speed.desired_mps is not None:
+            return cfg.speed.desired_mps
+        return min(max(step_length_m / cfg.speed.step_time_s, cfg.speed.min_mps), cfg.speed.max_mps)
 
     def _start_step(self, state: HybridState, sim: HybridSimulator) -> None:
         cfg = self.config
@@ -323,40 +318,42 @@ class FootholdGait:
         v_des = self.desired_speed(length)
         previous = self.steps[-1] if self.steps else None
         if previous is not None and self._speeds:
-            self.lean_bias_rad += cfg.lean_gain_rad_per_mps * (previous.desired_speed_mps - self._speeds[-1])
+            self.lean_bias_rad += cfg.lean.gain_rad_per_mps * (previous.desired_speed_mps - self._speeds[-1])
         lean = (
-            cfg.lean_ref_rad
-            + cfg.lean_per_step_rad_per_m * (length - cfg.lean_ref_step_m)
+            cfg.lean.ref_rad
+            + cfg.lean.per_step_rad_per_m * (length - cfg.lean.ref_step_m)
             + self.lean_bias_rad
         )
-        self.lean_rad = min(max(lean, cfg.lean_min_rad), cfg.lean_max_rad)
+        self.lean_rad = min(max(lean, cfg.lean.min_rad), cfg.lean.max_rad)
         swing = sim.swing_foot_xz(state).copy()
         hip_x = float(sim.hip_xz(state)[0][0])
-        offset = cfg.touchdown_hip_offset_m
+        offset = cfg.touchdown.hip_offset_m
         if previous is not None and self._speeds:
-            feedback = cfg.touchdown_speed_gain_s * (previous.desired_speed_mps - self._speeds[-1])
-            offset += min(max(feedback, -cfg.touchdown_offset_max_m), cfg.touchdown_offset_max_m)
+            feedback = cfg.touchdown.speed_gain_s * (previous.desired_speed_mps - self._speeds[-1])
+            offset += min(max(feedback, -cfg.touchdown.offset_max_m), cfg.touchdown.offset_max_m)
         lt, ls = sim.thigh_length_m, sim.shank_length_m
         dz = float(target[1]) - float(state.stance_foot_xz[1])
-        self._knee_extra = min(cfg.step_down_knee_rad_per_m * max(-dz, 0.0), cfg.step_down_knee_max_rad)
-        knee_td = cfg.stance_knee_rad + self._knee_extra
-        stance_leg = math.sqrt(lt * lt + ls * ls + 2.0 * lt * ls * math.cos(cfg.stance_knee_rad))
+        self._knee_extra = min(
+            cfg.stance.step_down_knee_rad_per_m * max(-dz, 0.0), cfg.stance.step_down_knee_max_rad
+        )
+        knee_td = cfg.stance.knee_rad + self._knee_extra
+        stance_leg = math.sqrt(lt * lt + ls * ls + 2.0 * lt * ls * math.cos(cfg.stance.knee_rad))
         stance_leg_td = math.sqrt(lt * lt + ls * ls + 2.0 * lt * ls * math.cos(knee_td))
-        swing_leg = cfg.touchdown_leg_fraction * (lt + ls)
+        swing_leg = cfg.touchdown.leg_fraction * (lt + ls)
         shift = touchdown_hip_x(length, dz, stance_leg_td, swing_leg) - touchdown_hip_x(
             length, 0.0, stance_leg, swing_leg
         )
         hip_td = (
             0.5 * (stance_x + float(target[0])) + offset + (max(shift, 0.0) if math.isfinite(shift) else 0.0)
         )
-        travel = max(hip_td - hip_x, cfg.min_hip_travel_m)
+        travel = max(hip_td - hip_x, cfg.touchdown.min_hip_travel_m)
         top = (
             max(
                 float(swing[1]),
                 float(target[1]),
                 self.terrain.max_height_between(float(swing[0]), float(target[0])),
             )
-            + cfg.clearance_m
+            + cfg.swing.clearance_m
         )
         self._plan = SwingPlan(swing, target, top, hip_x, travel)
         self._hip_velocity_lp = None
@@ -382,16 +379,18 @@ class FootholdGait:
         s = (hx - plan.hip_x0_m) / plan.hip_travel_m
         s_dot = vx / plan.hip_travel_m
         t_in = state.time_in_step_s
-        timed = cfg.lift_phase * min(t_in / cfg.lift_time_s, 1.0)
+        timed = cfg.swing.lift_phase * min(t_in / cfg.swing.lift_time_s, 1.0)
         s_z = max(s, timed)
         x, z, dx, dz = swing_point(plan, self.swing_shape, s, s_z)
         foot_vx = dx * s_dot
         if s_z > s:
-            foot_vz = dz * (cfg.lift_phase / cfg.lift_time_s if t_in < cfg.lift_time_s else 0.0)
+            foot_vz = dz * (
+                cfg.swing.lift_phase / cfg.swing.lift_time_s if t_in < cfg.swing.lift_time_s else 0.0
+            )
         else:
             foot_vz = dz * s_dot
         rx, rz = x - hx, z - hz
-        reach = cfg.max_reach_fraction * (sim.thigh_length_m + sim.shank_length_m)
+        reach = cfg.swing.max_reach_fraction * (sim.thigh_length_m + sim.shank_length_m)
         dist = math.hypot(rx, rz)
         if dist > reach:
             rx, rz = rx * reach / dist, rz * reach / dist
@@ -401,7 +400,7 @@ class FootholdGait:
         # (the leg's Jacobian at the thigh's world angle).
         (j11, j12), (j21, j22) = self._leg.jacobian((hip_rel + pitch, knee)).tolist()
         ex, ez = foot_vx - vx, foot_vz - vz
-        lam = cfg.jacobian_damping
+        lam = cfg.ik.jacobian_damping
         a11 = j11 * j11 + j21 * j21 + lam
         a12 = j11 * j12 + j21 * j22
         a22 = j12 * j12 + j22 * j22 + lam
@@ -414,19 +413,19 @@ class FootholdGait:
         v_ref = np.empty(4)
         q_ref[hip_s] = joints[1 + hip_s] + (pitch - self.lean_rad)
         v_ref[hip_s] = rates[1 + hip_s] + pitch_rate
-        end = cfg.step_down_knee_end_phase
+        end = cfg.stance.step_down_knee_end_phase
         extra = self._knee_extra
-        if s < end or cfg.step_down_knee_release == 0.0:
+        if s < end or cfg.stance.step_down_knee_release == 0.0:
             blend = min(max(s / end, 0.0), 1.0)
             knee_bend = extra * blend * blend * (3.0 - 2.0 * blend)
             knee_rate = extra * 6.0 * blend * (1.0 - blend) * s_dot / end if 0.0 < s < end else 0.0
         else:
             span = max(1.0 - end, 1e-9)
             blend = min((s - end) / span, 1.0)
-            drop = extra * cfg.step_down_knee_release
+            drop = extra * cfg.stance.step_down_knee_release
             knee_bend = extra - drop * blend * blend * (3.0 - 2.0 * blend)
             knee_rate = -drop * 6.0 * blend * (1.0 - blend) * s_dot / span if s < 1.0 else 0.0
-        q_ref[knee_s] = cfg.stance_knee_rad + knee_bend
+        q_ref[knee_s] = cfg.stance.knee_rad + knee_bend
         v_ref[knee_s] = knee_rate
         q_ref[hip_w] = hip_rel
         v_ref[hip_w] = dphi - pitch_rate
@@ -437,8 +436,8 @@ class FootholdGait:
     def _transition(
         self, state: HybridState, q: np.ndarray, v: np.ndarray, q_ref: np.ndarray, v_ref: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The reference plus the post-impact offset (``transition_time_s``)."""
-        duration = self.config.transition_time_s
+        """The reference plus the post-impact offset (``control.transition_time_s``)."""
+        duration = self.config.control.transition_time_s
         if duration <= 0.0:
             return q_ref, v_ref
         if self._offset is None:
@@ -453,8 +452,8 @@ class FootholdGait:
         return q_ref + h00 * delta + h10 * eps, v_ref + d00 * delta + d10 * eps
 
     def _filtered_hip_velocity(self, vx: float, vz: float, sim: HybridSimulator) -> tuple[float, float]:
-        """The hip velocity [m/s] low-passed with ``feedforward_filter_s`` (reset at each step start)."""
-        tau_s = self.config.feedforward_filter_s
+        """The hip velocity [m/s] low-passed with ``ik.feedforward_filter_s`` (reset at each step start)."""
+        tau_s = self.config.ik.feedforward_filter_s
         previous = self._hip_velocity_lp
         if tau_s == 0.0 or previous is None:
             self._hip_velocity_lp = (vx, vz)

@@ -112,7 +112,7 @@ class CompiledFootholdGait:
 
 def state_is_foothold(gait, state) -> bool:
     """Whether ``state`` is in a foothold step (past the timed start-up)."""
-    return state.step_index >= gait.config.startup_steps
+    return state.step_index >= gait.config.start.steps
 
 
 def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
@@ -120,7 +120,7 @@ def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
     from crane_rl.walking.leg_ik import CraneIKLegIK
 
     cfg = gait.config
-    if cfg.ik_method not in ("closed-form", "qp-daqp"):
+    if cfg.ik.method not in ("closed-form", "qp-daqp"):
         return None
     correction, keep_alive = _correction(gait.reference_correction)
     residual = Residual()
@@ -135,26 +135,26 @@ def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
     p = FootholdParams()
     p.startup = startup
     p.stance_ctrl[0], p.stance_ctrl[1] = ctrls
-    p.startup_steps = cfg.startup_steps
-    for name in (
-        "xfrac",
-        "apex_phase",
-        "descent_m_per_phase",
-        "lift_phase",
-        "lift_time_s",
-        "max_reach_fraction",
-        "jacobian_damping",
-        "stance_knee_rad",
-        "step_down_knee_end_phase",
-        "step_down_knee_release",
-        "transition_time_s",
-        "feedforward_filter_s",
+    p.startup_steps = cfg.start.steps
+    for c_name, value in (  # foothold.c's field names (the flat names of the C struct)
+        ("xfrac", cfg.swing.xfrac),
+        ("apex_phase", cfg.swing.apex_phase),
+        ("descent_m_per_phase", cfg.swing.descent_m_per_phase),
+        ("lift_phase", cfg.swing.lift_phase),
+        ("lift_time_s", cfg.swing.lift_time_s),
+        ("max_reach_fraction", cfg.swing.max_reach_fraction),
+        ("jacobian_damping", cfg.ik.jacobian_damping),
+        ("stance_knee_rad", cfg.stance.knee_rad),
+        ("step_down_knee_end_phase", cfg.stance.step_down_knee_end_phase),
+        ("step_down_knee_release", cfg.stance.step_down_knee_release),
+        ("transition_time_s", cfg.control.transition_time_s),
+        ("feedforward_filter_s", cfg.ik.feedforward_filter_s),
     ):
-        setattr(p, name, float(getattr(cfg, name)))
-    p.smooth_swing = int(cfg.smooth_swing)
-    p.gravity_compensation = int(cfg.gravity_compensation)
+        setattr(p, c_name, float(value))
+    p.smooth_swing = int(cfg.swing.smooth)
+    p.gravity_compensation = int(cfg.control.gravity_compensation)
     p.thigh_m, p.shank_m = sim.thigh_length_m, sim.shank_length_m
-    p.ik_closed_form = int(cfg.ik_method == "closed-form")
+    p.ik_closed_form = int(cfg.ik.method == "closed-form")
     if not p.ik_closed_form:
         if gait._ik is None or not isinstance(gait._ik, CraneIKLegIK):
             return None

@@ -10,7 +10,7 @@ Terrain layouts of a run (:func:`build_terrain`; chosen so the start-up and the 
 level ground before the terrain feature, and documented in the README):
 
 * ``flat``: z = 0 everywhere; free footholds every ``--step-length`` (default the walker's
-  ``flat_step_length_m``, 0.34 m).
+  ``footholds.flat_step_length_m``, 0.34 m).
 * ``stairs``: 3 steps up, a 2-tread landing, 3 steps down, riser ``--height`` (default 0.02 m), tread
   ``--step-length`` (default 0.3 m: one footstep per tread), first riser at :data:`STAIRS_START_X_M`.
 * ``stones``: :data:`STONE_COUNT` stones of width :data:`STONE_WIDTH_M` spaced ``--step-length`` (default
@@ -93,7 +93,8 @@ class WalkSpec:
         control_dt_s: control period [s].
         integrator: ``rk4`` or ``semi-implicit-euler``.
         gait: ``foothold`` (the paper's chain) or ``timed`` (the time-based baseline).
-        walker: walker configuration (None: :class:`WalkerConfig` defaults with ``controller``).
+        walker: walker configuration (None: the ``preset``'s; its joint controller is set from
+            ``controller``).
         policy: the learned correction: for ``hfcddpg`` a ``policy.pt`` or a folder of four (see
             :mod:`crane_rl.walking.hfcddpg`), for ``hfcddpg-cl`` a residual ``policy.pt``; None: the
             shipped one.
@@ -182,14 +183,12 @@ class WalkSpec:
     def walker_config(self) -> WalkerConfig:
         """The walker configuration of the run: ``controller`` set to this spec's; on flat ground
         ``step_length_m`` sets the free step length."""
-        from dataclasses import replace
-
         # HFCDDPG = HF tracking the corrected references.
         joint_controller = "hf" if self.controller in CORRECTED_CONTROLLERS else self.controller
-        cfg = replace(self.walker or WALKER_PRESETS[self.preset](), controller=joint_controller)
+        changes: dict = {"control.controller": joint_controller}
         if self.terrain == "flat" and self.step_length_m is not None:
-            cfg = replace(cfg, flat_step_length_m=self.step_length_m)
-        return cfg
+            changes["footholds.flat_step_length_m"] = self.step_length_m
+        return (self.walker or WALKER_PRESETS[self.preset]()).with_overrides(changes)
 
     def sim_config(self) -> SimConfig:
         """The run's simulator configuration."""
@@ -246,7 +245,7 @@ def build_controller(spec: WalkSpec, crane: CraneModel, terrain: Terrain | None 
     if spec.gait == "timed":
         cfg = spec.walker_config()
         return TimedGait(
-            joint_controller=make_joint_controller(spec.controller, cfg.startup_kp, cfg.startup_kd)
+            joint_controller=make_joint_controller(spec.controller, cfg.start.kp, cfg.start.kd)
         )
     params = crane.params
     if correction is None and spec.controller == "hfcddpg":
@@ -318,9 +317,9 @@ def start_walk(
     else:
         cfg = spec.walker_config()
         pose.update(
-            stance_knee_rad=cfg.start_stance_knee_rad,
-            hip_ahead_m=cfg.start_hip_ahead_m,
-            rear_foot_offset_m=cfg.start_rear_foot_m,
+            stance_knee_rad=cfg.start.stance_knee_rad,
+            hip_ahead_m=cfg.start.hip_ahead_m,
+            rear_foot_offset_m=cfg.start.rear_foot_m,
         )
     if spec.init_noise_rad > 0:
         # Perturb the pose's parameters, not its coordinates: a perturbed coordinate can push the rear
@@ -347,7 +346,7 @@ def finish_walk(walk: WalkInProgress) -> WalkRun:
             controller.reference_log(),
             controller.foothold_table(),
             spec.steps,
-            controller.config.foothold_tolerance_m,
+            controller.config.footholds.tolerance_m,
         )
     else:
         metrics = walk_metrics(result, spec.steps)
@@ -452,12 +451,12 @@ def write_walk(
             run.terrain,
             table["target_xz"],
             table["achieved_xz"],
-            gait.config.foothold_tolerance_m,
+            gait.config.footholds.tolerance_m,
             title=f"foot placement: {name}",
         )
         save_figure(fig, out / "footholds.png")
         paths["footholds"] = out / "footholds.png"
-        startup = gait.config.startup_steps
+        startup = gait.config.start.steps
         startup_end = result.impacts[startup - 1].t_s if len(result.impacts) >= startup > 0 else None
         fig = plot_joint_errors(
             new_axes(9.0, 3.5),

@@ -1,0 +1,154 @@
+"""Dotted paths into nested configuration dataclasses (``"swing.clearance_m"``): the leaves of a
+configuration, a copy with some of them replaced, and a configuration rebuilt from its plain dict.
+
+One implementation for every nested config of the project (the walker's, the trainers'), used by the
+Python API (``WalkerConfig.with_overrides``) and the command line's ``--set KEY=VALUE`` alike.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import typing
+from collections.abc import Mapping
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+def _is_config(value: Any) -> bool:
+    return dataclasses.is_dataclass(value) and not isinstance(value, type)
+
+
+def leaf_fields(config: Any) -> dict[str, str]:
+    """Every settable leaf of ``config`` as ``{dotted path: type hint}`` (a field whose value is itself a
+    dataclass is a group: its leaves are listed, not the group)."""
+    leaves: dict[str, str] = {}
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if _is_config(value):
+            leaves.update({f"{f.name}.{k}": v for k, v in leaf_fields(value).items()})
+        else:
+            leaves[f.name] = str(f.type)
+    return leaves
+
+
+def unknown_path_message(path: str, config: Any) -> str:
+    """``path: no such setting``, with the closest valid paths (or all of them) named; for a group, its
+    fields."""
+    group = _group_at(config, path)
+    if group is not None:
+        fields = ", ".join(f"{path}.{k}" for k in leaf_fields(group))
+        return f"{path} is a group of settings ({type(group).__name__}); set its fields: {fields}"
+    leaves = sorted(leaf_fields(config))
+    flat = {leaf.replace(".", "_"): leaf for leaf in leaves}
+    words = set(path.replace(".", "_").split("_"))
+    close = [leaf for leaf in leaves if leaf.rsplit(".", 1)[-1] == path]
+    if len(words) > 1:  # the same words in another order or grouping ("smooth_swing": "swing.smooth")
+        close += [leaf for leaf in leaves if words <= set(leaf.replace(".", "_").split("_"))][:3]
+    close += [
+        flat[m] for m in difflib.get_close_matches(path.replace(".", "_"), list(flat), n=3, cutoff=0.75)
+    ]
+    close = list(dict.fromkeys(close))
+    if close:
+        return f"{path}: no such setting; did you mean {' or '.join(close)}? (valid: {', '.join(leaves)})"
+    return f"{path}: no such setting; valid: {', '.join(leaves)}"
+
+
+def replace_paths(config: T, changes: Mapping[str, Any]) -> T:
+    """A copy of ``config`` with the leaves at dotted paths replaced (each group's own validation runs
+    on its new values).
+
+    Args:
+        config: a (frozen) dataclass, possibly holding dataclass groups.
+        changes: ``{"group.field": value}`` (or ``{"field": value}`` for a top-level field; a whole
+            group may be given as an instance of its class).
+
+    Raises:
+        ValueError: a path that names no field (the message lists the valid ones), a value the
+            config's validation rejects, or a leaf the config derives from its other settings (it
+            would silently keep its own value).
+    """
+    leaves = leaf_fields(config)
+    for path, value in changes.items():
+        if path in leaves:
+            continue
+        group = _group_at(config, path)
+        if group is None or not isinstance(value, type(group)):
+            raise ValueError(unknown_path_message(path, config))
+    changed = _replace(config, changes)
+    for path, value in changes.items():  # a config that derives a leaf itself must not drop a change
+        stored = _value_at(changed, path)
+        if not _same(stored, value):
+            raise ValueError(
+                f"{path}: derived by {type(config).__name__} from its other settings, so it cannot be set "
+                f"(asked {value!r}, it keeps {stored!r})"
+            )
+    return changed
+
+
+def _value_at(config: Any, path: str) -> Any:
+    for name in path.split("."):
+        config = getattr(config, name)
+    return config
+
+
+def _same(a: Any, b: Any) -> bool:
+    try:
+        return bool(a == b) or (isinstance(a, tuple | list) and tuple(a) == tuple(b))
+    except (TypeError, ValueError):  # arrays: element-wise comparison
+        import numpy as np
+
+        return bool(np.array_equal(np.asarray(a), np.asarray(b)))
+
+
+def _group_at(config: Any, path: str) -> Any:
+    """The group (a dataclass value) at ``path`` in ``config``, or None."""
+    value = config
+    for name in path.split("."):
+        if not _is_config(value) or name not in {f.name for f in dataclasses.fields(value)}:
+            return None
+        value = getattr(value, name)
+    return value if _is_config(value) else None
+
+
+def _replace(config: T, changes: Mapping[str, Any]) -> T:
+    inner: dict[str, dict[str, Any]] = {}
+    direct: dict[str, Any] = {}
+    for path, value in changes.items():
+        head, _, rest = path.partition(".")
+        if rest:
+            inner.setdefault(head, {})[rest] = value
+        else:
+            direct[head] = value
+    for head, group_changes in inner.items():
+        direct[head] = _replace(direct.get(head, getattr(config, head)), group_changes)
+    return dataclasses.replace(config, **direct)  # type: ignore[type-var]
+
+
+def from_plain(cls: type[T], data: Mapping[str, Any]) -> T:
+    """The config of class ``cls`` from its plain dict (``dataclasses.asdict``'s nesting; lists become
+    tuples where the field is a tuple).
+
+    Raises:
+        ValueError: an unknown or misspelled key (named), or a value the config rejects.
+    """
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{cls.__name__}: expected a mapping of its fields, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ValueError(f"{cls.__name__}: unknown field(s) {', '.join(unknown)}; valid: {', '.join(fields)}")
+    values = {}
+    for name, value in data.items():
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
+            value = from_plain(hint, value)
+        elif isinstance(value, list) and typing.get_origin(hint) is tuple:
+            value = tuple(value)
+        values[name] = value
+    return cls(**values)
+
+
+__all__ = ["from_plain", "leaf_fields", "replace_paths", "unknown_path_message"]
