@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from crane_rl.learning.agents import make_agent
-from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, CheckpointError
+from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, RESUMABLE_VERSION, CheckpointError
 from crane_rl.learning.ddpg_run import LEARNER_CHECKPOINT_KEYS, DDPGLearner, RunFolder
 from crane_rl.learning.deviation_env import DeviationEnv, DeviationEnvConfig
 
@@ -73,3 +73,7 @@ def test_run_folder_resumes_only_the_same_run(tmp_path) -> None:
     with pytest.raises(CheckpointError):
         run.resume({"a": 1, "budget": 10}, (*LEARNER_CHECKPOINT_KEYS, "missing_key"), ("budget",))
     assert sorted(p.name for p in run.out.iterdir()) == ["checkpoint.pt", "curve.csv", "summary.json"]
+    # a checkpoint of an older format (its episodes' statistics kept otherwise) is refused, saying why
+    run.write(checkpoint={**_checkpoint({"a": 1, "budget": 10}), "version": RESUMABLE_VERSION - 1})
+    with pytest.raises(CheckpointError, match="older crane .*cannot continue from it; use another --out"):
+        run.resume({"a": 1, "budget": 10}, LEARNER_CHECKPOINT_KEYS, ("budget",))

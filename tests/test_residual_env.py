@@ -13,6 +13,7 @@ from torchrl.envs.utils import check_env_specs
 
 from crane_dynamics.gait import LEG_JOINTS
 from crane_rl.closed_loop.residual_env import REWARD_TERMS, ResidualWalkEnv, default_config
+from crane_rl.learning.episode_stats import LENGTH_KEY, RETURN_KEY, with_episode_statistics
 from crane_rl.walking.residual import ResidualCorrection, load_residual_policy
 from crane_rl.walking.walks import WalkSpec, simulate_walk
 
@@ -43,11 +44,12 @@ def test_a_walk_stepped_here_is_the_policy_walk(backend) -> None:
     def rounded(obs: np.ndarray) -> np.ndarray:
         return policy(obs.astype(np.float32).astype(float)).astype(np.float32).astype(float)
 
-    env = ResidualWalkEnv(
+    walks = ResidualWalkEnv(
         default_config(episode_steps=5, cells=STONES, backend=backend), num_walkers=1, seed=3
     )
+    env = with_episode_statistics(walks)  # the walk's return and length, TorchRL's RewardSum / StepCounter
     td = env.reset()
-    walk = env.walks[0]
+    walk = walks.walks[0]
     returns, steps = 0.0, 0
     while True:
         td = _step_with(env, rounded, td)["next"]
@@ -55,9 +57,10 @@ def test_a_walk_stepped_here_is_the_policy_walk(backend) -> None:
         steps += 1
         if bool(td["done"]):
             break
-    row = env.pop_finished()[-1]
-    assert row["walk_decisions"] == steps and row["episode_return"] == pytest.approx(returns, abs=1e-4)
-    crane = env.crane
+    row = walks.pop_finished()[-1]
+    assert row["walk_decisions"] == steps == int(td[LENGTH_KEY])
+    assert float(td[RETURN_KEY]) == pytest.approx(returns, abs=1e-4)
+    crane = walks.crane
     params = crane.params
     correction = ResidualCorrection(rounded, params.lower_limits_rad, params.upper_limits_rad)
     spec = WalkSpec(

@@ -65,11 +65,19 @@ def test_resume_continues_and_refuses_another_config(tiny_run, tmp_path) -> None
 
     out = tmp_path / "resume"
     shutil.copytree(tiny_run.out, out)
-    longer = train_residual(replace(TINY, total_decisions=240), out, progress=False)
+    longer = train_residual(replace(TINY, total_decisions=1200), out, progress=False)
     assert longer.curve[: len(tiny_run.curve)] == tiny_run.curve
-    assert longer.summary["decisions"] >= 240 > tiny_run.summary["decisions"]
-    # Exact resume: the run that went to 240 decisions in one go is the same, bit for bit.
-    whole = train_residual(replace(TINY, total_decisions=240), tmp_path / "whole", progress=False)
+    assert longer.summary["decisions"] >= 1200 > tiny_run.summary["decisions"]
+    # Some walk in progress at the checkpoint ended after it: its return and decisions (TorchRL's
+    # RewardSum / StepCounter) continued from the checkpoint's running values.
+    per_walker = tiny_run.summary["decisions"] // TINY.num_walkers  # env steps before the checkpoint
+    assert any(
+        r["decisions"] > tiny_run.summary["decisions"]
+        and r["decisions"] // TINY.num_walkers - r["walk_decisions"] < per_walker
+        for r in longer.curve
+    )
+    # Exact resume: the run that went to 1200 decisions in one go is the same, bit for bit.
+    whole = train_residual(replace(TINY, total_decisions=1200), tmp_path / "whole", progress=False)
     assert whole.curve == longer.curve
     assert whole.summary["gradient_updates"] == longer.summary["gradient_updates"]
     obs = np.linspace(-1.0, 1.0, 7)
@@ -115,3 +123,15 @@ def test_cli_rejects_bad_arguments(argv, message, capsys, tmp_path) -> None:
     assert code == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_walk_rows_take_their_returns_from_the_collectors_episodes() -> None:
+    """Rows and TorchRL's episodes pair up in order (a walk that ended before a decision has none); a
+    disagreement is an error, not a silently shifted curve."""
+    from crane_rl.closed_loop.residual_training import with_returns
+
+    rows = [{"walk_decisions": 5}, {"walk_decisions": 0}, {"walk_decisions": 3}]
+    paired = with_returns(rows, [(4, 1, -2.5, 5), (6, 0, 1.5, 3)])
+    assert [r["episode_return"] for r in paired] == [-2.5, 0.0, 1.5]
+    with pytest.raises(RuntimeError, match="the collector saw 2 episodes of lengths \\[5, 4\\]"):
+        with_returns(rows, [(4, 1, -2.5, 5), (6, 0, 1.5, 4)])

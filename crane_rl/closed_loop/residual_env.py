@@ -24,7 +24,8 @@ Keys: ``observation`` (7,) scaled (:data:`crane_rl.walking.residual.OBSERVATION_
 
 Every walk that ends is reset on its own (TorchRL's ``_reset`` mask): a new terrain cell and start seed
 are drawn from the environment's generator; the walk's metrics are kept in :attr:`ResidualWalkEnv.finished`
-until read by :meth:`ResidualWalkEnv.pop_finished`.
+until read by :meth:`ResidualWalkEnv.pop_finished`. Each walk's return and length are TorchRL's
+(``RewardSum``, ``StepCounter``: :func:`crane_rl.learning.episode_stats.with_episode_statistics`).
 """
 
 from __future__ import annotations
@@ -96,7 +97,7 @@ def default_config(**overrides) -> ResidualEnvConfig:
 
 
 class _Walk:
-    """One walk of the batch: its spec, rollout and the reward bookkeeping of its episode."""
+    """One walk of the batch: its spec, rollout and the reward terms of its steps."""
 
     def __init__(self, env: ResidualWalkEnv, cell_index: int, walk_seed: int) -> None:
         from crane_rl.walking.walks import WalkSpec, start_walk
@@ -119,7 +120,6 @@ class _Walk:
         self.walk = start_walk(spec, env.crane, correction=self.correction)
         self.gait = self.walk.controller
         self.actions: list[np.ndarray] = []
-        self.episode_return = 0.0
         self.tracking_sum = 0.0
         self.tracking_ticks = 0
         self._landed = 0  # foothold steps already rewarded
@@ -180,7 +180,6 @@ class _Walk:
             "foothold": foothold,
             "fall": -cfg.fall_penalty if self.fell else 0.0,
         }
-        self.episode_return += sum(terms.values())
         return terms
 
     @property
@@ -194,14 +193,14 @@ class _Walk:
         return self.run is not None and not self.run.metrics["success"]
 
     def summary(self) -> dict:
-        """The finished walk's row: its return, tracking, metrics and cell."""
+        """The finished walk's row: its decisions, tracking, metrics and cell (its return is TorchRL's
+        ``RewardSum``'s, :mod:`crane_rl.learning.episode_stats`)."""
         if self.run is None:
             self.run = finish_walk(self.walk)
         metrics = self.run.metrics
         terrain, _key, value = self.cell
         return {
             "walk_decisions": len(self.actions),
-            "episode_return": self.episode_return,
             "mean_tracking_reward": self.tracking_sum / max(self.tracking_ticks, 1),
             "steps_walked": int(metrics["steps"]),
             "walked": bool(metrics["success"]),

@@ -1,22 +1,22 @@
 """Train the swing-leg residual in the closed-loop walking simulator — one file, top to bottom.
 
 The paper trains its corrector offline on a 2-D deviation task (:mod:`crane_rl.learning.training`). Here
-the same
-DDPG machinery of TorchRL (``DDPGLoss``, ``SoftUpdate``, a ``TensorDictReplayBuffer``) trains a residual
-policy (:mod:`crane_rl.walking.residual`) on the walk itself: ``num_walkers`` seeded HF walks of
-``episode_steps``
-touchdowns on terrain cells drawn from ``cells`` (the cells of Tables 3 and 4 and flat ground) are
-stepped together by a TorchRL ``Collector`` over
-:class:`crane_rl.closed_loop.residual_env.ResidualWalkEnv`, one
-decision (10 ms) per step; each walk that ends is reset on its own with a new cell. The reward terms
-(tracking, foothold, fall) are the environment's.
+the same DDPG machinery of TorchRL (``DDPGLoss``, ``SoftUpdate``, a ``TensorDictReplayBuffer``) trains a
+residual policy (:mod:`crane_rl.walking.residual`) on the walk itself: ``num_walkers`` seeded HF walks of
+``episode_steps`` touchdowns on terrain cells drawn from ``cells`` (the cells of Tables 3 and 4 and flat
+ground) are stepped together by a TorchRL ``Collector`` over
+:class:`crane_rl.closed_loop.residual_env.ResidualWalkEnv`, one decision (10 ms) per step; each walk that
+ends is reset on its own with a new cell. The reward terms (tracking, foothold, fall) are the
+environment's; each walk's return is TorchRL's ``RewardSum`` and its decisions are checked against
+``StepCounter`` (:mod:`crane_rl.learning.episode_stats`).
 
 Exploration: TorchRL's ``AdditiveGaussianModule`` on the raw increment (before the constraint layer,
 clipped to ±Δq_max); the actor's last layer starts at zero, so training starts from plain HF. Files in
 ``out`` (written atomically after every collector batch in which a walk ended, and at the end; rerunning
 the same call resumes from ``checkpoint.pt``, bit for bit: the walks in progress are replayed from their
-seeds and actions): ``policy.pt`` (weights only, :func:`crane_rl.walking.residual.load_residual_policy`),
-``checkpoint.pt``, ``curve.csv`` (one row per training walk) and ``summary.json``.
+seeds and actions, their running returns and decisions set back): ``policy.pt`` (weights only,
+:func:`crane_rl.walking.residual.load_residual_policy`), ``checkpoint.pt``, ``curve.csv`` (one row per
+training walk) and ``summary.json``.
 """
 
 from __future__ import annotations
@@ -45,6 +45,13 @@ from crane_rl.learning.ddpg_run import (
     quiet_torchrl,
     seed_everything,
 )
+from crane_rl.learning.episode_stats import (
+    finished_episodes,
+    resume_statistics,
+    running_statistics,
+    with_episode_statistics,
+    zero_statistics,
+)
 from crane_rl.walking.residual import OBSERVATION_NAMES, RESIDUAL_KIND, ResidualConfig
 
 CURVE_COLUMNS = (
@@ -64,7 +71,14 @@ CURVE_COLUMNS = (
 
 
 #: What a residual training checkpoint must hold to be resumed.
-RESIDUAL_CHECKPOINT_KEYS = (*LEARNER_CHECKPOINT_KEYS, "decisions", "torch_rng", "env", "curve_json")
+RESIDUAL_CHECKPOINT_KEYS = (
+    *LEARNER_CHECKPOINT_KEYS,
+    "decisions",
+    "torch_rng",
+    "env",
+    "episode_statistics",
+    "curve_json",
+)
 
 
 @dataclass
@@ -198,6 +212,26 @@ def _policy_payload(config: ResidualTrainConfig, actor_net: DeviationActorNet, d
     }
 
 
+def with_returns(rows: list[dict], episodes: list[tuple[int, int, float, int]]) -> list[dict]:
+    """The walks' rows (:meth:`ResidualWalkEnv.pop_finished`, in the order they ended) with each walk's
+    ``episode_return`` from TorchRL's ``RewardSum`` (:func:`finished_episodes` of the same batch, in the
+    same order; a walk that ended before its first decision was no episode: return 0).
+
+    Raises:
+        RuntimeError: rows and episodes disagree (a walk's decisions against StepCounter's count).
+    """
+    stepped = [row for row in rows if row["walk_decisions"] > 0]
+    if len(stepped) != len(episodes) or any(
+        row["walk_decisions"] != length for row, (*_, length) in zip(stepped, episodes, strict=False)
+    ):
+        raise RuntimeError(
+            f"{len(stepped)} walks ended with decisions {[r['walk_decisions'] for r in stepped]}, "
+            f"the collector saw {len(episodes)} episodes of lengths {[e[3] for e in episodes]}"
+        )
+    returns = iter(episode_return for _, _, episode_return, _ in episodes)
+    return [{**row, "episode_return": next(returns) if row["walk_decisions"] > 0 else 0.0} for row in rows]
+
+
 def _summary(
     config: ResidualTrainConfig, decisions: int, updates: int, curve: list[dict], wall_s: float
 ) -> dict:
@@ -242,7 +276,8 @@ def train_residual(
     seed_everything(config.seed, config.num_threads)
 
     # --- 2. environment, actor, critic and learner (loss, optimisers, replay buffer) ----------------------
-    env = ResidualWalkEnv(config.env_config(), config.num_walkers, seed=config.seed, crane=default_crane())
+    walks = ResidualWalkEnv(config.env_config(), config.num_walkers, seed=config.seed, crane=default_crane())
+    env = with_episode_statistics(walks)  # each walk's return and decisions, by TorchRL's transforms
     n_obs = len(OBSERVATION_NAMES)
     dq = torch.as_tensor(config.residual.dq_max_rad, dtype=torch.float32)
     ones = torch.ones(n_obs)
@@ -268,12 +303,15 @@ def train_residual(
     # --- 3. resume -------------------------------------------------------------------------------------
     decisions, wall_prev = 0, 0.0
     curve: list[dict] = []
+    statistics = zero_statistics(env)  # the walks' running return and decisions after the last batch
     ck = run.resume(config.to_dict(), RESIDUAL_CHECKPOINT_KEYS, ("total_decisions",), kind=RESIDUAL_KIND)
     if ck is not None:
         learner.load_state_dict(ck, run.checkpoint_path)
         decisions, wall_prev = int(ck["decisions"]), float(ck["wall_time_s"])
         curve = json.loads(ck["curve_json"])
-        env.resume_from(ck["env"])  # replays the walks in progress; the collector's first reset goes on
+        statistics = ck["episode_statistics"]
+        walks.resume_from(ck["env"])  # replays the walks in progress; the collector's first reset goes on
+        resume_statistics(env, ck["episode_statistics"])
 
     # --- 4. training loop: collect a batch of decisions, then the updates it pays for ----------------------
     t0 = time.perf_counter()
@@ -291,7 +329,8 @@ def train_residual(
                 "wall_time_s": wall,
                 **learner.state_dict(),
                 "torch_rng": torch.get_rng_state(),
-                "env": env.snapshot(),
+                "env": walks.snapshot(),
+                "episode_statistics": statistics,
                 "curve_json": json.dumps(curve),
             },
             policy=_policy_payload(config, actor_net, decisions),
@@ -320,9 +359,10 @@ def train_residual(
                 learner.pay(
                     data.numel() * config.updates_per_decision, len(learner.buffer) >= config.actor_starts
                 )
-            ended = env.pop_finished()
+            ended = with_returns(walks.pop_finished(), finished_episodes(data))
             for row in ended:
                 curve.append({"episode": len(curve), "decisions": decisions, **row})
+            statistics = running_statistics(data)
             bar.update(min(decisions, config.total_decisions) - bar.n)
             if decisions >= config.total_decisions:
                 break

@@ -24,7 +24,10 @@ from crane_dynamics.io import atomic_write_bytes
 
 CHECKPOINT_FORMAT = "crane-rl-checkpoint"
 POLICY_FORMAT = "crane-rl-policy"
-FORMAT_VERSION = 1
+#: Version written into checkpoints and policies (2: episode statistics by TorchRL's transforms).
+FORMAT_VERSION = 2
+#: Oldest checkpoint version a trainer can resume (a policy of any version <= FORMAT_VERSION loads).
+RESUMABLE_VERSION = 2
 
 
 class CheckpointError(CraneError, ValueError):
@@ -47,7 +50,7 @@ def save_atomic(payload: dict[str, Any], path: str | os.PathLike) -> Path:
 
 
 def load_checked(
-    path: str | os.PathLike, expected_format: str, required: tuple[str, ...] = ()
+    path: str | os.PathLike, expected_format: str, required: tuple[str, ...] = (), min_version: int = 1
 ) -> dict[str, Any]:
     """Load a file written by :func:`save_atomic` and check its format, version, keys and numbers.
 
@@ -55,12 +58,13 @@ def load_checked(
         path: the file.
         expected_format: :data:`CHECKPOINT_FORMAT` or :data:`POLICY_FORMAT`.
         required: keys the caller needs (a file without one is refused before any work starts).
+        min_version: oldest version the caller can use (a resumed trainer: :data:`RESUMABLE_VERSION`).
 
     Returns:
         The payload dict.
 
     Raises:
-        CheckpointError: missing, unreadable, corrupt, foreign, too new, without a required key, or
+        CheckpointError: missing, unreadable, corrupt, foreign, too new or too old, without a required key, or
             holding a NaN or infinite floating-point tensor (e.g. diverged weights).
     """
     path = Path(path)
@@ -87,6 +91,11 @@ def load_checked(
     if not isinstance(version, int) or version > FORMAT_VERSION:
         raise CheckpointError(
             f"{path}: format version {version!r} is not supported (this code reads <= {FORMAT_VERSION})"
+        )
+    if version < min_version:
+        raise CheckpointError(
+            f"{path}: written by an older crane (format version {version}; this use needs >= {min_version}): "
+            "a training run cannot continue from it; use another --out (its policy.pt still loads)"
         )
     missing = [key for key in required if key not in payload]
     if missing:

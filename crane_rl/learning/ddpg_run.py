@@ -28,7 +28,13 @@ from torchrl.envs.utils import ExplorationType
 from torchrl.objectives import group_optimizers
 
 from crane_dynamics.io import write_csv, write_json
-from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, CheckpointError, load_checked, save_atomic
+from crane_rl.learning.checkpoint import (
+    CHECKPOINT_FORMAT,
+    RESUMABLE_VERSION,
+    CheckpointError,
+    load_checked,
+    save_atomic,
+)
 from crane_rl.learning.ddpg_loss import LeanDDPGLoss, LeanSoftUpdate
 
 
@@ -204,7 +210,7 @@ class RunFolder:
         path = self.checkpoint_path
         if path is None or not path.exists():
             return None
-        checkpoint = load_checked(path, CHECKPOINT_FORMAT, keys)
+        checkpoint = load_checked(path, CHECKPOINT_FORMAT, keys, min_version=RESUMABLE_VERSION)
         if checkpoint.get("kind") != kind:
             raise CheckpointError(
                 f"{path}: a checkpoint of another trainer ({checkpoint.get('kind')!r}); use another --out"

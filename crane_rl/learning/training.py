@@ -10,7 +10,9 @@ trainer) / collector, runs the loop, and writes
   (the episodes in progress continue). A finished run is not retrained; a larger ``total_steps``
   continues it.
 * ``policy.pt`` — the deterministic actor alone, for :func:`crane_rl.learning.corrector.load_corrector`.
-* ``curve.csv`` — one row per finished training episode.
+* ``curve.csv`` — one row per finished training episode: its return and length from TorchRL's
+  ``RewardSum`` / ``StepCounter`` (:mod:`crane_rl.learning.episode_stats`), its violations, its
+  normalised return.
 * ``summary.json`` — steps to converge (definition included), max reward, violations, wall time.
 
 Convergence (:data:`CONVERGENCE_DEFINITION`): each episode's return is normalised by the return of the
@@ -44,6 +46,14 @@ from crane_rl.learning.ddpg_run import (
     seed_everything,
 )
 from crane_rl.learning.deviation_env import DeviationEnv, DeviationEnvConfig, oracle_return
+from crane_rl.learning.episode_stats import (
+    LENGTH_KEY,
+    finished_episodes,
+    resume_statistics,
+    running_statistics,
+    with_episode_statistics,
+    zero_statistics,
+)
 
 CURVE_COLUMNS = (
     "env_step",
@@ -255,7 +265,8 @@ def train(
     seed_everything(config.seed, config.num_threads)
 
     # --- 2. environment, agent and learner (loss, optimizers, replay buffer) ----------------------------
-    env = DeviationEnv(config.env, batch_size=config.num_envs, seed=config.seed)
+    base_env = DeviationEnv(config.env, batch_size=config.num_envs, seed=config.seed)
+    env = with_episode_statistics(base_env)  # each episode's return and length, by TorchRL's transforms
     agent = make_agent(
         config.method, config.env, config.hidden, config.noise_std_fraction, config.zero_init_last
     )
@@ -277,24 +288,25 @@ def train(
         learner.load_state_dict(ck, run.checkpoint_path)
         env_step, wall_prev = int(ck["env_step"]), float(ck["wall_time_s"])
         curve_rows = [list(map(float, r)) for r in ck["curve"].tolist()]
-        env.resume_from(ck["env"])  # the episodes in progress continue (the collector's first reset)
+        base_env.resume_from(ck["env"])  # the episodes in progress continue (the collector's first reset)
+        resume_statistics(env, ck["episodes"]["statistics"])
     resumed_from = env_step
 
     # --- 4. training loop ---------------------------------------------------------------------------
     t0 = time.perf_counter()
     violations_total = int(sum(r[2] for r in curve_rows))
-    pending_violations = 0  # violations in episodes still running (added when they finish)
-    ep_reward = np.zeros(config.num_envs)
-    ep_len = np.zeros(config.num_envs, dtype=int)
+    # The task's own statistics of the episodes in progress (return and length are TorchRL's): the
+    # violations so far and the start state the return is normalised by.
     ep_viol = np.zeros(config.num_envs, dtype=int)
-    ep_start = np.full((config.num_envs, 2), np.nan)  # NaN row: the env's episode has not started
+    ep_start = np.zeros((config.num_envs, 2))
+    statistics = zero_statistics(env)  # the running return and length after the last batch
     updates_per_batch = config.frames_per_batch * config.updates_per_step
     if ck is not None:
         episodes = ck["episodes"]
-        ep_reward = episodes["reward"].double().numpy().copy()
-        ep_len = episodes["length"].long().numpy().copy()
         ep_viol = episodes["violations"].long().numpy().copy()
         ep_start = episodes["start"].double().numpy().copy()
+        statistics = episodes["statistics"]
+    pending_violations = int(ep_viol.sum())  # violations in episodes still running (added when they end)
     last_ckpt = env_step
 
     def write_checkpoint() -> None:
@@ -309,8 +321,7 @@ def train(
                 "torch_rng": torch.get_rng_state(),
                 "env": env.snapshot(),
                 "episodes": {
-                    "reward": torch.from_numpy(ep_reward.copy()),
-                    "length": torch.from_numpy(ep_len.copy()),
+                    "statistics": statistics,
                     "violations": torch.from_numpy(ep_viol.copy()),
                     "start": torch.from_numpy(ep_start.copy()),
                 },
@@ -335,27 +346,23 @@ def train(
         for data in collector if collector is not None else ():
             # data: [num_envs, frames_per_batch // num_envs]
             learner.add(data)
-            obs = data["observation"].numpy()
-            nxt = data["next"]
-            reward = nxt["reward"].squeeze(-1).numpy()
-            done = nxt["done"].squeeze(-1).numpy()
-            viol = nxt["violation"].squeeze(-1).numpy()
+            obs = data["observation"].double().numpy()
+            starts = (data[LENGTH_KEY].squeeze(-1) == 0).numpy()  # the first step of an episode
+            viol = data["next", "violation"].squeeze(-1).numpy()
+            ended = {}  # step -> [(env, return, length)] of the episodes that ended at it
+            for t, i, episode_return, length in finished_episodes(data):
+                ended.setdefault(t, []).append((i, episode_return, length))
             for t in range(data.shape[1]):
                 env_step += config.num_envs
-                for i in range(config.num_envs):
-                    if np.isnan(ep_start[i, 0]):
-                        ep_start[i] = obs[i, t]
-                    ep_reward[i] += reward[i, t]
-                    ep_len[i] += 1
-                    ep_viol[i] += int(viol[i, t])
-                    if done[i, t]:
-                        violations_total += int(ep_viol[i])
-                        norm = ep_reward[i] / max(oracle_return(ep_start[i], config.env), 1e-9)
-                        curve_rows.append(
-                            [env_step, ep_reward[i], ep_viol[i], ep_len[i], norm, violations_total]
-                        )
-                        ep_reward[i], ep_len[i], ep_viol[i], ep_start[i] = 0.0, 0, 0, np.nan
+                ep_start[starts[:, t]] = obs[starts[:, t], t]
+                ep_viol = np.where(starts[:, t], 0, ep_viol) + viol[:, t]
+                for i, episode_return, length in ended.get(t, ()):
+                    violations_total += int(ep_viol[i])
+                    norm = episode_return / max(oracle_return(ep_start[i], config.env), 1e-9)
+                    curve_rows.append([env_step, episode_return, ep_viol[i], length, norm, violations_total])
+                ep_viol[[i for i, _, _ in ended.get(t, ())]] = 0
             pending_violations = int(ep_viol.sum())
+            statistics = running_statistics(data)
 
             # gradient updates: one backward on loss_actor + loss_value, grouped optimizers (DESIGN §7)
             if env_step >= config.learning_starts and len(learner.buffer) >= config.batch_size:

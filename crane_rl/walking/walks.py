@@ -244,9 +244,7 @@ def build_controller(spec: WalkSpec, crane: CraneModel, terrain: Terrain | None 
     """
     if spec.gait == "timed":
         cfg = spec.walker_config()
-        return TimedGait(
-            joint_controller=make_joint_controller(spec.controller, cfg.start.kp, cfg.start.kd)
-        )
+        return TimedGait(joint_controller=make_joint_controller(spec.controller, cfg.start.kp, cfg.start.kd))
     params = crane.params
     if correction is None and spec.controller == "hfcddpg":
         from crane_rl.walking.hfcddpg import SwingLegCorrection, load_quadrant_corrector
