@@ -35,12 +35,15 @@ def leaf_fields(config: Any) -> dict[str, str]:
 
 def unknown_path_message(path: str, config: Any) -> str:
     """``path: no such setting``, with the closest valid paths (or all of them) named; for a group, its
-    fields."""
+    fields; for a name the config's class lists in ``RENAMED_SETTINGS`` (old name → path), its path."""
     group = _group_at(config, path)
     if group is not None:
         fields = ", ".join(f"{path}.{k}" for k in leaf_fields(group))
         return f"{path} is a group of settings ({type(group).__name__}); set its fields: {fields}"
     leaves = sorted(leaf_fields(config))
+    renamed = getattr(type(config), "RENAMED_SETTINGS", {}).get(path)
+    if renamed is not None:
+        return f"{path}: renamed {renamed} (settings are named by group.field)"
     flat = {leaf.replace(".", "_"): leaf for leaf in leaves}
     words = set(path.replace(".", "_").split("_"))
     close = [leaf for leaf in leaves if leaf.rsplit(".", 1)[-1] == path]
@@ -78,6 +81,8 @@ def replace_paths(config: T, changes: Mapping[str, Any]) -> T:
             raise ValueError(unknown_path_message(path, config))
     changed = _replace(config, changes)
     for path, value in changes.items():  # a config that derives a leaf itself must not drop a change
+        if any(other.startswith(path + ".") for other in changes):
+            continue  # a whole group with some of its fields changed as well
         stored = _value_at(changed, path)
         if not _same(stored, value):
             raise ValueError(
@@ -94,6 +99,8 @@ def _value_at(config: Any, path: str) -> Any:
 
 
 def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and a != a and b != b:
+        return True  # NaN kept as NaN: the config's own validation speaks for it
     try:
         return bool(a == b) or (isinstance(a, tuple | list) and tuple(a) == tuple(b))
     except (TypeError, ValueError):  # arrays: element-wise comparison
@@ -145,10 +152,28 @@ def from_plain(cls: type[T], data: Mapping[str, Any]) -> T:
         hint = hints[name]
         if dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
             value = from_plain(hint, value)
-        elif isinstance(value, list) and typing.get_origin(hint) is tuple:
-            value = tuple(value)
+        elif isinstance(value, list) and _allows_tuple(hint):
+            value = _tuples(value)
         values[name] = value
     return cls(**values)
+
+
+def _allows_tuple(hint: Any) -> bool:
+    """``tuple[...]``, or a union with one (``tuple[float, float] | None``)."""
+    if typing.get_origin(hint) is tuple:
+        return True
+    return any(_allows_tuple(arg) for arg in typing.get_args(hint)) if _is_union(hint) else False
+
+
+def _is_union(hint: Any) -> bool:
+    import types
+
+    return typing.get_origin(hint) in (typing.Union, types.UnionType)
+
+
+def _tuples(value: Any) -> Any:
+    """JSON's lists back as tuples, nested ones too."""
+    return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
 
 
 __all__ = ["from_plain", "leaf_fields", "replace_paths", "unknown_path_message"]

@@ -90,3 +90,43 @@ def test_plain_dicts_read_back_equal_and_unknown_keys_are_named() -> None:
         from_plain(Outer, {"inner": {"gian": 1.0}})
     with pytest.raises(ValueError, match="expected a mapping"):
         from_plain(Outer, [1, 2])  # type: ignore[arg-type]
+
+
+def test_a_group_and_one_of_its_fields_together() -> None:
+    changed = replace_paths(Outer(), {"inner": Inner(5.0), "inner.limits": (2.0, 3.0)})
+    assert changed.inner == Inner(5.0, (2.0, 3.0))
+
+
+def test_nan_is_left_to_the_configs_validation() -> None:
+    @dataclass(frozen=True)
+    class Rate:
+        lr: float = 1e-3
+
+        def __post_init__(self) -> None:
+            if not self.lr > 0:
+                raise ValueError(f"lr must be > 0, got {self.lr}")
+
+    with pytest.raises(ValueError, match="lr must be > 0, got nan"):
+        replace_paths(Rate(), {"lr": float("nan")})
+
+
+@dataclass(frozen=True)
+class Shapes:
+    optional: tuple[float, float] | None = None
+    nested: tuple[tuple[str, float], ...] = (("a", 1.0),)
+
+
+def test_optional_and_nested_tuples_survive_json() -> None:
+    config = Shapes((1.0, 2.0), (("x", 0.3), ("y", 0.4)))
+    assert from_plain(Shapes, json.loads(json.dumps(asdict(config)))) == config
+    assert from_plain(Shapes, {"optional": None}) == Shapes()
+
+
+def test_renamed_settings_are_answered_with_their_path() -> None:
+    @dataclass(frozen=True)
+    class Renamed:
+        RENAMED_SETTINGS = {"inner_gain": "inner.gain"}  # noqa: RUF012 - a class-level table
+        inner: Inner = field(default_factory=Inner)
+
+    with pytest.raises(ValueError, match=r"inner_gain: renamed inner.gain"):
+        replace_paths(Renamed(), {"inner_gain": 1.0})

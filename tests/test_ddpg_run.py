@@ -8,7 +8,12 @@ import pytest
 import torch
 
 from crane_rl.learning.agents import make_agent
-from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, RESUMABLE_VERSION, CheckpointError
+from crane_rl.learning.checkpoint import (
+    CHECKPOINT_FORMAT,
+    CHECKPOINT_VERSION,
+    RESUMABLE_VERSION,
+    CheckpointError,
+)
 from crane_rl.learning.ddpg_run import LEARNER_CHECKPOINT_KEYS, DDPGLearner, RunFolder
 from crane_rl.learning.deviation_env import DeviationEnv, DeviationEnvConfig
 
@@ -45,7 +50,7 @@ def test_updates_are_paid_from_a_fractional_credit() -> None:
 
 def _checkpoint(config: dict, kind=None) -> dict:
     learner, _ = _learner()
-    ck = {"format": CHECKPOINT_FORMAT, "version": FORMAT_VERSION, "config": config, "wall_time_s": 0.0}
+    ck = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "config": config, "wall_time_s": 0.0}
     ck.update(learner.state_dict())
     if kind is not None:
         ck["kind"] = kind

@@ -99,3 +99,35 @@ def test_statistics_of_another_batch_size_are_refused() -> None:
         env.reset()
     with pytest.raises(TypeError, match="with_episode_statistics"):
         resume_statistics(DeviationEnv(CONFIG, batch_size=3).append_transform(lambda td: td), {})
+
+
+def test_only_a_full_reset_continues_the_held_statistics() -> None:
+    """A partial reset starts new episodes (the env drops its resume too): their counts start at zero."""
+    from tensordict import TensorDict
+
+    _, env = _env()
+    env.reset()
+    resume_statistics(env, {LENGTH_KEY: torch.full((3, 1), 50), RETURN_KEY: torch.full((3, 1), -9.0)})
+    partial = TensorDict({"_reset": torch.tensor([[True], [False], [False]])}, batch_size=[3])
+    out = env.reset(partial)
+    assert out[LENGTH_KEY][0].item() == 0 and out[RETURN_KEY][0].item() == 0.0
+    assert env.reset()[LENGTH_KEY].max() == 0  # dropped, not kept for a later reset
+
+
+def test_the_replay_buffer_keeps_no_episode_statistics() -> None:
+    from crane_rl.learning.agents import make_agent
+    from crane_rl.learning.ddpg_run import DDPGLearner
+
+    _, env = _env()
+    agent = make_agent("cddpg", CONFIG, hidden=(8, 8))
+    learner = DDPGLearner(
+        agent.actor, agent.critic, gamma=0.9, tau=0.1, actor_lr=1e-3, critic_lr=1e-3, buffer_size=64,
+        batch_size=4,
+    )  # fmt: skip
+    batch = env.rollout(5, _policy(), break_when_any_done=False)
+    assert RETURN_KEY in batch["next"].keys()
+    learner.add(batch)
+    stored = learner.buffer.sample(4)
+    keys = set(stored.keys(True, True))
+    assert not keys & {RETURN_KEY, LENGTH_KEY, ("next", RETURN_KEY), ("next", LENGTH_KEY)}
+    assert {"observation", "action", ("next", "reward")} <= keys

@@ -56,7 +56,8 @@ BAD_CLI = [
     (["walk", "--set", "stance_kpp=3"], "--set stance_kpp"),
     (["walk", "--set", "control.stance_kp=3"], "--set control.stance_kp=3"),
     (["walk", "--set", "contact.filter=maybe"], "--set contact.filter"),
-    (["walk", "--set", "smooth_swing=false"], "did you mean swing.smooth"),
+    (["walk", "--set", "smooth_swing=false"], "smooth_swing: renamed swing.smooth"),
+    (["walk", "--set", "swing.clearnce_m=0.1"], "did you mean swing.clearance_m"),
     (["walk", "--set", "swing=1"], "swing.clearance_m"),
     (["walk", "--set", "no-equals-sign"], "--set"),
     (["walk", "--set", "sim.frictoin_mu=0.5"], "--set sim.frictoin_mu"),
@@ -224,12 +225,12 @@ def test_a_refused_pickle_does_not_suggest_an_unsafe_load(tmp_path) -> None:
 
 
 def test_a_checkpoint_without_its_config_is_an_error_naming_the_key(tmp_path, capsys) -> None:
-    from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, save_atomic
+    from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, save_atomic
 
     out = tmp_path / "run"
     out.mkdir()
     save_atomic(
-        {"format": CHECKPOINT_FORMAT, "version": FORMAT_VERSION, "env_step": 3}, out / "checkpoint.pt"
+        {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, "env_step": 3}, out / "checkpoint.pt"
     )
     assert main(["train", "--steps", "50", "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()

@@ -21,6 +21,7 @@ import re
 import numpy as np
 import pytest
 
+from crane_dynamics.config_paths import leaf_fields
 from crane_dynamics.controllers.hf import HFController
 from crane_dynamics.controllers.pd import PDController
 from crane_dynamics.terrain import flat, stairs, uniform_stones
@@ -28,7 +29,13 @@ from crane_ik.footholds import FootholdPlanner, touchdown_hip_x
 from crane_ik.swing_trajectory import SwingPlan, swing_point
 from crane_rl.walking.leg_ik import ClosedFormLegIK, CraneIKLegIK
 from crane_rl.walking.walk_metrics import foothold_metrics, joint_error_stats
-from crane_rl.walking.walker_config import IKConfig, SwingConfig, WalkerConfig, legacy_walker_config
+from crane_rl.walking.walker_config import (
+    IKConfig,
+    SwingConfig,
+    WalkerConfig,
+    default_walker_config,
+    legacy_walker_config,
+)
 from crane_rl.walking.walks import WalkSpec, simulate_walk
 
 #: (terrain, height [m], step length [m], seed, steps): the issue's terrains, each walked past its feature.
@@ -369,6 +376,13 @@ def test_walking_with_qp_ik_matches_closed_form() -> None:
         ({"swing.clearnce_m": 0.1}, "swing.clearance_m"),  # misspelt: the message names the right one
         ({"clearance_m": 0.1}, "swing.clearance_m"),  # a flat name: the message names its group
         ({"swing": 0.1}, "swing.clearance_m"),  # a group is not a value
+        ({"contact.filter": "false"}, "contact.filter must be true or false"),  # a string is no bool
+        ({"contact.friction_mu": "x"}, "contact.friction_mu"),
+        ({"control.transition_time_s": -0.1}, "control.transition_time_s"),
+        ({"stance.step_down_knee_max_rad": -0.1}, "stance.step_down_knee_max_rad"),
+        ({"touchdown.offset_max_m": -0.01}, "touchdown.offset_max_m"),
+        ({"start.kp": (1.0, float("nan"), 1.0, 1.0)}, "start.kp"),
+        ({"speed.desired_mps": True}, "speed.desired_mps"),
     ],
 )
 def test_walker_config_rejects_bad_values_naming_the_setting(bad: dict, named: str) -> None:
@@ -385,6 +399,30 @@ def test_walker_config_groups_are_checked_and_round_trip() -> None:
     assert WalkerConfig.from_dict(json.loads(json.dumps(legacy.as_dict()))) == legacy
     with pytest.raises(ValueError, match="unknown field.*clearnce_m"):
         WalkerConfig.from_dict({"swing": {"clearnce_m": 0.1}})
+    assert WalkerConfig().with_overrides({"control.stance_kp": [320, 150]}).control.stance_kp == (
+        320.0,
+        150.0,
+    )
+
+
+def test_results_written_before_the_groups_read_back() -> None:
+    """``metrics.json`` of results version <= 6 holds the flat walker dict: it reads back, and an old name
+    in an override is answered with its path."""
+    legacy = legacy_walker_config()
+    paths = WalkerConfig.RENAMED_SETTINGS
+    assert sorted(paths.values()) == sorted(leaf_fields(legacy))  # every setting has exactly one old name
+    flat = {}
+    for old, path in paths.items():
+        group, leaf = path.split(".")
+        value = getattr(getattr(legacy, group), leaf)
+        flat[old] = list(value) if isinstance(value, tuple) else value  # as JSON stored it
+    assert WalkerConfig.from_dict(flat) == legacy
+    with pytest.raises(ValueError, match="unknown flat setting.*bogus"):
+        WalkerConfig.from_dict({"xfrac": 0.8, "bogus": 1})
+    with pytest.raises(ValueError, match="stance_knee_rad: renamed stance.knee_rad"):
+        WalkerConfig().with_overrides({"stance_knee_rad": 0.2})
+    with pytest.raises(TypeError, match=r"default_walker_config\(\{'swing.xfrac': 0.8\}\)"):
+        default_walker_config(xfrac=0.8)
 
 
 def test_ramp_never_splits_a_slightly_long_step_into_tiny_ones() -> None:

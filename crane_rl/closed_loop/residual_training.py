@@ -36,7 +36,7 @@ from tqdm.auto import tqdm
 from crane_dynamics.model import default_crane
 from crane_rl.closed_loop.residual_env import DEFAULT_CELLS, ResidualEnvConfig, ResidualWalkEnv
 from crane_rl.learning.agents import DeviationActorNet, DeviationCriticNet
-from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, POLICY_FORMAT
+from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, POLICY_FORMAT, POLICY_VERSION
 from crane_rl.learning.ddpg_run import (
     LEARNER_CHECKPOINT_KEYS,
     DDPGLearner,
@@ -202,7 +202,7 @@ class ResidualTrainResult:
 def _policy_payload(config: ResidualTrainConfig, actor_net: DeviationActorNet, decisions: int) -> dict:
     return {
         "format": POLICY_FORMAT,
-        "version": FORMAT_VERSION,
+        "version": POLICY_VERSION,
         "kind": RESIDUAL_KIND,
         "residual_config": config.residual.to_dict(),
         "train_config": config.to_dict(),
@@ -322,7 +322,7 @@ def train_residual(
         run.write(
             checkpoint={
                 "format": CHECKPOINT_FORMAT,
-                "version": FORMAT_VERSION,
+                "version": CHECKPOINT_VERSION,
                 "kind": RESIDUAL_KIND,
                 "config": config.to_dict(),
                 "decisions": decisions,

@@ -24,9 +24,13 @@ from crane_dynamics.io import atomic_write_bytes
 
 CHECKPOINT_FORMAT = "crane-rl-checkpoint"
 POLICY_FORMAT = "crane-rl-policy"
-#: Version written into checkpoints and policies (2: episode statistics by TorchRL's transforms).
-FORMAT_VERSION = 2
-#: Oldest checkpoint version a trainer can resume (a policy of any version <= FORMAT_VERSION loads).
+#: Version written into training checkpoints (2: the episodes' statistics are TorchRL's transforms').
+CHECKPOINT_VERSION = 2
+#: Version written into policy files.
+POLICY_VERSION = 1
+#: The newest version this code reads, per format.
+FORMAT_VERSIONS = {CHECKPOINT_FORMAT: CHECKPOINT_VERSION, POLICY_FORMAT: POLICY_VERSION}
+#: Oldest checkpoint version a trainer can resume.
 RESUMABLE_VERSION = 2
 
 
@@ -87,10 +91,10 @@ def load_checked(
         raise CheckpointError(f"{path}: not a {expected_format} file (no 'format' key)")
     if payload["format"] != expected_format:
         raise CheckpointError(f"{path}: is a {payload['format']!r} file, expected {expected_format!r}")
-    version = payload.get("version")
-    if not isinstance(version, int) or version > FORMAT_VERSION:
+    version, newest = payload.get("version"), FORMAT_VERSIONS[expected_format]
+    if not isinstance(version, int) or version > newest:
         raise CheckpointError(
-            f"{path}: format version {version!r} is not supported (this code reads <= {FORMAT_VERSION})"
+            f"{path}: format version {version!r} is not supported (this code reads <= {newest})"
         )
     if version < min_version:
         raise CheckpointError(

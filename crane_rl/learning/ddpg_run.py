@@ -36,6 +36,7 @@ from crane_rl.learning.checkpoint import (
     save_atomic,
 )
 from crane_rl.learning.ddpg_loss import LeanDDPGLoss, LeanSoftUpdate
+from crane_rl.learning.episode_stats import EPISODE_KEYS
 
 
 def seed_everything(seed: int, num_threads: int = 1) -> None:
@@ -92,8 +93,10 @@ class DDPGLearner:
         self.update_credit = 0.0
 
     def add(self, batch: TensorDictBase) -> None:
-        """A collector batch ``[envs, steps]`` into the replay buffer."""
-        self.buffer.extend(batch.reshape(-1).exclude("collector").detach())
+        """A collector batch ``[envs, steps]`` into the replay buffer (without the collector's and the
+        episode statistics' entries: the loss needs neither)."""
+        logged = ("collector", *EPISODE_KEYS, *(("next", key) for key in EPISODE_KEYS))
+        self.buffer.extend(batch.reshape(-1).exclude(*logged).detach())
 
     def pay(self, credit: float, update_actor: bool = True) -> None:
         """Add ``credit`` updates and make the whole ones (``update_actor=False``: critic only)."""

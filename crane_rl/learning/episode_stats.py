@@ -21,11 +21,18 @@ from torchrl.envs import Compose, EnvBase, RewardSum, StepCounter, Transform, Tr
 RETURN_KEY = "episode_reward"
 #: StepCounter's out key: the episode's steps so far [-].
 LENGTH_KEY = "step_count"
+#: The entries these transforms add to a tensordict (and to its ``next``).
+EPISODE_KEYS = (RETURN_KEY, LENGTH_KEY)
 
 
 class ResumeEpisodeStatistics(Transform):
     """Hands RewardSum / StepCounter, at the first reset after :meth:`hold`, the running values of the
-    episodes a resumed environment continues (placed after them, it overwrites their zeros)."""
+    episodes a resumed environment continues (placed after them, it overwrites their zeros).
+
+    Like the environments' own ``resume_from``, only a *full* reset continues the episodes: the held
+    values are used by the next reset if it is a full one (a collector's first) and dropped otherwise
+    (a partial reset starts new episodes, whose statistics start at zero).
+    """
 
     def __init__(self) -> None:
         super().__init__(in_keys=[], out_keys=[])
@@ -37,7 +44,9 @@ class ResumeEpisodeStatistics(Transform):
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         held, self._held = self._held, None
-        for key, value in (held or {}).items():
+        if held is None or "_reset" in tensordict.keys():  # nothing held, or a partial reset
+            return tensordict_reset
+        for key, value in held.items():
             current = tensordict_reset.get(key)
             if value.shape != current.shape:
                 raise ValueError(
@@ -70,12 +79,12 @@ def running_statistics(batch: TensorDictBase) -> dict[str, torch.Tensor]:
     length after its last step, zero where that step ended an episode (the collector resets it)."""
     last = batch[..., -1].get("next")
     ended = last.get("done")
-    return {key: torch.where(ended, 0, last.get(key)) for key in (RETURN_KEY, LENGTH_KEY)}
+    return {key: torch.where(ended, 0, last.get(key)) for key in EPISODE_KEYS}
 
 
 def zero_statistics(env: TransformedEnv) -> dict[str, torch.Tensor]:
     """The running values of episodes that have not started (what a run holds before its first batch)."""
-    return {key: env.observation_spec[key].zero() for key in (RETURN_KEY, LENGTH_KEY)}
+    return {key: env.observation_spec[key].zero() for key in EPISODE_KEYS}
 
 
 def finished_episodes(batch: TensorDictBase) -> list[tuple[int, int, float, int]]:
@@ -90,6 +99,7 @@ def finished_episodes(batch: TensorDictBase) -> list[tuple[int, int, float, int]
 
 
 __all__ = [
+    "EPISODE_KEYS",
     "LENGTH_KEY",
     "RETURN_KEY",
     "ResumeEpisodeStatistics",

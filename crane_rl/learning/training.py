@@ -36,7 +36,7 @@ from torchrl.envs.utils import ExplorationType
 from tqdm.auto import tqdm
 
 from crane_rl.learning.agents import METHODS, Agent, make_agent
-from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, FORMAT_VERSION, POLICY_FORMAT
+from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, POLICY_FORMAT, POLICY_VERSION
 from crane_rl.learning.ddpg_run import (
     LEARNER_CHECKPOINT_KEYS,
     DDPGLearner,
@@ -227,7 +227,7 @@ def _stays_within(
 def _policy_payload(config: TrainConfig, agent: Agent, env_step: int) -> dict:
     return {
         "format": POLICY_FORMAT,
-        "version": FORMAT_VERSION,
+        "version": POLICY_VERSION,
         "method": config.method,
         "state": config.state,
         "seed": config.seed,
@@ -313,7 +313,7 @@ def train(
         run.write(
             checkpoint={
                 "format": CHECKPOINT_FORMAT,
-                "version": FORMAT_VERSION,
+                "version": CHECKPOINT_VERSION,
                 "config": config.to_dict(),
                 "env_step": env_step,
                 "wall_time_s": wall_prev + time.perf_counter() - t0,

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field, fields
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -60,7 +60,21 @@ def _within(group: str, config: Any, name: str, interval: str) -> None:
         _fail(group, name, f"in {interval}", value)
 
 
+def _non_negative(group: str, config: Any, *names: str) -> None:
+    for name in names:
+        value = getattr(config, name)
+        if not (_number(value) and value >= 0):
+            _fail(group, name, "a finite number >= 0", value)
+
+
+def _flags(group: str, config: Any, *names: str) -> None:
+    for name in names:
+        if not isinstance(getattr(config, name), bool):
+            _fail(group, name, "true or false (a bool)", getattr(config, name))
+
+
 def _gains(group: str, config: Any, name: str, size: int) -> None:
+    """``size`` finite gains >= 0, stored as a tuple of floats (a list or array given is converted)."""
     value = getattr(config, name)
     try:
         gains = np.asarray(value, dtype=float)
@@ -68,6 +82,7 @@ def _gains(group: str, config: Any, name: str, size: int) -> None:
         gains = np.empty(0)
     if gains.shape != (size,) or not np.all(np.isfinite(gains)) or np.any(gains < 0):
         _fail(group, name, f"{size} finite gains >= 0", value)
+    object.__setattr__(config, name, tuple(float(g) for g in gains))
 
 
 @dataclass(frozen=True)
@@ -174,7 +189,8 @@ class TouchdownConfig:
     min_hip_travel_m: float = 0.05
 
     def __post_init__(self) -> None:
-        _finite("touchdown", self, "hip_offset_m", "speed_gain_s", "offset_max_m")
+        _finite("touchdown", self, "hip_offset_m", "speed_gain_s")
+        _non_negative("touchdown", self, "offset_max_m")
         _within("touchdown", self, "leg_fraction", "(0, 1]")
         _positive("touchdown", self, "min_hip_travel_m")
 
@@ -210,14 +226,13 @@ class SwingConfig:
     max_reach_fraction: float = 0.995
 
     def __post_init__(self) -> None:
-        _finite("swing", self, "clearance_m")
-        if self.clearance_m < 0:
-            _fail("swing", "clearance_m", ">= 0 [m]", self.clearance_m)
+        _non_negative("swing", self, "clearance_m")
         _within("swing", self, "xfrac", "(0, 1]")
         _within("swing", self, "apex_phase", "(0, 1)")
         _within("swing", self, "lift_phase", "[0, 1)")
         _within("swing", self, "max_reach_fraction", "(0, 1]")
         _positive("swing", self, "lift_time_s", "descent_m_per_phase")
+        _flags("swing", self, "smooth")
 
     def shape(self) -> SwingShape:
         """The swing's shape in phase (:func:`crane_ik.swing_trajectory.swing_point`)."""
@@ -248,7 +263,8 @@ class StanceConfig:
     step_down_knee_release: float = 0.3
 
     def __post_init__(self) -> None:
-        _finite("stance", self, "knee_rad", "step_down_knee_rad_per_m", "step_down_knee_max_rad")
+        _finite("stance", self, "knee_rad")
+        _non_negative("stance", self, "step_down_knee_rad_per_m", "step_down_knee_max_rad")
         _within("stance", self, "step_down_knee_end_phase", "(0, 1]")
         _within("stance", self, "step_down_knee_release", "[0, 1]")
 
@@ -328,7 +344,8 @@ class JointControlConfig:
             _fail("control", "controller", f"one of {', '.join(JOINT_CONTROLLERS)}", self.controller)
         for name in ("stance_kp", "stance_kd", "swing_kp", "swing_kd"):
             _gains("control", self, name, 2)
-        _finite("control", self, "transition_time_s")
+        _non_negative("control", self, "transition_time_s")
+        _flags("control", self, "gravity_compensation")
 
 
 @dataclass(frozen=True)
@@ -364,11 +381,7 @@ class IKConfig:
         if self.method not in IK_METHODS:
             _fail("ik", "method", f"one of {', '.join(IK_METHODS)}", self.method)
         _positive("ik", self, "damping")
-        _finite("ik", self, "jacobian_damping", "feedforward_filter_s")
-        if self.jacobian_damping < 0:
-            _fail("ik", "jacobian_damping", ">= 0 [m²]", self.jacobian_damping)
-        if self.feedforward_filter_s < 0:
-            _fail("ik", "feedforward_filter_s", ">= 0 [s]", self.feedforward_filter_s)
+        _non_negative("ik", self, "jacobian_damping", "feedforward_filter_s")
 
 
 @dataclass(frozen=True)
@@ -396,6 +409,8 @@ class ContactConfig:
     acceleration_weighted: bool = True
 
     def __post_init__(self) -> None:
+        _flags("contact", self, "filter", "acceleration_weighted")
+        _finite("contact", self, "min_normal_force_n", "friction_mu", "speed_fraction")
         try:  # validates the filter's margins even while the filter is off
             self.filter_config()
         except ValueError as err:
@@ -453,6 +468,65 @@ class WalkerConfig:
     ik: IKConfig = field(default_factory=IKConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
 
+    #: The flat names of the configuration before it was grouped (results version <= 6), and their
+    #: paths: an old name in ``--set`` or ``with_overrides`` is answered with its path, and
+    #: :meth:`from_dict` reads an old flat dict.
+    RENAMED_SETTINGS: ClassVar[dict[str, str]] = {
+        "speed_mps": "speed.desired_mps",
+        "step_time_s": "speed.step_time_s",
+        "min_speed_mps": "speed.min_mps",
+        "max_speed_mps": "speed.max_mps",
+        "flat_step_length_m": "footholds.flat_step_length_m",
+        "max_step_ratio": "footholds.max_step_ratio",
+        "foothold_tolerance_m": "footholds.tolerance_m",
+        "lean_ref_rad": "lean.ref_rad",
+        "lean_ref_step_m": "lean.ref_step_m",
+        "lean_per_step_rad_per_m": "lean.per_step_rad_per_m",
+        "lean_gain_rad_per_mps": "lean.gain_rad_per_mps",
+        "lean_min_rad": "lean.min_rad",
+        "lean_max_rad": "lean.max_rad",
+        "stance_knee_rad": "stance.knee_rad",
+        "step_down_knee_rad_per_m": "stance.step_down_knee_rad_per_m",
+        "step_down_knee_max_rad": "stance.step_down_knee_max_rad",
+        "step_down_knee_end_phase": "stance.step_down_knee_end_phase",
+        "step_down_knee_release": "stance.step_down_knee_release",
+        "clearance_m": "swing.clearance_m",
+        "xfrac": "swing.xfrac",
+        "apex_phase": "swing.apex_phase",
+        "lift_time_s": "swing.lift_time_s",
+        "lift_phase": "swing.lift_phase",
+        "descent_m_per_phase": "swing.descent_m_per_phase",
+        "smooth_swing": "swing.smooth",
+        "max_reach_fraction": "swing.max_reach_fraction",
+        "touchdown_hip_offset_m": "touchdown.hip_offset_m",
+        "touchdown_leg_fraction": "touchdown.leg_fraction",
+        "touchdown_speed_gain_s": "touchdown.speed_gain_s",
+        "touchdown_offset_max_m": "touchdown.offset_max_m",
+        "min_hip_travel_m": "touchdown.min_hip_travel_m",
+        "start_stance_knee_rad": "start.stance_knee_rad",
+        "start_hip_ahead_m": "start.hip_ahead_m",
+        "start_rear_foot_m": "start.rear_foot_m",
+        "startup_steps": "start.steps",
+        "startup_kp": "start.kp",
+        "startup_kd": "start.kd",
+        "controller": "control.controller",
+        "stance_kp": "control.stance_kp",
+        "stance_kd": "control.stance_kd",
+        "swing_kp": "control.swing_kp",
+        "swing_kd": "control.swing_kd",
+        "gravity_compensation": "control.gravity_compensation",
+        "transition_time_s": "control.transition_time_s",
+        "ik_method": "ik.method",
+        "ik_damping": "ik.damping",
+        "jacobian_damping": "ik.jacobian_damping",
+        "feedforward_filter_s": "ik.feedforward_filter_s",
+        "contact_filter": "contact.filter",
+        "contact_min_normal_force_n": "contact.min_normal_force_n",
+        "contact_friction_mu": "contact.friction_mu",
+        "contact_speed_fraction": "contact.speed_fraction",
+        "contact_acceleration_weighted": "contact.acceleration_weighted",
+    }
+
     def __post_init__(self) -> None:
         for name, cls in GROUPS.items():
             value = getattr(self, name)
@@ -477,21 +551,38 @@ class WalkerConfig:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> WalkerConfig:
-        """The configuration from :meth:`as_dict`'s form (e.g. ``metrics.json``'s ``spec.walker``).
+        """The configuration from :meth:`as_dict`'s form (e.g. ``metrics.json``'s ``spec.walker``), or
+        from the flat dict of the results before the groups (:attr:`RENAMED_SETTINGS`).
 
         Raises:
             ValueError: an unknown group or field (named), or a rejected value.
         """
+        if isinstance(data, Mapping) and data and not set(data) & set(GROUPS):
+            unknown = sorted(set(data) - set(cls.RENAMED_SETTINGS))
+            if unknown:
+                raise ValueError(f"walker config: unknown flat setting(s) {', '.join(unknown)}")
+            grouped: dict[str, dict[str, Any]] = {}
+            for name, value in data.items():
+                group, leaf = cls.RENAMED_SETTINGS[name].split(".")
+                grouped.setdefault(group, {})[leaf] = value
+            data = grouped
         return from_plain(cls, data)
 
 
-def default_walker_config(overrides: Mapping[str, Any] | None = None) -> WalkerConfig:
+def _no_keywords(preset: str, keywords: dict) -> None:
+    if keywords:
+        paths = {WalkerConfig.RENAMED_SETTINGS.get(k, k): v for k, v in keywords.items()}
+        raise TypeError(f"{preset} takes its overrides as one dict of dotted paths, e.g. {preset}({paths!r})")
+
+
+def default_walker_config(overrides: Mapping[str, Any] | None = None, **keywords: Any) -> WalkerConfig:
     """The default :class:`WalkerConfig` (a stance foot that only pushes) with dotted-path overrides
     (:meth:`WalkerConfig.with_overrides`)."""
+    _no_keywords("default_walker_config", keywords)
     return WalkerConfig().with_overrides(overrides or {})
 
 
-def legacy_walker_config(overrides: Mapping[str, Any] | None = None) -> WalkerConfig:
+def legacy_walker_config(overrides: Mapping[str, Any] | None = None, **keywords: Any) -> WalkerConfig:
     """The walker every table was measured with before the ground force was checked (README, "Ground
     force on the stance foot"), kept to reproduce those numbers: its stance foot pulls on the ground
     in every foothold walk (631–1840 samples with f_z < 0 per 20-step walk, down to −1010 N).
@@ -509,6 +600,7 @@ def legacy_walker_config(overrides: Mapping[str, Any] | None = None) -> WalkerCo
     :data:`crane_dynamics.gait.TIMED_START_POSE` instead of a 0.5 rad stance knee with the hip 3 cm ahead
     (its extending knee launched the body and then unloaded the foot).
     """
+    _no_keywords("legacy_walker_config", keywords)
     legacy = WalkerConfig().with_overrides(
         {
             "control.stance_kp": (400.0, 200.0),
