@@ -86,8 +86,8 @@ def replace_paths(config: T, changes: Mapping[str, Any]) -> T:
         stored = _value_at(changed, path)
         if not _same(stored, value):
             raise ValueError(
-                f"{path}: derived by {type(config).__name__} from its other settings, so it cannot be set "
-                f"(asked {value!r}, it keeps {stored!r})"
+                f"{path}: {type(config).__name__} keeps {stored!r}, not the {value!r} asked (it derives or "
+                "converts this setting itself)"
             )
     return changed
 

@@ -78,7 +78,9 @@ def test_a_leaf_the_config_derives_itself_is_refused_not_dropped() -> None:
     assert replace_paths(Derived(), {"level": 2.0, "inner.limits": (0.0, 3.0)}).inner == Inner(
         4.0, (0.0, 3.0)
     )
-    with pytest.raises(ValueError, match=r"inner.gain: derived by Derived .*asked 7.0, it keeps 2.0"):
+    with pytest.raises(
+        ValueError, match=r"inner.gain: Derived keeps 2.0, not the 7.0 asked \(it derives or converts"
+    ):
         replace_paths(Derived(), {"inner.gain": 7.0})
 
 

@@ -64,7 +64,10 @@ BAD_CLI = [
     (["walk", "--set", "sim.friction_mu=-1"], "friction_mu"),
     (["walk", "--set", "sim.backend=reference"], "spec's own backend"),
     (["train", "--set", "gamma=2", "--out", "OUT"], "gamma"),
-    (["train", "--set", "env.quadrant=3", "--out", "OUT"], "env.quadrant: derived by TrainConfig"),
+    (
+        ["train", "--set", "env.quadrant=3", "--out", "OUT"],
+        "env.quadrant: TrainConfig keeps 1, not the 3 asked",
+    ),
 ]
 
 

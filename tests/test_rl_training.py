@@ -222,6 +222,8 @@ def test_config_validation() -> None:
         TrainConfig(method="ppo")
     with pytest.raises(ValueError):
         TrainConfig(state=7)
+    with pytest.raises(ValueError, match="actor_lr must be a finite number >= 0, got nan"):
+        TrainConfig(actor_lr=float("nan"))
     assert TrainConfig.from_dict(TrainConfig(method="ddpg").to_dict()) == TrainConfig(method="ddpg")
     assert TrainConfig(method="ddpg").env.terminate_on_violation
     assert not TrainConfig(method="cddpg", state=3).env.terminate_on_violation

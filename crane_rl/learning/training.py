@@ -160,6 +160,10 @@ class TrainConfig:
             or not 0 <= self.gamma < 1
         ):
             raise ValueError("need updates_per_step >= 0, batch_size >= 1, 0 < tau <= 1, 0 <= gamma < 1")
+        for name in ("actor_lr", "critic_lr", "noise_std_fraction", "convergence_threshold"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         # the method and the training state define the task variant
         self.env = DeviationEnvConfig.from_dict(
             {**self.env.to_dict(), "quadrant": self.state, "terminate_on_violation": self.method == "ddpg"}
