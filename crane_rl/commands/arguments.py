@@ -103,13 +103,15 @@ def _convert(name: str, hint: str, text: str):
 
 
 def add_set_option(parser: argparse.ArgumentParser, config: str, example: str) -> None:
-    """Register ``--set KEY=VALUE`` (repeatable) for the fields of the dataclass named ``config``."""
+    """Register ``--set KEY=VALUE`` (repeatable) for the settings of the dataclass named ``config``, a key
+    a setting's dotted path (``group.field`` inside a group)."""
     parser.add_argument(
         "--set",
         type=key_value,
         action="append",
         metavar="KEY=VALUE",
-        help=f"override a setting (repeatable; e.g. --set {example}; the fields of {config}"
+        help=f"override a setting by its dotted path (repeatable; e.g. --set {example}; the settings of "
+        f"{config}"
         + (
             "; sim.KEY=VALUE: a SimConfig field, e.g. sim.friction_mu=0.6)"
             if "WalkerConfig" in config
