@@ -229,6 +229,46 @@ def test_whole_foothold_walks_agree(terrain, controller, ik):
         assert sum(runs[0].metrics["ik_outcomes"].values()) > 1000
 
 
+#: Every setting the compiled walker packs into foothold.c, each moved off its default to its own value (the
+#: defaults share values — apex and lift phase are both 0.5 — so a swapped name would pass at the defaults).
+PACKED_SETTINGS = {
+    "swing.xfrac": 0.82,
+    "swing.apex_phase": 0.46,
+    "swing.descent_m_per_phase": 0.33,
+    "swing.lift_phase": 0.55,
+    "swing.lift_time_s": 0.11,
+    "swing.max_reach_fraction": 0.99,
+    "ik.jacobian_damping": 2e-3,
+    "ik.feedforward_filter_s": 0.025,
+    "stance.knee_rad": 0.32,
+    "stance.step_down_knee_end_phase": 0.65,
+    "stance.step_down_knee_release": 0.25,
+    "control.transition_time_s": 0.1,
+    "start.steps": 3,
+}
+
+
+@pytest.mark.parametrize("smooth", [True, False])
+def test_every_packed_setting_reaches_the_compiled_walker(smooth):
+    """The compiled walker reads each setting from the field that holds it: the reference and fast walks
+    agree with every packed setting off its default (and the swing shape's switch both ways)."""
+    from crane_rl.walking.walker_config import default_walker_config
+
+    walker = default_walker_config({**PACKED_SETTINGS, "swing.smooth": smooth, "control.controller": "hf"})
+    runs = [
+        simulate_walk(WalkSpec(terrain="stairs", controller="hf", steps=7, backend=b, walker=walker))
+        for b in ("reference", "fast")
+    ]
+    ref, fast = runs[0].result, runs[1].result
+    assert ref.steps >= 5  # past the start-up and onto the stairs (a step down included by step 7)
+    assert (fast.termination, fast.steps, len(fast.t)) == (ref.termination, ref.steps, len(ref.t))
+    np.testing.assert_allclose(fast.qp, ref.qp, rtol=0, atol=1e-9)
+    logs = runs[0].controller.reference_log(), runs[1].controller.reference_log()
+    np.testing.assert_allclose(logs[1]["q_ref"], logs[0]["q_ref"], rtol=0, atol=1e-9)
+    default = simulate_walk(WalkSpec(terrain="stairs", controller="hf", steps=7, backend="fast"))
+    assert not np.array_equal(default.result.qp[: len(fast.qp)], fast.qp[: len(default.result.qp)])
+
+
 def test_a_correction_without_compiled_form_runs_the_reference_loop():
     """The residual with a training callback (the trainer's rewards, every tick) has no compiled form: the
     walk runs the Python loop on the fast backend too (its IK compiled, equal to 1e-9), with every tick's
