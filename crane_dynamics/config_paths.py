@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import types
 import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
+
+import numpy as np
 
 T = TypeVar("T")
 
@@ -104,8 +107,6 @@ def _same(a: Any, b: Any) -> bool:
     try:
         return bool(a == b) or (isinstance(a, tuple | list) and tuple(a) == tuple(b))
     except (TypeError, ValueError):  # arrays: element-wise comparison
-        import numpy as np
-
         return bool(np.array_equal(np.asarray(a), np.asarray(b)))
 
 
@@ -166,8 +167,6 @@ def _allows_tuple(hint: Any) -> bool:
 
 
 def _is_union(hint: Any) -> bool:
-    import types
-
     return typing.get_origin(hint) in (typing.Union, types.UnionType)
 
 

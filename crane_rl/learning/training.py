@@ -364,7 +364,7 @@ def train(
                     violations_total += int(ep_viol[i])
                     norm = episode_return / max(oracle_return(ep_start[i], config.env), 1e-9)
                     curve_rows.append([env_step, episode_return, ep_viol[i], length, norm, violations_total])
-                ep_viol[[i for i, _, _ in ended.get(t, ())]] = 0
+                    ep_viol[i] = 0  # counted; no longer pending
             pending_violations = int(ep_viol.sum())
             statistics = running_statistics(data)
 
