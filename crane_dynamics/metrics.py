@@ -65,36 +65,55 @@ def torque_reversal_share(result: SimResult, threshold_nm: float = TORQUE_REVERS
 
 
 def physics_metrics(result: SimResult) -> dict:
-    """Ground-force, joint-speed and torque-smoothness figures of a rollout (README, "Ground force").
+    """Ground-force, joint-limit, joint-speed and torque-smoothness figures of a rollout (README, "Ground
+    force").
 
-    Keys: ``min_normal_force_n`` (smallest f_z over the samples [N]), ``max_friction_ratio`` (largest
-    |f_x| / f_z over the samples with f_z > 0 [-]), ``lift_off_samples`` (f_z < 0), ``slip_samples``
-    (f_z >= 0 and |f_x| > mu f_z), ``max_joint_speed_rad_s``, ``joint_speed_samples`` (a joint over its
-    URDF velocity limit), ``torque_reversal_share`` (:func:`torque_reversal_share`), ``physical`` (no
-    lift-off, slip or over-speed sample).
+    A sample's forces are its ``grf`` (under the torque of the period it starts) and, where recorded, its
+    ``grf_end`` (under the torque of the period it ends), so a force that leaves the cone within a held
+    period counts. Keys: ``min_normal_force_n`` (smallest f_z [N]), ``max_friction_ratio`` (largest
+    |f_x| / f_z over the forces with f_z > 0 [-]), ``lift_off_samples`` (a force with f_z < 0),
+    ``slip_samples`` (a force with f_z >= 0 and |f_x| > mu f_z), ``force_samples``,
+    ``joint_limit_samples`` (a joint outside its URDF position limits), ``max_joint_speed_rad_s``,
+    ``joint_speed_samples`` (a joint over its URDF velocity limit), ``torque_reversal_share``
+    (:func:`torque_reversal_share`), ``physical`` (no lift-off, slip, joint-limit or over-speed sample).
     """
     from crane_dynamics.coordinates import RELABEL_INV
 
     friction_mu = result.friction_mu
-    grf = result.grf[np.all(np.isfinite(result.grf), axis=1)] if result.grf.size else np.zeros((0, 2))
-    fx, fz = grf[:, 0], grf[:, 1]
-    pushing = fz > 0
-    ratio = np.abs(fx[pushing]) / fz[pushing]
-    lift = int(np.sum(fz < 0))
-    slip = int(np.sum((fz >= 0) & (np.abs(fx) > friction_mu * fz)))
-    limits = np.asarray(result.crane.params.velocity_limits_radps, dtype=float)
-    rates = np.abs(np.einsum("nij,nj->ni", np.asarray(RELABEL_INV)[result.stance], result.vp)[:, 1:])
+    n = result.t.size
+    ends = [result.grf.reshape(n, 2)]
+    if result.grf_end is not None:
+        ends.append(result.grf_end.reshape(n, 2))
+    forces = np.stack(ends, axis=1)  # (N, 1 or 2, 2)
+    known = np.all(np.isfinite(forces), axis=2)
+    fx, fz = forces[..., 0], forces[..., 1]
+    with np.errstate(invalid="ignore"):
+        pulls = known & (fz < 0)
+        slips = known & (fz >= 0) & (np.abs(fx) > friction_mu * fz)
+    fz_known, fx_known = fz[known], fx[known]
+    pushing = fz_known > 0
+    ratio = np.abs(fx_known[pushing]) / fz_known[pushing]
+    lift = int(np.sum(pulls.any(axis=1)))
+    slip = int(np.sum(slips.any(axis=1) & ~pulls.any(axis=1)))
+    params = result.crane.params
+    relabel = np.asarray(RELABEL_INV)[result.stance]
+    joints = np.einsum("nij,nj->ni", relabel, result.qp)[:, 1:]
+    outside = (joints < np.asarray(params.lower_limits_rad)) | (joints > np.asarray(params.upper_limits_rad))
+    beyond_limits = int(np.sum(outside.any(axis=1)))
+    limits = np.asarray(params.velocity_limits_radps, dtype=float)
+    rates = np.abs(np.einsum("nij,nj->ni", relabel, result.vp)[:, 1:])
     over = int(np.sum(np.any(rates > limits, axis=1)))
     return {
-        "min_normal_force_n": float(fz.min()) if fz.size else None,
+        "min_normal_force_n": float(fz_known.min()) if fz_known.size else None,
         "max_friction_ratio": float(ratio.max()) if ratio.size else None,
         "lift_off_samples": lift,
         "slip_samples": slip,
-        "force_samples": int(fz.size),
+        "force_samples": int(known.any(axis=1).sum()),
+        "joint_limit_samples": beyond_limits,
         "max_joint_speed_rad_s": float(rates.max()) if rates.size else 0.0,
         "joint_speed_samples": over,
         "torque_reversal_share": torque_reversal_share(result),
-        "physical": lift == 0 and slip == 0 and over == 0,
+        "physical": lift == 0 and slip == 0 and beyond_limits == 0 and over == 0,
     }
 
 
@@ -171,6 +190,7 @@ def trajectory_arrays(result: SimResult) -> dict[str, np.ndarray]:
         "v": v,
         "tau": result.tau,
         "grf": result.grf,
+        **({"grf_end": result.grf_end} if result.grf_end is not None else {}),
         "stance": result.stance.astype(np.int8),
         "impact_index": result.impact_index,
     }

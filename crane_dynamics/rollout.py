@@ -176,6 +176,9 @@ class Rollout:
         if self.termination == EventKind.TIME_LIMIT:
             events.append(Event(EventKind.TIME_LIMIT, state.t_s, float(sim.hip_xz(state)[0][0]), ""))
         t, qp, vp, stance, feet, taus, grfs = samples.arrays()
+        # Record mode checks nothing while it runs: the end of every period is computed here, so the
+        # metrics see a force that leaves the cone within a held period (stop mode ends the run there).
+        grf_end = sim.end_of_period_forces(t, qp, vp, stance, taus) if not self._stop_on_physics else None
         return SimResult(
             t=t,
             qp=qp,
@@ -190,6 +193,7 @@ class Rollout:
             wall_time_s=self.wall_time_s,
             crane=sim.crane,
             friction_mu=sim.config.friction_mu,
+            grf_end=grf_end,
         )
 
     # -- named steps ---------------------------------------------------------------------------------------

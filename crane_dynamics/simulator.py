@@ -215,7 +215,11 @@ class SimResult:
     ``tau[i]`` is the joint torque held over the control period ending at ``t[i]``, ``(t[i-1], t[i]]``;
     sample 0 and post-impact samples end no period and carry zeros. ``grf[i]`` is the ground force
     ``(f_x, f_z)`` [N] on the stance foot at sample ``i`` under the torque applied from ``t[i]`` on
-    (``tau[i+1]``); for a pre-impact sample and the last sample, under ``tau[i]``.
+    (``tau[i+1]``); for a pre-impact sample and the last sample, under ``tau[i]``. ``grf_end[i]`` is the
+    force at sample ``i`` under the torque held over the period that ends there (``tau[i]``): the end of
+    that period, NaN for samples that end no period; with ``physics_checks="record"`` it is computed for
+    every period (the metrics count a violation at either end), with ``"stop"`` it is left to the checks
+    that stop the rollout and is None.
     """
 
     t: np.ndarray
@@ -231,6 +235,7 @@ class SimResult:
     wall_time_s: float
     crane: CraneModel = field(repr=False)
     friction_mu: float = 0.8
+    grf_end: np.ndarray | None = None
 
     @property
     def fell(self) -> bool:
@@ -293,6 +298,18 @@ class HybridSimulator:
 
     def _pinned_force(self, qp: np.ndarray, vp: np.ndarray, tau_p: np.ndarray) -> np.ndarray:
         return stance_force(self.pinned, self.contact_data, qp, vp, tau_p, self._mass_kg)
+
+    def end_of_period_forces(
+        self, t: np.ndarray, qp: np.ndarray, vp: np.ndarray, stance: np.ndarray, tau: np.ndarray
+    ) -> np.ndarray:
+        """Ground force ``(f_x, f_z)`` [N] on the stance foot at the end of every control period, under
+        the joint torque ``tau[i]`` [N m] held over it, from recorded samples (N, 2); NaN for the samples
+        that end no period (sample 0 and post-impact samples, which share the time of the sample before).
+        """
+        forces = np.full((t.size, 2), np.nan)
+        for i in np.flatnonzero(np.diff(t) > 0) + 1:
+            forces[i] = self._pinned_force(qp[i], vp[i], TORQUE_MAP[int(stance[i])] @ tau[i])
+        return forces
 
     def _acceleration_and_force(self, qp, vp, tau_p) -> tuple[np.ndarray, np.ndarray]:
         """Pinned accelerations and the stance foot's ground force under ``tau_p``."""

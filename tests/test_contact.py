@@ -352,3 +352,67 @@ def test_contact_filter_activity_is_in_the_metrics() -> None:
     assert stats["active_share"] == pytest.approx(stats["active"] / stats["calls"])
     legacy = WalkSpec(terrain="flat", steps=2, controller="pd", preset="legacy", physics_checks="record")
     assert "contact_filter" not in simulate_walk(legacy).metrics
+
+
+def test_record_mode_keeps_the_end_of_period_force_against_kkt(crane) -> None:
+    """With ``physics_checks="record"`` every period's end force (under the torque held over it) is kept in
+    ``grf_end`` and equals the floating model's KKT force; samples that end no period carry NaN."""
+    _, result = _timed_walk(crane, 3, physics_checks="record")
+    assert result.grf_end is not None and result.grf_end.shape == result.grf.shape
+    q, v = result.floating()
+    ends = np.flatnonzero(np.diff(result.t) > 0) + 1
+    assert np.isnan(result.grf_end[0]).all() and np.isnan(result.grf_end[result.impact_index]).all()
+    assert np.isfinite(result.grf_end[ends]).all()
+    for i in ends[::9]:
+        expected = kkt_force(crane, q[i], v[i], result.tau[i], int(result.stance[i]))
+        np.testing.assert_allclose(result.grf_end[i], expected, rtol=0, atol=FORCE_ATOL_N)
+    stopping = _timed_walk(crane, 1)[1]
+    assert stopping.grf_end is None  # stop mode checks both ends while it runs instead
+
+
+def test_metrics_count_a_force_leaving_the_cone_at_either_end_of_a_period(crane) -> None:
+    """A sample whose start force is inside the cone but whose end force slips (or pulls) is not
+    physical."""
+    import dataclasses
+
+    _, result = _timed_walk(crane, 3, physics_checks="record")
+    assert physics_metrics(result)["physical"]
+    i = int(np.flatnonzero(np.diff(result.t) > 0)[40] + 1)
+    for force, key in (((30.0, 20.0), "slip_samples"), ((0.0, -1.0), "lift_off_samples")):
+        grf_end = result.grf_end.copy()
+        grf_end[i] = force
+        m = physics_metrics(dataclasses.replace(result, grf_end=grf_end))
+        assert not m["physical"] and m[key] == 1, m
+        assert m["max_friction_ratio"] == pytest.approx(1.5) or m["min_normal_force_n"] == -1.0
+
+
+def test_a_joint_past_its_position_limit_is_not_physical(crane) -> None:
+    import dataclasses
+
+    _, result = _timed_walk(crane, 2, physics_checks="record")
+    m = physics_metrics(result)
+    assert m["physical"] and m["joint_limit_samples"] == 0
+    qp = result.qp.copy()
+    i = 30
+    joints = RELABEL_INV[int(result.stance[i])] @ qp[i]
+    joints[2] = crane.params.lower_limits_rad[1] - 0.01  # the left knee hyper-extended by 0.01 rad
+    qp[i] = np.linalg.solve(RELABEL_INV[int(result.stance[i])], joints)
+    m = physics_metrics(dataclasses.replace(result, qp=qp))
+    assert not m["physical"] and m["joint_limit_samples"] == 1, m
+
+
+def test_a_recorded_walk_that_slips_within_a_held_period_is_not_physical() -> None:
+    """Random stones, layout 3, HF: the start-of-period forces stay inside the cone, the end-of-period
+    force of one period does not (ratio 0.96 > 0.8); the recorded walk says so."""
+    from crane_rl.walking.walks import WalkSpec, simulate_walk
+
+    spec = WalkSpec(
+        terrain="random-stones",
+        seed=3,
+        steps=7,
+        controller="hf",
+        init_noise_rad=0.01,
+        physics_checks="record",
+    )
+    m = simulate_walk(spec).metrics
+    assert m["max_friction_ratio"] > 0.8 and m["slip_samples"] >= 1 and not m["physical"], m

@@ -180,7 +180,9 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"warning: not a physical walk: the stance foot pulled on the ground in {m['lift_off_samples']} "
             f"of {n} samples (min f_z {m['min_normal_force_n']:.0f} N), slipped in {m['slip_samples']}, "
-            f"a joint exceeded its velocity limit in {m['joint_speed_samples']} "
+            f"a joint was past its position limit in {m.get('joint_limit_samples', 0)} "
+            f"(by up to {m['max_joint_limit_violation_rad']:.3f} rad) and over its velocity limit in "
+            f"{m['joint_speed_samples']} "
             f"(max {m['max_joint_speed_rad_s']:.1f} rad/s); torque reversals in "
             f"{m['torque_reversal_share']:.1%} of the control periods"
         )
