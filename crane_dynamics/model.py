@@ -122,8 +122,80 @@ def load_floating_model(urdf_path: str | Path | None = None) -> pin.Model:
         raise ModelError(
             f"URDF {path} gives nq={model.nq}, nv={model.nv}; expected a 4-joint planar biped (7)"
         )
+    check_planar_structure(model, path)
     model.gravity.linear = np.array([0.0, 0.0, -GRAVITY_MPS2])
     return model
+
+
+#: Tolerance of the structural checks (rotations, off-axis offsets) [m, -].
+STRUCTURE_TOLERANCE = 1e-9
+
+
+def check_planar_structure(model: pin.Model, path: Path | str = "the URDF") -> None:
+    """Refuse a floating model that the planar chain cannot represent.
+
+    The simulator's pinned chain and the planar kinematics assume: every CRANE joint is revolute about +y
+    (Pinocchio's ``JointModelRY``: ``<axis xyz="0 1 0"/>``), each hip hangs from the root, each knee
+    from its hip, each foot frame from its knee; the hips sit at the root's origin, and every other joint
+    and foot frame sits straight below its parent joint along -z, unrotated; every link's centre of mass
+    lies on its link's z axis. A knee turning about x, a prismatic knee, a tilted or offset joint would
+    load and then be simulated as if it were none of these.
+
+    Raises:
+        ModelError: naming the joint or frame, what it is, and what the planar model needs.
+    """
+    tol = STRUCTURE_TOLERANCE
+    root = model.getJointId("root_joint") if model.existJointName("root_joint") else 1
+    for side in ("left", "right"):
+        hip, knee = model.getJointId(f"{side}_hip"), model.getJointId(f"{side}_knee")
+        for name, jid, parent in ((f"{side}_hip", hip, root), (f"{side}_knee", knee, hip)):
+            kind = model.joints[jid].shortname()
+            if kind != "JointModelRY":
+                raise ModelError(
+                    f"URDF {path}: joint {name} is a {kind.removeprefix('JointModel')} joint; the planar "
+                    'CRANE model needs a revolute joint about +y (type="revolute", <axis xyz="0 1 0"/>)'
+                )
+            if model.parents[jid] != parent:
+                raise ModelError(
+                    f"URDF {path}: joint {name} hangs from {model.names[model.parents[jid]]}; the planar "
+                    f"CRANE model needs it on {model.names[parent]}"
+                )
+        foot = model.frames[model.getFrameId(f"{side}_foot")]
+        if foot.parentJoint != knee:
+            raise ModelError(
+                f"URDF {path}: frame {side}_foot is on joint {model.names[foot.parentJoint]}; the planar "
+                f"CRANE model needs it at the end of the shank, on {side}_knee"
+            )
+        for name, placement, below in (
+            (f"joint {side}_hip", model.jointPlacements[hip], False),
+            (f"joint {side}_knee", model.jointPlacements[knee], True),
+            (f"frame {side}_foot", foot.placement, True),
+        ):
+            offset = placement.translation
+            rotated = not np.allclose(placement.rotation, np.eye(3), rtol=0.0, atol=tol)
+            off_axis = abs(offset[0]) > tol or abs(offset[1]) > tol
+            wrong_z = (offset[2] >= -tol) if below else (abs(offset[2]) > tol)
+            if rotated or off_axis or wrong_z:
+                where = "below its parent joint along -z" if below else "at the root's origin"
+                raise ModelError(
+                    f"URDF {path}: {name} is placed at xyz={offset.round(6).tolist()}"
+                    f"{' with a rotation' if rotated else ''}; the planar CRANE model needs it {where}, "
+                    'with rpy="0 0 0"'
+                )
+        for name, jid in ((f"{side}_hip", hip), (f"{side}_knee", knee)):
+            lever = model.inertias[jid].lever
+            if abs(lever[0]) > tol or abs(lever[1]) > tol:
+                raise ModelError(
+                    f"URDF {path}: the link moved by joint {name} has its centre of mass at "
+                    f"xyz={lever.round(6).tolist()}; the planar CRANE model needs it on the link's z axis "
+                    "(x = y = 0)"
+                )
+    lever = model.inertias[root].lever
+    if abs(lever[0]) > tol or abs(lever[1]) > tol:
+        raise ModelError(
+            f"URDF {path}: the torso's centre of mass is at xyz={lever.round(6).tolist()}; the planar CRANE "
+            "model needs it on the torso's z axis (x = y = 0)"
+        )
 
 
 @dataclass(frozen=True)

@@ -534,3 +534,42 @@ def test_urdf_missing_foot_frame(foot: str, tmp_path: Path, urdf_text: str) -> N
     assert count == 1
     with pytest.raises(ModelError, match=rf"lacks {foot}\b"):
         load_crane(_write(tmp_path, text))
+
+
+def _edit_joint(text: str, joint: str, old: str, new: str) -> str:
+    """``text`` with ``old`` replaced by ``new`` inside the <joint name="joint"> element only."""
+    match = re.search(rf'<joint name="{joint}".*?</joint>', text, flags=re.S)
+    assert match is not None and old in match.group(0), (joint, old)
+    return text[: match.start()] + match.group(0).replace(old, new, 1) + text[match.end() :]
+
+
+@pytest.mark.parametrize(
+    ("joint", "old", "new", "expected"),
+    [
+        ("left_knee", '<axis xyz="0 1 0"/>', '<axis xyz="1 0 0"/>', r"left_knee is a RX joint.*about \+y"),
+        ("right_knee", 'type="revolute"', 'type="prismatic"', r"right_knee is a .*joint.*about \+y"),
+        ("left_hip", '<axis xyz="0 1 0"/>', '<axis xyz="0 -1 0"/>', r"left_hip is a .*joint.*about \+y"),
+        ("right_hip", '<axis xyz="0 1 0"/>', '<axis xyz="0 0.6 0.8"/>', r"right_hip is a .*about \+y"),
+        ("left_knee", 'xyz="0 0 -0.401"', 'xyz="0.05 0 -0.401"', r"joint left_knee is placed at .*-z"),
+        ("left_hip", 'xyz="0 0 0"', 'xyz="0 0 -0.02"', r"joint left_hip is placed at .*root's origin"),
+        ("right_knee", 'rpy="0 0 0"', 'rpy="0 0.3 0"', r"joint right_knee .*with a rotation"),
+        ("right_foot_joint", 'xyz="0 0 -0.300"', 'xyz="0 0.01 -0.300"', r"frame right_foot is placed"),
+    ],
+)
+def test_urdf_the_planar_model_cannot_represent_is_refused(
+    joint: str, old: str, new: str, expected: str, tmp_path: Path, urdf_text: str
+) -> None:
+    """A joint that is not revolute about +y, or a joint / foot off its link's axis, loads in Pinocchio but
+    is not the chain the simulator integrates: ModelError naming the joint and what would be valid."""
+    text = _edit_joint(urdf_text, joint, old, new)
+    with pytest.raises(ModelError, match=expected):
+        load_crane(_write(tmp_path, text))
+
+
+def test_urdf_with_an_off_axis_centre_of_mass_is_refused(tmp_path: Path, urdf_text: str) -> None:
+    match = re.search(r'<link name="left_thigh">.*?</link>', urdf_text, flags=re.S)
+    assert match is not None
+    link = match.group(0).replace('xyz="0 0 -0.2005"', 'xyz="0.03 0 -0.2005"', 1)
+    text = urdf_text[: match.start()] + link + urdf_text[match.end() :]
+    with pytest.raises(ModelError, match=r"left_hip has its centre of mass .*z axis"):
+        load_crane(_write(tmp_path, text))
