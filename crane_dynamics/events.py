@@ -32,6 +32,8 @@ class EventKind(str, enum.Enum):
     LIFT_OFF = "lift_off"
     #: The stance foot's force left the friction cone.
     SLIP = "slip"
+    #: A foot's contact mode changed (air, stick, slide; the frictional contact model).
+    CONTACT_MODE = "contact_mode"
     #: A joint was faster than its velocity limit.
     JOINT_SPEED = "joint_speed"
     #: The state became NaN or infinite.

@@ -64,6 +64,11 @@ def torque_reversal_share(result: SimResult, threshold_nm: float = TORQUE_REVERS
     return float(flips.sum() / max(int(same.sum()), 1))
 
 
+#: Slack of the cone checks of the metrics [N]: a sliding foot's force is on the cone's boundary, to the
+#: contact solver's tolerance (1e-12 relative).
+FORCE_TOLERANCE_N = 1e-6
+
+
 def physics_metrics(result: SimResult) -> dict:
     """Ground-force, joint-limit, joint-speed and torque-smoothness figures of a rollout (README, "Ground
     force").
@@ -88,8 +93,8 @@ def physics_metrics(result: SimResult) -> dict:
     known = np.all(np.isfinite(forces), axis=2)
     fx, fz = forces[..., 0], forces[..., 1]
     with np.errstate(invalid="ignore"):
-        pulls = known & (fz < 0)
-        slips = known & (fz >= 0) & (np.abs(fx) > friction_mu * fz)
+        pulls = known & (fz < -FORCE_TOLERANCE_N)
+        slips = known & ~pulls & (np.abs(fx) > friction_mu * fz + FORCE_TOLERANCE_N)
     fz_known, fx_known = fz[known], fx[known]
     pushing = fz_known > 0
     ratio = np.abs(fx_known[pushing]) / fz_known[pushing]
@@ -114,6 +119,52 @@ def physics_metrics(result: SimResult) -> dict:
         "joint_speed_samples": over,
         "torque_reversal_share": torque_reversal_share(result),
         "physical": lift == 0 and slip == 0 and beyond_limits == 0 and over == 0,
+    }
+
+
+def contact_mode_metrics(result: SimResult) -> dict:
+    """Time in each support and the feet's sliding, from ``contact_mode`` (0 air, 1 stick, 2 slide).
+
+    A control period ``(t[i], t[i+1]]`` is in the modes of sample ``i``. Keys: ``double_support_time_s``
+    (both feet on the ground, sticking or sliding [s]), ``airborne_time_s`` (both feet in the air [s]),
+    ``slide_time_s`` (per foot, left and right [s]), ``slip_distance_m`` (per foot, the distance it
+    travelled along the ground while sliding [m]), ``contact_mode_changes`` (the events).
+    """
+    from crane_dynamics.contact_modes import AIR, SLIDE
+    from crane_dynamics.coordinates import swing_foot_from_pinned
+
+    modes = result.contact_mode
+    n = result.t.size
+    if modes is None or n < 2:
+        return {
+            "double_support_time_s": 0.0,
+            "airborne_time_s": 0.0,
+            "slide_time_s": [0.0, 0.0],
+            "slip_distance_m": [0.0, 0.0],
+            "contact_mode_changes": 0,
+        }
+    dt = np.diff(result.t)
+    start = modes[:-1]
+    both_down = (start != AIR).all(axis=1)
+    both_up = (start == AIR).all(axis=1)
+    sliding = start == SLIDE
+    distance = [0.0, 0.0]
+    params = result.crane.params
+    for k in (0, 1):
+        for i in np.flatnonzero(sliding[:, k]):
+            x = []
+            for j in (i, i + 1):
+                if result.stance[j] == k:
+                    x.append(result.stance_foot_xz[j][0])
+                else:
+                    x.append(swing_foot_from_pinned(result.qp[j], result.stance_foot_xz[j], params)[0])
+            distance[k] += abs(float(x[1] - x[0]))
+    return {
+        "double_support_time_s": float(dt[both_down].sum()),
+        "airborne_time_s": float(dt[both_up].sum()),
+        "slide_time_s": [float(dt[sliding[:, k]].sum()) for k in (0, 1)],
+        "slip_distance_m": distance,
+        "contact_mode_changes": int(sum(e.kind == "contact_mode" for e in result.events)),
     }
 
 
@@ -178,6 +229,7 @@ def walk_metrics(result: SimResult, requested_steps: int | None = None) -> dict:
             if e.kind != "touchdown"
         ],
         **physics_metrics(result),
+        **contact_mode_metrics(result),
     }
 
 
@@ -191,6 +243,8 @@ def trajectory_arrays(result: SimResult) -> dict[str, np.ndarray]:
         "tau": result.tau,
         "grf": result.grf,
         **({"grf_end": result.grf_end} if result.grf_end is not None else {}),
+        **({"contact_mode": result.contact_mode} if result.contact_mode is not None else {}),
+        **({"foot_force": result.foot_force} if result.foot_force is not None else {}),
         "stance": result.stance.astype(np.int8),
         "impact_index": result.impact_index,
     }

@@ -19,26 +19,46 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 
 from crane_dynamics.contact import contact_violation
+from crane_dynamics.contact_modes import (
+    AIR,
+    STICK,
+    Support,
+    describe_change,
+    inside_cone,
+    modes_from_solution,
+    single_support_modes,
+    support_of,
+)
 from crane_dynamics.coordinates import RELABEL_INV, TORQUE_MAP, pinned_from_floating
 from crane_dynamics.events import EventKind
-from crane_dynamics.impact import rigid_impact
+from crane_dynamics.impact import ImpactResult, rigid_impact
 from crane_dynamics.simulator import Event, HybridState, ImpactRecord, SimResult
 
 
 class _Samples:
     """A rollout's samples, kept in blocks: one per period run in Python, one per compiled chunk."""
 
+    # t qp vp stance foot tau grf mode foot_force foot_v
+    _N_BLOCKS = 10
+
     def __init__(self) -> None:
-        self._blocks: list[list[np.ndarray]] = [[] for _ in range(7)]  # t qp vp stance foot tau grf
+        self._blocks: list[list[np.ndarray]] = [[] for _ in range(self._N_BLOCKS)]
         self._n = 0
 
     def __len__(self) -> int:
         return self._n
 
-    def add(self, st: HybridState, tau: np.ndarray) -> None:
-        """One sample; its ground force is unknown (NaN) until :meth:`set_last_force`."""
+    def add(
+        self,
+        st: HybridState,
+        tau: np.ndarray,
+        modes: tuple[int, ...] | None = None,
+        foot_v: np.ndarray | None = None,
+    ) -> None:
+        """One sample; its ground forces are unknown (NaN) until :meth:`set_last_force`."""
         values = (
             np.array([st.t_s]),
             st.qp.reshape(1, -1),
@@ -47,14 +67,17 @@ class _Samples:
             np.asarray(st.stance_foot_xz, dtype=float).reshape(1, 2),
             np.asarray(tau, dtype=float).reshape(1, 4),
             np.full((1, 2), np.nan),
+            np.array([modes if modes is not None else single_support_modes(st.stance)], dtype=np.int8),
+            np.full((1, 2, 2), np.nan),
+            (np.zeros((1, 2)) if foot_v is None else np.asarray(foot_v, dtype=float).reshape(1, 2)),
         )
         for block, value in zip(self._blocks, values, strict=True):
             block.append(value)
         self._n += 1
 
     def extend_compiled(self, ticks, n: int, stance: int, foot_xz: np.ndarray) -> None:
-        """``n`` samples committed by compiled ticks; the first tick's start force is the force of the
-        sample before them."""
+        """``n`` samples committed by compiled ticks (single support); the first tick's start force is the
+        force of the sample before them."""
         self.set_last_force(ticks.force[0])
         grf = np.empty((n, 2))
         grf[:-1] = ticks.force[1:n]
@@ -67,6 +90,9 @@ class _Samples:
             np.tile(np.asarray(foot_xz, dtype=float), (n, 1)),
             ticks.tau[:n].copy(),
             grf,
+            np.tile(np.array(single_support_modes(stance), dtype=np.int8), (n, 1)),
+            np.full((n, 2, 2), np.nan),
+            np.zeros((n, 2)),
         )
         for block, value in zip(self._blocks, values, strict=True):
             block.append(value)
@@ -74,6 +100,14 @@ class _Samples:
 
     def set_last_force(self, force: np.ndarray) -> None:
         self._blocks[6][-1][-1] = force
+
+    def set_last_foot_forces(self, forces: np.ndarray) -> None:
+        """Both feet's forces (left, right) of the last sample, where known besides its stance force."""
+        self._blocks[8][-1][-1] = forces
+
+    def set_last_modes(self, modes: tuple[int, ...]) -> None:
+        """The contact modes (left, right) of the period that starts at the last sample."""
+        self._blocks[7][-1][-1] = modes
 
     def last_force(self) -> np.ndarray:
         return self._blocks[6][-1][-1]
@@ -103,7 +137,16 @@ class Rollout:
         cfg = sim.config
         self._dt = cfg.control_dt_s
         self._mu, self._f_min = cfg.friction_mu, cfg.min_normal_force_n
-        self._stop_on_physics = cfg.physics_checks == "stop"
+        self._frictional = cfg.contact_model == "frictional"
+        # The pinned model stops (or records) where the stance foot's force leaves its cone; the
+        # frictional one changes the contact modes there instead. Joint speeds stop either.
+        self._stop_on_physics = cfg.physics_checks == "stop" and not self._frictional
+        self._stop_on_speed = cfg.physics_checks == "stop"
+        self._support = Support.SINGLE
+        self._modes = single_support_modes(initial.stance)
+        self._foot_v = np.zeros(2)
+        self._anchors: np.ndarray | None = None
+        self._feet = None
         self._lowest = sim.terrain.lowest_support_m
         self.state = initial.copy()
         controller.reset(self.state, sim)
@@ -143,7 +186,11 @@ class Rollout:
         while not self.done and self.state.t_s < limit - TIME_EPS_S:
             if stop_before is not None and not first and stop_before(self.state):
                 break
-            if self._compiled is not None and not (first and stop_before is not None):
+            if (
+                self._compiled is not None
+                and self._support is Support.SINGLE
+                and not (first and stop_before is not None)
+            ):
                 self._compiled_periods(limit)
                 if not self.state.t_s < limit - TIME_EPS_S:
                     break
@@ -169,16 +216,23 @@ class Rollout:
             self._last_tau_p is not None
             and not post_impact_last
             and not np.isfinite(samples.last_force()).all()
+            and self._support is Support.SINGLE  # elsewhere the pinned force is not the foot's
         ):
             # The last sample ends a period and starts none: its force under the torque held over it.
             samples.set_last_force(sim._pinned_force(*samples.last_state(), self._last_tau_p))
         events = list(self.events)
         if self.termination == EventKind.TIME_LIMIT:
             events.append(Event(EventKind.TIME_LIMIT, state.t_s, float(sim.hip_xz(state)[0][0]), ""))
-        t, qp, vp, stance, feet, taus, grfs = samples.arrays()
+        t, qp, vp, stance, feet, taus, grfs, modes, foot_forces, foot_v = samples.arrays()
         # Record mode checks nothing while it runs: the end of every period is computed here, so the
         # metrics see a force that leaves the cone within a held period (stop mode ends the run there).
-        grf_end = sim.end_of_period_forces(t, qp, vp, stance, taus) if not self._stop_on_physics else None
+        record = not self._stop_on_physics and not self._frictional
+        grf_end = sim.end_of_period_forces(t, qp, vp, stance, taus) if record else None
+        # Single-support samples: the stance foot carries the stance force, the swing foot none.
+        unknown = ~np.isfinite(foot_forces).all(axis=(1, 2))
+        rows = np.flatnonzero(unknown)
+        foot_forces[rows] = 0.0
+        foot_forces[rows, stance[rows]] = grfs[rows]
         return SimResult(
             t=t,
             qp=qp,
@@ -194,6 +248,9 @@ class Rollout:
             crane=sim.crane,
             friction_mu=sim.config.friction_mu,
             grf_end=grf_end,
+            contact_mode=modes,
+            foot_force=foot_forces,
+            stance_foot_v=foot_v,
         )
 
     # -- named steps ---------------------------------------------------------------------------------------
@@ -208,14 +265,25 @@ class Rollout:
             self._armed = bool(compiled.state.armed)
             self._last_tau_p = TORQUE_MAP[state.stance] @ compiled.tau[n - 1]
 
+    def _torque(self, state: HybridState) -> tuple[np.ndarray, np.ndarray]:
+        """The controller's joint torque for this period (within the limits) and its pinned form."""
+        sim = self.sim
+        tau = np.asarray(self.controller.torque(state, sim), dtype=float)
+        if sim.config.enforce_torque_limits:
+            tau = np.minimum(np.maximum(tau, sim._tau_min), sim._tau_max)
+        return tau, TORQUE_MAP[state.stance] @ tau
+
     def _period(self) -> None:
         """One control period in Python (the reference code)."""
         sim, cfg, dt = self.sim, self.sim.config, self._dt
         state = self.state
-        tau = np.asarray(self.controller.torque(state, sim), dtype=float)
-        if cfg.enforce_torque_limits:
-            tau = np.minimum(np.maximum(tau, sim._tau_min), sim._tau_max)
-        tau_p = TORQUE_MAP[state.stance] @ tau
+        tau, tau_p = self._torque(state)
+        if self._support is Support.DOUBLE:
+            self._double_period(tau)
+            return
+        if self._support is Support.FREE:
+            self._free_period(tau)
+            return
         # Ground force at the start of the period, under the torque about to be held over it; the
         # accelerations are the integrator's first stage, computed once.
         ap_start, force_start = sim._acceleration_and_force(state.qp, state.vp, tau_p)
@@ -223,13 +291,24 @@ class Rollout:
             self._record_force(state.t_s, state.qp, state.vp, tau_p, "start of a control period", force_start)
         ):
             return
+        if self._frictional and (not inside_cone(force_start, self._mu) or force_start[1] < self._f_min):
+            self._free_period(tau)  # the stance foot would pull or slip: it lifts or slides
+            return
         self._last_tau_p = tau_p
         qp, vp = sim.integrate(state.qp, state.vp, tau_p, dt, ap_start)
         if not math.isfinite(vp.sum() + qp.sum()):
             self._fail(Event(EventKind.NON_FINITE, state.t_s, float("nan"), "state became NaN/inf"))
             return
         gap, swing = sim.clearance(qp, state.stance_foot_xz)
+        if self._frictional and not (self._armed and gap <= 0.0):
+            force_end = sim._pinned_force(qp, vp, tau_p)
+            if not inside_cone(force_end, self._mu) or force_end[1] < self._f_min:
+                self._free_period(tau)  # within the period the force left the cone: integrate it so
+                return
         if not self._armed:
+            if gap < 0.0 and self._frictional:
+                self._free_period(tau)  # the swing foot meets the ground before it has lifted: a contact
+                return
             if gap < -cfg.scuff_depth_m:
                 self.state = HybridState(
                     qp,
@@ -277,6 +356,11 @@ class Rollout:
             h, qp, vp = sim._locate_touchdown(state, tau_p, self._dt, ap_start)
         else:
             h, qp, vp = self._compiled.locate_touchdown(state, tau_p, ap_start)
+        if self._frictional:
+            force_end = sim._pinned_force(qp, vp, tau_p)
+            if not inside_cone(force_end, self._mu) or force_end[1] < self._f_min:
+                self._free_period(tau)  # the stance foot slips or lifts before the landing
+                return
         _, swing = sim.clearance(qp, state.stance_foot_xz)
         ground = sim.terrain.height(swing[0])
         state = HybridState(
@@ -297,7 +381,7 @@ class Rollout:
                 )
             )
             return
-        if swing[0] < state.stance_foot_xz[0]:
+        if swing[0] < state.stance_foot_xz[0] and not self._frictional:
             self._fail(
                 Event(
                     EventKind.TOE_SCUFF,
@@ -310,6 +394,9 @@ class Rollout:
         q_f, v_f = sim.floating_state(state)
         new_stance = 1 - state.stance
         imp = rigid_impact(sim.crane.floating, sim.impact_data, q_f, v_f, new_stance, cfg.friction_mu)
+        if self._frictional and not imp.valid:
+            self._frictional_impact(q_f, v_f, new_stance, swing, ground, imp.problems)
+            return
         qp_new, vp_new = pinned_from_floating(q_f, imp.v_plus, new_stance)
         state = HybridState(
             qp_new, vp_new, new_stance, swing.copy(), state.t_s, state.t_s, state.step_index + 1
@@ -328,6 +415,7 @@ class Rollout:
                 "valid" if imp.valid else ",".join(imp.problems),
             )
         )
+        self._set_modes(single_support_modes(new_stance), state, None)
         if self._bar is not None:
             self._bar.update(1)
         if not imp.valid and cfg.stop_on_invalid_impact:
@@ -335,11 +423,244 @@ class Rollout:
             return
         if self._fail(speed):
             return
-        self.controller.on_touchdown(state, sim)
+        self._after_touchdown(state)
+
+    def _after_touchdown(self, state: HybridState) -> None:
+        self.controller.on_touchdown(state, self.sim)
         self._armed = False
         if self.n_steps is not None and state.step_index >= self.n_steps:
             self.termination = EventKind.STEPS_DONE
             self.done = True
+
+    # -- the frictional contact model ----------------------------------------------------------------------
+    def _point_feet(self):
+        if self._feet is None:
+            from crane_dynamics.frictional import PointFeet
+            from crane_dynamics.model import FOOT_FRAMES
+
+            self._feet = PointFeet(self.sim.crane.floating, FOOT_FRAMES, self._mu)
+        return self._feet
+
+    def _set_modes(self, modes: tuple[int, ...], state: HybridState, forces: np.ndarray | None) -> None:
+        """Record a change of the feet's contact modes as an event."""
+        if tuple(modes) == tuple(self._modes):
+            return
+        changed = next(k for k in range(2) if modes[k] != self._modes[k])
+        force = None if forces is None else (float(forces[changed][0]), float(forces[changed][1]))
+        x = float(self.sim.hip_xz(state)[0][0])
+        self.events.append(
+            Event(EventKind.CONTACT_MODE, state.t_s, x, describe_change(self._modes, modes), force)
+        )
+        self._modes = tuple(modes)
+
+    def _floating_now(self) -> tuple[np.ndarray, np.ndarray]:
+        q, v = self.sim.floating_state(self.state)
+        v = v.copy()
+        v[:2] += self._foot_v
+        return q, v
+
+    def _frictional_impact(
+        self,
+        q: np.ndarray,
+        v_minus: np.ndarray,
+        new_stance: int,
+        swing: np.ndarray,
+        ground: float,
+        rigid_problems: list[str],
+    ) -> None:
+        """A landing the rigid single-foot impact cannot take: a frictional impulse over both feet (the
+        landing foot and the trailing one, on the ground); the modes follow from it."""
+        sim, feet, state = self.sim, self._point_feet(), self.state
+        trailing = 1 - new_stance
+        heights = feet.foot_positions(q)[:, 1] - np.array(
+            [sim.terrain.height(x) for x in feet.foot_positions(q)[:, 0]]
+        )
+        involved = [new_stance] + ([trailing] if heights[trailing] <= feet.settings.activation_m else [])
+        solution = feet.impulse(q, v_minus, involved)
+        modes = modes_from_solution(solution)
+        data = sim.floating_data
+        loss = float(
+            pin.computeKineticEnergy(sim.crane.floating, data, q, v_minus)
+            - pin.computeKineticEnergy(sim.crane.floating, data, q, solution.v)
+        )
+        imp = ImpactResult(
+            v_plus=solution.v,
+            impulse_ns=solution.impulses_ns[new_stance].copy(),
+            kinetic_energy_loss_j=loss,
+            trailing_foot_velocity_mps=solution.foot_velocities_mps[trailing].copy(),
+            valid=True,
+            problems=[],
+        )
+        self._commit_floating(
+            q, solution.v, new_stance, state.t_s, state.t_s, state.step_index + 1, np.zeros(4)
+        )
+        post = self.state
+        self.impacts.append(
+            ImpactRecord(post.t_s, len(self.samples) - 1, swing.copy(), ground, new_stance, imp)
+        )
+        self.events.append(
+            Event(
+                EventKind.TOUCHDOWN,
+                post.t_s,
+                float(swing[0]),
+                "frictional impact over both feet (the rigid one-foot impact: "
+                + ",".join(rigid_problems)
+                + ")",
+            )
+        )
+        self._next_support(modes, solution.impulses_ns / self._dt, feet.foot_positions(q))
+        self._set_modes(modes, post, solution.impulses_ns)
+        if self._bar is not None:
+            self._bar.update(1)
+        if self._fail(self._speed_event(post)):
+            return
+        self._after_touchdown(post)
+
+    def _next_support(self, modes: tuple[int, ...], forces: np.ndarray, foot_xz: np.ndarray) -> None:
+        """The support the next period runs in, and what it keeps (anchors, the stance foot's velocity)."""
+        support = support_of(modes, self.state.stance, forces, self._mu)
+        self._support = support
+        if support is not Support.FREE:
+            self._foot_v = np.zeros(2)  # the stance foot sticks (its velocity is below the stick speed)
+        if support is Support.DOUBLE:
+            self._anchors = np.asarray(foot_xz, dtype=float).copy()
+
+    def _commit_floating(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        stance: int,
+        t_s: float,
+        step_start_s: float,
+        step_index: int,
+        tau: np.ndarray,
+        modes: tuple[int, ...] | None = None,
+    ) -> HybridState:
+        """Make the floating ``(q, v)`` the rollout's state on ``stance`` and record it as a sample."""
+        feet = self._point_feet()
+        foot_xz = feet.foot_positions(q)[stance].copy()
+        qp, vp = pinned_from_floating(q, v, stance)
+        self._foot_v = feet.foot_velocities(q, v)[stance].copy()
+        self.state = HybridState(qp, vp, stance, foot_xz, t_s, step_start_s, step_index)
+        self.samples.add(self.state, tau, modes, self._foot_v)
+        return self.state
+
+    def _double_period(self, tau: np.ndarray) -> None:
+        """Both feet sticking: RK4 on the constrained floating dynamics; a force leaving its cone at either
+        end of the period hands the period to the time-stepper."""
+        from crane_dynamics.frictional import double_support_acceleration, double_support_rk4
+
+        sim, feet, state, dt = self.sim, self._point_feet(), self.state, self._dt
+        q, v = self._floating_now()
+        generalized = np.concatenate([np.zeros(3), tau])
+        h = dt / sim.config.substeps
+        forces_start = None
+        for _ in range(sim.config.substeps):
+            q, v, forces = double_support_rk4(feet, q, v, generalized, h, self._anchors)
+            forces_start = forces if forces_start is None else forces_start
+        _, forces_end = double_support_acceleration(feet, q, v, generalized, self._anchors)
+        if not all(inside_cone(f, self._mu) and f[1] >= self._f_min for f in (*forces_start, *forces_end)):
+            self._free_period(tau)
+            return
+        self.samples.set_last_force(forces_start[state.stance])
+        self.samples.set_last_foot_forces(forces_start)
+        self.samples.set_last_modes((STICK, STICK))
+        qp, vp = pinned_from_floating(q, v, state.stance)
+        self.state = HybridState(
+            qp,
+            vp,
+            state.stance,
+            self._anchors[state.stance].copy(),
+            state.t_s + dt,
+            state.step_start_s,
+            state.step_index,
+        )
+        self._last_tau_p = TORQUE_MAP[state.stance] @ tau
+        self.samples.add(self.state, tau, (STICK, STICK))
+        swing = self._anchors[1 - state.stance]
+        self._fail(self._speed_event(self.state) or sim._check_failure(self.state, swing, self._lowest))
+
+    def _free_period(self, tau: np.ndarray) -> None:
+        """One control period on the frictional time-stepper (steps of ``free_step_s``) from the current
+        state; the modes, a touchdown of the swing foot and the next support follow from its solves."""
+        sim, cfg, feet, state, dt = self.sim, self.sim.config, self._point_feet(), self.state, self._dt
+        q, v = self._floating_now()
+        generalized = np.concatenate([np.zeros(3), tau])
+        n = max(1, round(dt / cfg.free_step_s))
+        h = dt / n
+        impulses = np.zeros((2, 2))
+        terrain = sim.terrain
+        solution = None
+        for _ in range(n):
+            feet_xz = feet.foot_positions(q)
+            heights = np.array([terrain.height(float(x)) for x in feet_xz[:, 0]])
+            gaps = feet_xz[:, 1] - heights
+            if np.any(gaps < -cfg.scuff_depth_m):
+                k = int(np.argmin(gaps))
+                self._commit_floating(
+                    q, v, state.stance, state.t_s, state.step_start_s, state.step_index, tau
+                )
+                self._fail(
+                    Event(
+                        terrain.face_hit_event,
+                        state.t_s,
+                        float(feet_xz[k][0]),
+                        f"{('left', 'right')[k]} foot met a vertical face at z={feet_xz[k][1]:.4f} m "
+                        f"(surface at {heights[k]:.4f} m)",
+                    )
+                )
+                return
+            solution = feet.step(q, v, generalized, h, heights)
+            q, v = solution.q, solution.v
+            impulses += solution.impulses_ns
+            if not math.isfinite(float(np.sum(q) + np.sum(v))):
+                self._fail(Event(EventKind.NON_FINITE, state.t_s, float("nan"), "state became NaN/inf"))
+                return
+        forces = impulses / dt  # the mean force over the period, of the period that starts at the last sample
+        self.samples.set_last_force(forces[state.stance])
+        self.samples.set_last_foot_forces(forces)
+        self._last_tau_p = TORQUE_MAP[state.stance] @ tau
+        modes = modes_from_solution(solution)
+        self.samples.set_last_modes(modes)
+        swing_leg = 1 - state.stance
+        feet_xz = feet.foot_positions(q)
+        if not self._armed:
+            self._armed = (
+                feet_xz[swing_leg][1] - terrain.height(float(feet_xz[swing_leg][0])) > cfg.arm_height_m
+            )
+        touchdown = self._armed and modes[swing_leg] != AIR
+        t_next = state.t_s + dt
+        if touchdown:
+            stance = swing_leg
+            post = self._commit_floating(q, v, stance, t_next, t_next, state.step_index + 1, tau, modes)
+            imp = ImpactResult(
+                v_plus=v.copy(),
+                impulse_ns=impulses[stance].copy(),
+                kinetic_energy_loss_j=float("nan"),
+                trailing_foot_velocity_mps=feet.foot_velocities(q, v)[1 - stance].copy(),
+                valid=True,
+                problems=[],
+            )
+            ground = terrain.height(float(feet_xz[stance][0]))
+            self.impacts.append(
+                ImpactRecord(t_next, len(self.samples) - 1, feet_xz[stance].copy(), ground, stance, imp)
+            )
+            self.events.append(
+                Event(EventKind.TOUCHDOWN, t_next, float(feet_xz[stance][0]), "landed on the time-stepper")
+            )
+        else:
+            post = self._commit_floating(
+                q, v, state.stance, t_next, state.step_start_s, state.step_index, tau, modes
+            )
+        self._next_support(modes, forces, feet_xz)
+        self._set_modes(modes, post, forces)
+        swing_xz = feet_xz[1 - post.stance]
+        if self._fail(self._speed_event(post) or sim._check_failure(post, swing_xz, self._lowest)):
+            return
+        if touchdown:
+            if self._bar is not None:
+                self._bar.update(1)
+            self._after_touchdown(post)
 
     # -- checks --------------------------------------------------------------------------------------------
     def _fail(self, event: Event | None) -> bool:
@@ -375,7 +696,7 @@ class Rollout:
         )
 
     def _speed_event(self, st: HybridState) -> Event | None:
-        if not self._stop_on_physics:
+        if not self._stop_on_speed:
             return None
         limits = self.sim._speed_limits
         rates = np.abs((RELABEL_INV[st.stance] @ st.vp)[1:])

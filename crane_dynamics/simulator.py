@@ -47,6 +47,9 @@ INTEGRATORS = ("rk4", "semi-implicit-euler")
 BACKENDS = ("fast", "reference")
 #: What the simulator does when the stance foot would pull or slip or a joint overspeeds.
 PHYSICS_CHECKS = ("stop", "record")
+#: ``"frictional"``: per-foot contact modes (air, stick, slide) on Pinocchio's contact solver;
+#: ``"pinned"``: the paper's model (a pinned stance foot, instantaneous double support).
+CONTACT_MODELS = ("frictional", "pinned")
 
 
 @dataclass
@@ -73,6 +76,17 @@ class SimConfig:
             ``"record"`` computes and records the same force (``SimResult.grf``) without stopping: the
             pinned foot then acts as a glued pivot, and the metrics count the violating samples.
         min_normal_force_n: smallest normal force the stance foot may carry [N] (0: it may not pull).
+        contact_model: ``"frictional"`` (default): the feet are frictional point contacts whose modes
+            change as the forces ask (:mod:`crane_dynamics.contact_modes`): single support with the
+            stance foot sticking is the pinned ODE above; both feet sticking is RK4 on the floating
+            model's constrained dynamics; a sliding, lifting or re-landing foot runs a frictional
+            time-stepper (Pinocchio's ADMM contact solver, steps of ``free_step_s``); an impact the
+            rigid single-foot model cannot take (a pulling, slipping impulse, a trailing foot that does
+            not lift) is a frictional impulse over both feet. A run ends only by a fall (or a joint
+            over its speed limit with ``physics_checks="stop"``). ``"pinned"``: the paper's model, where
+            ``physics_checks`` decides what a force outside the cone does and an invalid impact ends
+            the run (``stop_on_invalid_impact``).
+        free_step_s: time step of the frictional time-stepper [s] (a divisor of ``control_dt_s``).
         backend: ``"reference"`` runs every control period in Python on ``pin.aba``; ``"fast"`` runs
             the quiet periods of a controller that has a compiled form (``controller.compiled(sim)``: the
             timed gait, the foothold walker with PD / HF, HFCDDPG and HFCDDPG-CL) in C, on dynamics
@@ -96,6 +110,8 @@ class SimConfig:
     enforce_torque_limits: bool = True
     physics_checks: str = "stop"
     min_normal_force_n: float = 0.0
+    contact_model: str = "frictional"
+    free_step_s: float = 2.5e-4
     backend: str = "fast"
 
     def __post_init__(self) -> None:
@@ -110,6 +126,15 @@ class SimConfig:
         if self.physics_checks not in PHYSICS_CHECKS:
             raise ValueError(
                 f"unknown physics_checks {self.physics_checks!r}; valid: {', '.join(PHYSICS_CHECKS)}"
+            )
+        if self.contact_model not in CONTACT_MODELS:
+            raise ValueError(
+                f"unknown contact_model {self.contact_model!r}; valid: {', '.join(CONTACT_MODELS)}"
+            )
+        if not (math.isfinite(self.free_step_s) and 0 < self.free_step_s <= self.control_dt_s):
+            raise ValueError(
+                f"free_step_s must be in (0, control_dt_s = {self.control_dt_s:g}] [s], "
+                f"got {self.free_step_s}"
             )
         if not (math.isfinite(self.friction_mu) and self.friction_mu >= 0):
             raise ValueError(f"friction_mu must be a finite number >= 0, got {self.friction_mu}")
@@ -220,6 +245,12 @@ class SimResult:
     that period, NaN for samples that end no period; with ``physics_checks="record"`` it is computed for
     every period (the metrics count a violation at either end), with ``"stop"`` it is left to the checks
     that stop the rollout and is None.
+
+    Per foot (index 0 left, 1 right): ``contact_mode[i, k]`` is the foot's mode over the period that
+    starts at sample ``i`` (0 air, 1 stick, 2 slide: :data:`crane_dynamics.contact_modes.MODE_NAMES`) and
+    ``foot_force[i, k]`` its ground force ``(f_x, f_z)`` [N] there (with ``grf``'s alignment; over a
+    time-stepper period, the period's mean force); ``stance_foot_v[i]`` is the stance foot's velocity
+    [m/s] (zero unless it slides or is in the air; :meth:`floating` adds it to the hip velocity).
     """
 
     t: np.ndarray
@@ -236,6 +267,9 @@ class SimResult:
     crane: CraneModel = field(repr=False)
     friction_mu: float = 0.8
     grf_end: np.ndarray | None = None
+    contact_mode: np.ndarray | None = None
+    foot_force: np.ndarray | None = None
+    stance_foot_v: np.ndarray | None = None
 
     @property
     def fell(self) -> bool:
@@ -247,7 +281,11 @@ class SimResult:
 
     def floating(self) -> tuple[np.ndarray, np.ndarray]:
         """Floating-base ``q``, ``v`` of every sample, shape (N, 7) each."""
-        return floating_from_pinned(self.qp, self.vp, self.stance, self.stance_foot_xz, self.crane.params)
+        q, v = floating_from_pinned(self.qp, self.vp, self.stance, self.stance_foot_xz, self.crane.params)
+        if self.stance_foot_v is not None:
+            v = v.copy()
+            v[:, :2] += self.stance_foot_v
+        return q, v
 
     @property
     def impact_index(self) -> np.ndarray:

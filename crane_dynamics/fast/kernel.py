@@ -387,7 +387,8 @@ def sim_params(sim: HybridSimulator, names: list[str]) -> SimParams:
     p.friction_mu = cfg.friction_mu
     p.min_normal_force_n = cfg.min_normal_force_n
     p.enforce_torque_limits = int(cfg.enforce_torque_limits)
-    p.stop_on_physics = int(cfg.physics_checks == "stop")
+    # The frictional model changes modes where the pinned one would stop: the same forces are watched.
+    p.stop_on_physics = int(cfg.physics_checks == "stop" or cfg.contact_model == "frictional")
     p.torque_limit_nm[:] = [float(x) for x in sim.torque_limits_nm]
     p.speed_limit_radps[:] = [float(x) for x in sim.params.velocity_limits_radps]
     p.lowest_support_m = sim.terrain.lowest_support_m

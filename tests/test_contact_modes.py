@@ -1,0 +1,233 @@
+"""The frictional contact model in the rollout (crane_dynamics.contact_modes, rollout): contact modes
+change where the pinned model would stop.
+
+Tolerances: where no mode changes the two models are bit for bit equal; forces against the floating
+model's KKT to 1e-9 N (as in test_contact); forces of the contact solver inside the cone to 1e-6 N (its
+tolerance, crane_dynamics.metrics.FORCE_TOLERANCE_N); static double support to 1e-6 N.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from crane_dynamics.contact import standing_foot_forces
+from crane_dynamics.contact_modes import AIR, SLIDE, STICK, Support
+from crane_dynamics.gait import TimedGait, standing_start, timed_gait_start
+from crane_dynamics.metrics import FORCE_TOLERANCE_N, contact_mode_metrics, trajectory_arrays, walk_metrics
+from crane_dynamics.model import FOOT_FRAMES, default_crane
+from crane_dynamics.simulator import HybridSimulator, SimConfig
+from crane_dynamics.terrain import flat
+
+
+@pytest.fixture(scope="module")
+def crane():
+    return default_crane()
+
+
+def _kkt_force(crane, q, v, tau, stance):
+    model = crane.floating
+    data = model.createData()
+    frame = model.getFrameId(FOOT_FRAMES[stance])
+    mass = pin.crba(model, data, q)
+    mass = np.triu(mass) + np.triu(mass, 1).T
+    bias = pin.rnea(model, data, q, v, np.zeros(model.nv))
+    pin.computeJointJacobians(model, data, q)
+    pin.framesForwardKinematics(model, data, q)
+    jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[[0, 2], :]
+    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+    drift = pin.getFrameClassicalAcceleration(model, data, frame, pin.LOCAL_WORLD_ALIGNED).linear[[0, 2]]
+    kkt = np.block([[mass, -jac.T], [jac, np.zeros((2, 2))]])
+    rhs = np.concatenate([np.concatenate([np.zeros(3), tau]) - bias, -drift])
+    return np.linalg.solve(kkt, rhs)[model.nv :]
+
+
+def _timed(crane, steps=None, **config):
+    config.setdefault("max_time_s", 30.0)
+    sim = HybridSimulator(crane, flat(), SimConfig(**config))
+    return sim.run(TimedGait(), timed_gait_start(sim), n_steps=steps)
+
+
+def _in_cones(result) -> None:
+    """Every recorded foot force pushes inside its cone (to the solver's tolerance)."""
+    forces = result.foot_force.reshape(-1, 2)
+    forces = forces[np.isfinite(forces).all(axis=1)]
+    assert np.all(forces[:, 1] >= -FORCE_TOLERANCE_N)
+    assert np.all(np.abs(forces[:, 0]) <= result.friction_mu * forces[:, 1] + FORCE_TOLERANCE_N)
+
+
+@pytest.mark.parametrize("backend", ["reference", "fast"])
+def test_where_nothing_changes_mode_the_frictional_model_is_the_pinned_one_bit_for_bit(
+    crane, backend
+) -> None:
+    pinned = _timed(crane, 6, contact_model="pinned", backend=backend)
+    frictional = _timed(crane, 6, backend=backend)
+    assert SimConfig().contact_model == "frictional"
+    assert frictional.termination == pinned.termination == "steps_done"
+    for name in ("t", "qp", "vp", "stance", "stance_foot_xz", "tau"):
+        assert np.array_equal(getattr(pinned, name), getattr(frictional, name)), name
+    assert np.array_equal(pinned.grf, frictional.grf, equal_nan=True)
+    modes = frictional.contact_mode
+    assert modes.shape == (len(frictional.t), 2) and modes.dtype == np.int8
+    stance = frictional.stance.astype(int)
+    assert np.all(modes[np.arange(len(stance)), stance] == STICK)
+    assert np.all(modes[np.arange(len(stance)), 1 - stance] == AIR)
+    metrics = contact_mode_metrics(frictional)
+    assert metrics["double_support_time_s"] == 0.0 and metrics["slip_distance_m"] == [0.0, 0.0]
+
+
+def test_the_timed_gait_walks_20_steps_at_mu_0_3_sliding(crane) -> None:
+    """The pinned model ends this walk with a slip at 0.72 s; the frictional one lets the foot slide."""
+    pinned = _timed(crane, 20, friction_mu=0.3, contact_model="pinned")
+    assert pinned.termination == "slip" and pinned.events[-1].t_s == pytest.approx(0.724, abs=2e-3)
+    result = _timed(crane, 20, friction_mu=0.3)
+    assert result.termination == "steps_done", result.events[-1]
+    m = walk_metrics(result, 20)
+    assert m["success"] and sum(m["slip_distance_m"]) > 0.01 and m["contact_mode_changes"] > 40
+    assert (result.contact_mode == SLIDE).any()
+    _in_cones(result)
+    assert m["lift_off_samples"] == 0 and m["slip_samples"] == 0
+    kinds = {e.kind for e in result.events}
+    assert "slip" not in kinds and "lift_off" not in kinds and "invalid_impact" not in kinds
+
+
+class _Extra:
+    """The timed gait plus a constant torque on one joint role from ``t_on_s`` on."""
+
+    def __init__(self, role: str, torque_nm: float, t_on_s: float) -> None:
+        self.role, self.torque_nm, self.t_on_s = role, torque_nm, t_on_s
+        self.gait = TimedGait()
+
+    def reset(self, state, sim) -> None:
+        self.gait.reset(state, sim)
+
+    def on_touchdown(self, state, sim) -> None:
+        self.gait.on_touchdown(state, sim)
+
+    def torque(self, state, sim) -> np.ndarray:
+        tau = np.array(self.gait.torque(state, sim), dtype=float)
+        if state.t_s >= self.t_on_s - 1e-12:
+            stance_joints = (0, 1) if state.stance == 0 else (2, 3)
+            tau[stance_joints[0 if self.role == "stance_hip" else 1]] += self.torque_nm
+        return tau
+
+
+@pytest.mark.parametrize(
+    ("role", "torque", "mu", "pinned_end"),
+    [("stance_knee", 120.0, 0.8, "lift_off"), ("stance_hip", 40.0, 0.5, "slip")],
+)
+def test_a_force_leaving_the_cone_changes_the_mode_where_the_pinned_model_stops(
+    crane, role, torque, mu, pinned_end
+) -> None:
+    """The stance foot leaves its stick: it lifts off, or slides (here the hip push lifts it too: with the
+    stance leg's coupling between its tangential and normal motion, sliding would need the ground to pull,
+    and Coulomb's law has it separate)."""
+    config = dict(max_time_s=0.2, enforce_torque_limits=False, friction_mu=mu, backend="reference")
+    start_sim = HybridSimulator(crane, flat(), SimConfig(**config))
+    start = timed_gait_start(start_sim)
+    pinned = HybridSimulator(crane, flat(), SimConfig(contact_model="pinned", **config)).run(
+        _Extra(role, torque, 0.02), start
+    )
+    assert pinned.termination == pinned_end
+    frictional = HybridSimulator(crane, flat(), SimConfig(**config)).run(_Extra(role, torque, 0.02), start)
+    assert frictional.termination != pinned_end
+    changes = [e for e in frictional.events if e.kind == "contact_mode" and e.t_s > 1e-9]
+    first = changes[0]
+    # The period that would have stopped the pinned run is the first one on the time-stepper: the mode
+    # changes at its end.
+    stop = pinned.events[-1]
+    period_end = stop.t_s + (1e-3 if "start of a control period" in stop.detail else 0.0)
+    assert first.t_s == pytest.approx(period_end, abs=1e-9)
+    assert first.detail.startswith("left foot stick -> "), first.detail
+    # Up to that period the two runs are the same.
+    n = len(pinned.t) - 1
+    assert np.array_equal(frictional.qp[:n], pinned.qp[:n])
+    _in_cones(frictional)
+
+
+class _Hold:
+    """Constant joint torques (the static two-foot torques of a standing pose)."""
+
+    def __init__(self, tau) -> None:
+        self.tau = np.asarray(tau, dtype=float)
+
+    def reset(self, state, sim) -> None: ...
+
+    def on_touchdown(self, state, sim) -> None: ...
+
+    def torque(self, state, sim) -> np.ndarray:
+        return self.tau
+
+
+def test_standing_double_support_holds_the_static_two_foot_forces(crane) -> None:
+    sim = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.5, backend="reference"))
+    start = standing_start(sim, hip_ahead_m=-0.08, torso_lean_rad=0.0)
+    q, _ = sim.floating_state(start)
+    tau, f_left, f_right = standing_foot_forces(crane.floating, q)
+    result = sim.run(_Hold(tau), start)
+    assert result.termination == "time_limit", result.events
+    later = result.t > 0.01
+    assert np.all(result.contact_mode[later] == STICK)
+    np.testing.assert_allclose(
+        result.foot_force[later][:-1], np.tile([f_left, f_right], (later.sum() - 1, 1, 1)), atol=1e-6
+    )
+    q_all, v_all = result.floating()
+    assert np.abs(q_all - q_all[0]).max() < 1e-9 and np.abs(v_all).max() < 1e-9
+    m = contact_mode_metrics(result)
+    assert m["double_support_time_s"] == pytest.approx(0.5, abs=2e-3)
+    # The pinned model cannot stand: its swing foot goes into the ground.
+    pinned = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.5, contact_model="pinned")).run(
+        _Hold(tau), start
+    )
+    assert pinned.termination == "toe_scuff"
+
+
+def test_single_support_samples_of_a_frictional_walk_match_the_floating_kkt(crane) -> None:
+    result = _timed(crane, 3, friction_mu=0.3, backend="reference")
+    q, v = result.floating()
+    stance = result.stance.astype(int)
+    single = np.flatnonzero(
+        (result.contact_mode[np.arange(len(stance)), stance] == STICK)
+        & (result.contact_mode[np.arange(len(stance)), 1 - stance] == AIR)
+    )
+    post = set(result.impact_index.tolist())
+    checked = 0
+    for i in single[::13]:
+        if i + 1 >= len(result.t) or i in post or (i + 1) in post:
+            continue
+        if not (result.contact_mode[i + 1] == result.contact_mode[i]).all():
+            continue  # the next period ran on the time-stepper: its force is a mean
+        expected = _kkt_force(crane, q[i], v[i], result.tau[i + 1], int(stance[i]))
+        np.testing.assert_allclose(result.grf[i], expected, atol=1e-9)
+        checked += 1
+    assert checked > 50
+
+
+def test_contact_arrays_are_in_the_trajectory_and_events_name_the_change(crane) -> None:
+    result = _timed(crane, 3, friction_mu=0.3)
+    arrays = trajectory_arrays(result)
+    n = len(result.t)
+    assert arrays["contact_mode"].shape == (n, 2) and arrays["foot_force"].shape == (n, 2, 2)
+    events = [e for e in result.events if e.kind == "contact_mode"]
+    assert events and all("foot" in e.detail and "->" in e.detail for e in events)
+    # A sliding stance foot moves: the floating velocity carries it.
+    sliding = np.flatnonzero(result.contact_mode[np.arange(n), result.stance.astype(int)] == SLIDE)
+    assert sliding.size and np.abs(result.stance_foot_v[sliding]).max() > 1e-3
+
+
+def test_the_fast_backend_agrees_through_mode_changes(crane) -> None:
+    reference = _timed(crane, None, max_time_s=0.9, friction_mu=0.3, backend="reference")
+    fast = _timed(crane, None, max_time_s=0.9, friction_mu=0.3, backend="fast")
+    assert [e.kind for e in reference.events] == [e.kind for e in fast.events]
+    assert (reference.contact_mode != STICK).any()
+    assert len(reference.t) == len(fast.t)
+    np.testing.assert_allclose(fast.qp, reference.qp, rtol=0, atol=1e-9)
+
+
+def test_unknown_contact_model_and_step_are_refused() -> None:
+    with pytest.raises(ValueError, match="contact_model"):
+        SimConfig(contact_model="soft")
+    with pytest.raises(ValueError, match="free_step_s"):
+        SimConfig(free_step_s=2e-3)
+    assert Support("double") is Support.DOUBLE
