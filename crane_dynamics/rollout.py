@@ -442,8 +442,10 @@ class Rollout:
         return self._feet
 
     def _set_modes(self, modes: tuple[int, ...], state: HybridState, forces: np.ndarray | None) -> None:
-        """Record a change of the feet's contact modes as an event."""
-        if tuple(modes) == tuple(self._modes):
+        """Record a change of the feet's contact modes as an event (the frictional model's; the pinned
+        model's only change is the swap at a touchdown, which its touchdown event says)."""
+        if tuple(modes) == tuple(self._modes) or not self._frictional:
+            self._modes = tuple(modes)
             return
         changed = next(k for k in range(2) if modes[k] != self._modes[k])
         force = None if forces is None else (float(forces[changed][0]), float(forces[changed][1]))

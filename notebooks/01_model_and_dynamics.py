@@ -44,7 +44,13 @@ def energy_drift(dt: float, duration: float = 0.3) -> float:
     # A terrain 5 m below the feet: nothing to touch down on, nothing to fall onto in 0.3 s.
     pit = Terrain("pit", [], [-5.0])
     # The contact checks are off: the limp robot's pinned foot would pull; only the ODE is under test here.
-    config = SimConfig(control_dt_s=dt, max_time_s=duration, min_hip_height_m=-10, physics_checks="record")
+    config = SimConfig(
+        control_dt_s=dt,
+        max_time_s=duration,
+        min_hip_height_m=-10,
+        physics_checks="record",
+        contact_model="pinned",
+    )
     sim = HybridSimulator(crane, pit, config)
     state = start.copy()
     e0 = sim.mechanical_energy(state)

@@ -144,7 +144,7 @@ class _KneePull:
 
 
 def test_large_stance_knee_torque_lifts_the_foot_off_at_the_right_time(crane) -> None:
-    config = dict(max_time_s=0.2, enforce_torque_limits=False)
+    config = dict(max_time_s=0.2, enforce_torque_limits=False, contact_model="pinned")
     sim = HybridSimulator(crane, flat(), SimConfig(physics_checks="record", **config))
     start = timed_gait_start(sim)
     recorded = sim.run(_KneePull(120.0, 0.02), start)
@@ -182,7 +182,7 @@ class _HipPush(_KneePull):
 
 
 def test_sideways_push_beyond_friction_slips(crane) -> None:
-    config = dict(max_time_s=0.15, friction_mu=0.5)
+    config = dict(max_time_s=0.15, friction_mu=0.5, contact_model="pinned")
     sim = HybridSimulator(crane, flat(), SimConfig(**config))
     result = sim.run(_HipPush(40.0, 0.03), timed_gait_start(sim))
     assert result.termination == "slip", result.events
@@ -337,6 +337,7 @@ def test_default_walker_walks_physically(terrain: str, controller: str, extra: d
                 controller=controller,
                 preset="legacy",
                 physics_checks="record",
+                contact_model="pinned",
                 **extra,
             )
         ).metrics
@@ -350,14 +351,21 @@ def test_contact_filter_activity_is_in_the_metrics() -> None:
     stats = m["contact_filter"]
     assert stats["calls"] > 1000 and 0 <= stats["active"] <= stats["calls"]
     assert stats["active_share"] == pytest.approx(stats["active"] / stats["calls"])
-    legacy = WalkSpec(terrain="flat", steps=2, controller="pd", preset="legacy", physics_checks="record")
+    legacy = WalkSpec(
+        terrain="flat",
+        steps=2,
+        controller="pd",
+        preset="legacy",
+        physics_checks="record",
+        contact_model="pinned",
+    )
     assert "contact_filter" not in simulate_walk(legacy).metrics
 
 
 def test_record_mode_keeps_the_end_of_period_force_against_kkt(crane) -> None:
     """With ``physics_checks="record"`` every period's end force (under the torque held over it) is kept in
     ``grf_end`` and equals the floating model's KKT force; samples that end no period carry NaN."""
-    _, result = _timed_walk(crane, 3, physics_checks="record")
+    _, result = _timed_walk(crane, 3, physics_checks="record", contact_model="pinned")
     assert result.grf_end is not None and result.grf_end.shape == result.grf.shape
     q, v = result.floating()
     ends = np.flatnonzero(np.diff(result.t) > 0) + 1
@@ -366,7 +374,7 @@ def test_record_mode_keeps_the_end_of_period_force_against_kkt(crane) -> None:
     for i in ends[::9]:
         expected = kkt_force(crane, q[i], v[i], result.tau[i], int(result.stance[i]))
         np.testing.assert_allclose(result.grf_end[i], expected, rtol=0, atol=FORCE_ATOL_N)
-    stopping = _timed_walk(crane, 1)[1]
+    stopping = _timed_walk(crane, 1, contact_model="pinned")[1]
     assert stopping.grf_end is None  # stop mode checks both ends while it runs instead
 
 
@@ -375,7 +383,7 @@ def test_metrics_count_a_force_leaving_the_cone_at_either_end_of_a_period(crane)
     physical."""
     import dataclasses
 
-    _, result = _timed_walk(crane, 3, physics_checks="record")
+    _, result = _timed_walk(crane, 3, physics_checks="record", contact_model="pinned")
     assert physics_metrics(result)["physical"]
     i = int(np.flatnonzero(np.diff(result.t) > 0)[40] + 1)
     for force, key in (((30.0, 20.0), "slip_samples"), ((0.0, -1.0), "lift_off_samples")):
@@ -389,7 +397,7 @@ def test_metrics_count_a_force_leaving_the_cone_at_either_end_of_a_period(crane)
 def test_a_joint_past_its_position_limit_is_not_physical(crane) -> None:
     import dataclasses
 
-    _, result = _timed_walk(crane, 2, physics_checks="record")
+    _, result = _timed_walk(crane, 2, physics_checks="record", contact_model="pinned")
     m = physics_metrics(result)
     assert m["physical"] and m["joint_limit_samples"] == 0
     qp = result.qp.copy()
@@ -413,6 +421,7 @@ def test_a_recorded_walk_that_slips_within_a_held_period_is_not_physical() -> No
         controller="hf",
         init_noise_rad=0.01,
         physics_checks="record",
+        contact_model="pinned",
     )
     m = simulate_walk(spec).metrics
     assert m["max_friction_ratio"] > 0.8 and m["slip_samples"] >= 1 and not m["physical"], m

@@ -231,3 +231,30 @@ def test_unknown_contact_model_and_step_are_refused() -> None:
     with pytest.raises(ValueError, match="free_step_s"):
         SimConfig(free_step_s=2e-3)
     assert Support("double") is Support.DOUBLE
+
+
+def test_the_time_stepper_step_converges_at_first_order_through_a_slide(crane) -> None:
+    """A stance-hip push the friction cannot hold (mu 0.5): the state 40 ms after the push starts, against
+    a step of 1/32 ms. The default 0.25 ms keeps the reference's mode sequence and is within 1e-3 rad."""
+
+    def run(step_s: float):
+        config = SimConfig(
+            max_time_s=0.06,
+            friction_mu=0.5,
+            free_step_s=step_s,
+            enforce_torque_limits=False,
+            backend="reference",
+        )
+        sim = HybridSimulator(crane, flat(), config)
+        result = sim.run(_Extra("stance_hip", 40.0, 0.02), timed_gait_start(sim))
+        changes = [e.detail for e in result.events if e.kind == "contact_mode"]
+        return result.floating()[0][-1], changes
+
+    reference, reference_changes = run(3.125e-5)
+    errors = []
+    for step_s in (5e-4, 2.5e-4, 1.25e-4):
+        q, changes = run(step_s)
+        assert changes == reference_changes
+        errors.append(np.abs(q - reference).max())
+    assert errors[0] > 1.6 * errors[1] > 1.6**2 * errors[2], errors
+    assert errors[1] < 1e-3 and SimConfig().free_step_s == 2.5e-4

@@ -111,8 +111,8 @@ def test_a_failing_walk_fails_the_same_way(crane):
 
 
 def test_record_mode_records_the_same_forces(crane):
-    _, ref = _walk(crane, flat(), "reference", steps=4, physics_checks="record")
-    _, fast = _walk(crane, flat(), "fast", steps=4, physics_checks="record")
+    _, ref = _walk(crane, flat(), "reference", steps=4, physics_checks="record", contact_model="pinned")
+    _, fast = _walk(crane, flat(), "fast", steps=4, physics_checks="record", contact_model="pinned")
     assert len(fast.t) == len(ref.t)
     np.testing.assert_allclose(fast.grf, ref.grf, rtol=0, atol=1e-7)
 

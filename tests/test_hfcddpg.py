@@ -284,6 +284,9 @@ def test_shipped_correctors_were_trained_on_the_measured_deviation_range(
     trained = {tuple(c.metadata["env_config"]["e_max_rad"]) for c in quadrant_corrector.correctors.values()}
     assert len(trained) == 1
     (e_max,) = trained
-    run = simulate_walk(WalkSpec(terrain="stairs", height_m=0.03, steps=20, controller="hf"))
+    # Measured under the paper's pinned contact model, the walks they were trained for.
+    run = simulate_walk(
+        WalkSpec(terrain="stairs", height_m=0.03, steps=20, controller="hf", contact_model="pinned")
+    )
     measured = np.abs(swing_leg_deviations(run.controller.reference_log())).max(axis=0)
     np.testing.assert_allclose(e_max, measured, atol=5e-4)  # the 3-decimal figures they were trained on

@@ -281,5 +281,10 @@ def test_sim_overrides_reach_the_simulator() -> None:
     spec = WalkSpec(terrain="flat", steps=4, controller="pd", sim=sim)
     run = simulate_walk(spec)
     assert run.result.friction_mu == 0.3 and run.metrics["spec"]["sim"] == {"friction_mu": 0.3}
-    # μ = 0.3 is below the ratio the walker's stance foot needs (it holds 0.7): the walk slips.
-    assert run.metrics["termination"] == "slip"
+    # μ = 0.3 is below the ratio the walker's stance foot needs (it holds 0.7): the foot slides, and the
+    # paper's pinned model ends the walk there.
+    assert sum(run.metrics["slip_distance_m"]) > 0 and run.metrics["termination"] != "slip"
+    pinned = simulate_walk(
+        WalkSpec(terrain="flat", steps=4, controller="pd", sim=sim, contact_model="pinned")
+    )
+    assert pinned.metrics["termination"] == "slip"

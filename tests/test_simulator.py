@@ -69,6 +69,7 @@ def _free_flight_config(dt: float, integrator: str = "rk4") -> SimConfig:
         max_pitch_rad=math.inf,
         min_hip_height_m=-math.inf,
         physics_checks="record",
+        contact_model="pinned",
     )
 
 
@@ -238,7 +239,7 @@ def test_touchdown_not_armed_at_start(crane) -> None:
         ]
     )
     assert swing_z.max() > sim.config.arm_height_m
-    assert [e.kind for e in result.events] == ["touchdown"]
+    assert [e.kind for e in result.events if e.kind != "contact_mode"] == ["touchdown"]
 
 
 def test_impacts_of_the_20_step_walk_on_flat_ground(walk_1ms) -> None:
@@ -256,7 +257,7 @@ def test_impacts_of_the_20_step_walk_on_flat_ground(walk_1ms) -> None:
 def test_zero_torque_single_support_falls(crane) -> None:
     """Standing on the left leg with the swing leg tucked up, no torque: the robot collapses ("fall"; the
     contact checks are off here, the collapse would first lift the foot off)."""
-    sim = HybridSimulator(crane, flat(), SimConfig(physics_checks="record"))
+    sim = HybridSimulator(crane, flat(), SimConfig(physics_checks="record", contact_model="pinned"))
     q = np.array([0.0, 0.7, 0.2, -0.2, 0.6, -1.3, 2.2])
     tmp = sim.state_from_floating(q, np.zeros(7), 0)
     start = HybridState(tmp.qp, tmp.vp, 0, np.zeros(2))  # stance foot on the ground at the origin
@@ -302,7 +303,7 @@ def test_invalid_impact_is_reported(crane) -> None:
     """No torque, swing leg behind: the foot lands with the impulse outside the friction cone and the old
     stance foot not lifting off -> "invalid_impact", the touchdown event naming the problems (joint
     speeds unchecked: the limp leg swings faster than the URDF's limit)."""
-    sim = HybridSimulator(crane, flat(), SimConfig(physics_checks="record"))
+    sim = HybridSimulator(crane, flat(), SimConfig(physics_checks="record", contact_model="pinned"))
     start = HybridState(np.array([0.05, 0.0, -0.3, 0.6, 1.2]), np.zeros(5), 0, np.zeros(2))
     result = sim.run(ZeroTorque(), start, n_steps=3)
     assert result.termination == "invalid_impact"

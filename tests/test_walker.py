@@ -74,9 +74,9 @@ def _case_id(case) -> str:
 _RUNS: dict = {}
 
 
-def walk(case, controller: str):
-    """The cached run of ``case`` with ``controller``."""
-    key = (case, controller)
+def walk(case, controller: str, contact_model: str = "frictional"):
+    """The cached run of ``case`` with ``controller`` (under ``contact_model``)."""
+    key = (case, controller, contact_model)
     if key not in _RUNS:
         name, h, length, seed, steps = case
         # The closed-form IK: the same walk as the default QP IK (test_walking_with_qp_ik_matches_closed_form)
@@ -89,6 +89,7 @@ def walk(case, controller: str):
             height_m=h,
             step_length_m=length,
             walker=WalkerConfig(ik=IKConfig(method="closed-form")),
+            sim={"contact_model": contact_model},
         )
         _RUNS[key] = simulate_walk(spec)
     return _RUNS[key]
@@ -129,16 +130,37 @@ def test_walks_terrain_without_falling(case, controller: str) -> None:
     ("case", "controller"), NO_LIFTOFF_CASES, ids=lambda v: _case_id(v) if isinstance(v, tuple) else v
 )
 def test_cells_without_lift_off_end_with_an_invalid_impact(case, controller: str) -> None:
-    """The known limitation, measured: these runs stay physical (no pull, slip or over-speed) up to a
-    touchdown after which the trailing foot would not lift off; the run ends there, as a fall. When a
+    """The pinned model's limitation, measured: these runs stay physical (no pull, slip or over-speed) up
+    to a touchdown after which the trailing foot would not lift off; the run ends there, as a fall. When a
     better walker fixes a cell, this test fails and the cell moves to ``TERRAIN_CASES``."""
-    run = walk(case, controller)
+    run = walk(case, controller, "pinned")
     m = run.metrics
     assert m["termination"] == "invalid_impact", m["events"]
     last = run.result.impacts[-1].result
     assert last.problems == ["no_liftoff"] and last.trailing_foot_velocity_mps[1] <= 0.0
     assert m["physical"] and m["lift_off_samples"] == 0 and m["slip_samples"] == 0
     assert m["steps"] >= 5  # it gets past the start and onto the terrain first
+
+
+@pytest.mark.parametrize(
+    ("case", "controller"), NO_LIFTOFF_CASES, ids=lambda v: _case_id(v) if isinstance(v, tuple) else v
+)
+def test_the_frictional_model_takes_the_impact_the_pinned_one_cannot(case, controller: str) -> None:
+    """The same cells under the frictional model: the touchdown that ended the pinned run is an impulse
+    over both feet, and the run goes on past it, ended (if at all) by neither an invalid impact nor a
+    force outside a cone."""
+    pinned = walk(case, controller, "pinned")
+    run = walk(case, controller)
+    m = run.metrics
+    assert m["termination"] not in ("invalid_impact", "lift_off", "slip"), m["events"]
+    assert m["steps"] > pinned.metrics["steps"]
+    failing = pinned.result.impacts[-1]
+    same = run.result.impacts[len(pinned.result.impacts) - 1]
+    assert same.t_s == pytest.approx(failing.t_s, abs=1e-9)  # up to it the two runs are the same
+    touchdown = [e for e in run.result.events if e.kind == "touchdown" and e.t_s == same.t_s]
+    assert touchdown and "frictional impact over both feet" in touchdown[0].detail
+    assert "no_liftoff" in touchdown[0].detail
+    assert same.result.kinetic_energy_loss_j >= 0.0
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)

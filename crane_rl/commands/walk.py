@@ -5,10 +5,14 @@ radians, SAME, foothold errors, misplaced fraction, peak torques, joint-limit vi
 ``trajectory.npz``, ``footholds.png``, ``joint_errors.png`` and ``replay.html`` (a self-contained meshcat
 replay). Exit code 0 when the robot walked all ``--steps``, 1 when it fell, 2 on bad input.
 
-Every run computes the ground force on the stance foot at both ends of every control period. With
-``--physics-checks stop`` (the default) the first sample where the foot would pull on the ground, slip or a
-joint overspeeds ends the run as a fall (``lift_off``, ``slip``, ``joint_speed``); with ``record`` the walk
-runs to its end and the output says it is not physical (use it with ``--preset legacy``).
+Under ``--contact-model frictional`` (the default) each foot sticks, slides or leaves the ground as the
+forces ask (double support, slipping and lift-off are modes, reported as ``contact_mode`` events and in
+the metrics: double-support and airborne time, slip distance per foot); a run ends only by a fall, or by
+a joint over its velocity limit with ``--physics-checks stop``. Under ``--contact-model pinned`` (the
+paper's model) the ground force on the stance foot is computed at both ends of every control period:
+with ``--physics-checks stop`` the first sample where the foot would pull on the ground, slip or a joint
+overspeeds ends the run as a fall (``lift_off``, ``slip``, ``joint_speed``); with ``record`` the walk runs
+to its end and the output says it is not physical (use it with ``--preset legacy``).
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from crane_dynamics.simulator import BACKENDS, PHYSICS_CHECKS
+from crane_dynamics.simulator import BACKENDS, CONTACT_MODELS, PHYSICS_CHECKS
 from crane_dynamics.terrain import TERRAINS
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, float_in, int_in, seed, walk_overrides
@@ -121,6 +125,14 @@ def add_parser(subparsers) -> None:
         help="stop: end the run when the stance foot would pull or slip or a joint overspeeds; record: "
         "count those samples and keep walking (default: stop)",
     )
+    parser.add_argument(
+        "--contact-model",
+        choices=list(CONTACT_MODELS),
+        default="frictional",
+        help="frictional: each foot sticks, slides or lifts as the forces ask, a run ends only by a fall; "
+        "pinned: the paper's model, a pinned stance foot and instantaneous double support, where "
+        "--physics-checks decides what a force outside the cone does (default: frictional)",
+    )
     add_set_option(
         parser, "crane_rl.walking.walker_config.WalkerConfig, on top of --preset", "control.stance_kp=320,150"
     )
@@ -146,6 +158,7 @@ def run(args: argparse.Namespace) -> int:
         integrator=args.integrator,
         gait=args.gait,
         physics_checks=args.physics_checks,
+        contact_model=args.contact_model,
         backend=args.backend,
         preset=args.preset,
         walker=walker,

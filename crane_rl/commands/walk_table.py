@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import argparse
 
-from crane_dynamics.simulator import PHYSICS_CHECKS
+from crane_dynamics.simulator import CONTACT_MODELS, PHYSICS_CHECKS
 from crane_rl.cli import UsageError, help_text
 from crane_rl.commands.arguments import MAX_SEED, add_set_option, int_in, walk_overrides
 from crane_rl.walking.walker_config import WALKER_PRESETS
@@ -46,6 +46,13 @@ def add_parser(subparsers) -> None:
         default="stop",
         help="stop: a pull, slip or over-speed ends the run; record: count them (default: stop)",
     )
+    parser.add_argument(
+        "--contact-model",
+        choices=list(CONTACT_MODELS),
+        default="frictional",
+        help="frictional: contact modes per foot; pinned: the paper's pinned stance foot "
+        "(default: frictional)",
+    )
     add_set_option(
         parser, "crane_rl.walking.walker_config.WalkerConfig, on top of --preset", "contact.friction_mu=0.6"
     )
@@ -82,4 +89,5 @@ def run(args: argparse.Namespace) -> int:
         args.preset,
         args.physics_checks,
         *walk_overrides(WALKER_PRESETS[args.preset](), args.set),
+        contact_model=args.contact_model,
     )

@@ -3,12 +3,13 @@
 Usage::
 
     python -m crane_rl.experiments.walk_table --steps 20 [--controllers pd,hf] [--seeds 0,1,2] [--jobs 2]
-        [--preset default|legacy] [--physics-checks stop|record]
+        [--preset default|legacy] [--physics-checks stop|record] [--contact-model frictional|pinned]
 
 Each row is one seeded ``crane walk`` run (:func:`crane_rl.walking.walks.simulate_walk`, the CLI's
 terrain layouts):
 steps walked, fell? (the termination reason), mean |foothold error| [cm], misplaced fraction, SAME [deg],
-and the ground-force figures (physical?, samples pulling, min f_z [N], max |f_x|/f_z, max joint speed).
+the ground-force figures (physical?, samples pulling, min f_z [N], max |f_x|/f_z, max joint speed) and
+the contact modes' (double-support time [s], slip distance of both feet [mm]).
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ HEADER = [
     "min f_z [N]",
     "max abs(f_x)/f_z",
     "max joint speed [rad/s]",
+    "double support [s]",
+    "slip [mm]",
 ]
 
 
@@ -48,7 +51,7 @@ def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:
 
 
 def _row(args: tuple) -> str:
-    (name, height, length), controller, seed, steps, preset, checks, walker, sim = args
+    (name, height, length), controller, seed, steps, preset, checks, walker, sim, contact_model = args
     spec = WalkSpec(
         terrain=name,
         steps=steps,
@@ -58,6 +61,7 @@ def _row(args: tuple) -> str:
         step_length_m=length,
         preset=preset,
         physics_checks=checks,
+        contact_model=contact_model,
         walker=walker,
         sim=sim,
     )
@@ -83,6 +87,8 @@ def _row(args: tuple) -> str:
         _fmt(m["min_normal_force_n"], ".0f"),
         _fmt(m["max_friction_ratio"], ".2f"),
         _fmt(m["max_joint_speed_rad_s"], ".1f"),
+        _fmt(m["double_support_time_s"], ".3f"),
+        _fmt(sum(m["slip_distance_m"]), ".1f", 1000.0),
     ]
     return "| " + " | ".join(cells) + " |"
 
@@ -96,6 +102,7 @@ def print_table(
     physics_checks: str,
     walker: WalkerConfig | None = None,
     sim: dict | None = None,
+    contact_model: str = "frictional",
 ) -> int:
     """Print the walk table (markdown) to stdout, one row per run as it finishes in order; ``walker``
     replaces the preset's configuration and ``sim`` sets simulator fields (``crane walk-table --set``)."""
@@ -103,7 +110,19 @@ def print_table(
     for terrain in TERRAIN_LIST:
         for controller in controllers:
             for seed in seeds if terrain[0] == "random-stones" else [0]:
-                runs.append((terrain, controller, seed, steps, preset, physics_checks, walker, sim or {}))
+                runs.append(
+                    (
+                        terrain,
+                        controller,
+                        seed,
+                        steps,
+                        preset,
+                        physics_checks,
+                        walker,
+                        sim or {},
+                        contact_model,
+                    )
+                )
     print("| " + " | ".join(HEADER) + " |")
     print("|" + "---|" * len(HEADER))
     with ProcessPoolExecutor(max_workers=jobs) as pool:

@@ -33,7 +33,14 @@ from crane_dynamics.io import write_json, write_npz
 from crane_dynamics.metrics import trajectory_arrays, walk_metrics
 from crane_dynamics.model import CraneModel, default_crane
 from crane_dynamics.rollout import Rollout
-from crane_dynamics.simulator import BACKENDS, PHYSICS_CHECKS, HybridSimulator, SimConfig, SimResult
+from crane_dynamics.simulator import (
+    BACKENDS,
+    CONTACT_MODELS,
+    PHYSICS_CHECKS,
+    HybridSimulator,
+    SimConfig,
+    SimResult,
+)
 from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
 from crane_rl.walking.walk_metrics import foothold_walk_metrics
 from crane_rl.walking.walker import FootholdGait
@@ -72,7 +79,7 @@ WALK_LIMITS: dict[str, tuple[float, float]] = {
 
 
 #: SimConfig fields a WalkSpec sets through its own attributes.
-SPEC_SIM_FIELDS = ("control_dt_s", "integrator", "physics_checks", "backend")
+SPEC_SIM_FIELDS = ("control_dt_s", "integrator", "physics_checks", "contact_model", "backend")
 
 
 @dataclass
@@ -102,6 +109,9 @@ class WalkSpec:
             pulls, slips or a joint overspeeds, as a fall (``termination`` ``lift_off`` / ``slip`` /
             ``joint_speed``); ``"record"`` keeps going and counts those samples (``metrics.json``:
             ``physical``).
+        contact_model: ``"frictional"`` (default: contact modes per foot, a run ends only by a fall) or
+            ``"pinned"`` (the paper's pinned stance foot; ``physics_checks`` applies to it), see
+            :class:`SimConfig`.
         preset: the walker configuration when ``walker`` is None: ``"default"``
             (:func:`crane_rl.walking.walker_config.default_walker_config`, a stance foot that only pushes)
             or ``"legacy"`` (:func:`crane_rl.walking.walker_config.legacy_walker_config`, the walker of
@@ -125,6 +135,7 @@ class WalkSpec:
     walker: WalkerConfig | None = field(default=None, repr=False)
     policy: str | None = None
     physics_checks: str = "stop"
+    contact_model: str = "frictional"
     preset: str = "default"
     backend: str = "fast"
     sim: dict = field(default_factory=dict)
@@ -143,6 +154,10 @@ class WalkSpec:
         if self.physics_checks not in PHYSICS_CHECKS:
             raise ValueError(
                 f"unknown physics_checks {self.physics_checks!r}; valid: {', '.join(PHYSICS_CHECKS)}"
+            )
+        if self.contact_model not in CONTACT_MODELS:
+            raise ValueError(
+                f"unknown contact_model {self.contact_model!r}; valid: {', '.join(CONTACT_MODELS)}"
             )
         if self.gait not in GAITS:
             raise ValueError(f"unknown gait {self.gait!r}; valid gaits: {', '.join(GAITS)}")
@@ -196,6 +211,7 @@ class WalkSpec:
             control_dt_s=self.control_dt_s,
             integrator=self.integrator,
             physics_checks=self.physics_checks,
+            contact_model=self.contact_model,
             backend=self.backend,
             **{"max_time_s": 2.0 * self.steps + 5.0, **self.sim},
         )
