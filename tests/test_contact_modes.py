@@ -258,3 +258,58 @@ def test_the_time_stepper_step_converges_at_first_order_through_a_slide(crane) -
         errors.append(np.abs(q - reference).max())
     assert errors[0] > 1.6 * errors[1] > 1.6**2 * errors[2], errors
     assert errors[1] < 1e-3 and SimConfig().free_step_s == 2.5e-4
+
+
+def test_standing_double_support_matches_mujoco(crane) -> None:
+    """The same standing pose and static torques in MuJoCo: the pinned chain (its stance foot sticks, a
+    hinge at the ground) with the rear foot a 3 mm sphere on a floor (elliptic cone, mu 0.8, solref 0.004 /
+    1, solimp 0.95 / 0.99 / 0.001, 0.5 ms implicitfast) and a joint PD about the pose (constant torques
+    hold it only at the exact equilibrium, which MuJoCo's sinking sphere leaves). Stated tolerance for the
+    soft contact: the rear foot's normal force, averaged over the third second, within 5 % of the static
+    force the frictional model holds to 1e-6 N (measured 2 %; MuJoCo never comes to rest here: its
+    regularised friction lets the foot creep, so its tangential force relaxes to about a third of the
+    static one and is not compared)."""
+    import re
+
+    mujoco = pytest.importorskip("mujoco")
+    from crane_dynamics.coordinates import TORQUE_MAP
+    from crane_dynamics.fast.mujoco_model import mjcf
+
+    sim = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.2, backend="reference"))
+    start = standing_start(sim, hip_ahead_m=-0.08, torso_lean_rad=0.0)
+    q, _ = sim.floating_state(start)
+    tau, _, f_rear = standing_foot_forces(crane.floating, q)
+    ours = sim.run(_Hold(tau), start)
+    np.testing.assert_allclose(ours.foot_force[-2, 1 - start.stance], f_rear, atol=1e-6)
+
+    radius = 0.003
+    xml = mjcf(crane.pinned, 5e-4).replace('<flag contact="disable"/>', "")
+    xml = xml.replace('integrator="RK4"', 'integrator="implicitfast" cone="elliptic"')
+    xml = xml.replace(
+        "<worldbody>",
+        f'<worldbody>\n    <geom type="plane" size="5 5 0.1" pos="0 0 {-radius}" friction="0.8 0 0" '
+        'condim="3"/>',
+    )
+    shank = crane.params.shank.length_m
+    xml, count = re.subn(
+        r'(<joint name="swing_knee"[^\n]*\n[^\n]*<inertial[^\n]*\n)',
+        rf'\1          <geom type="sphere" size="{radius}" pos="0 0 {-shank!r}" friction="0.8 0 0" '
+        'condim="3" solref="0.004 1" solimp="0.95 0.99 0.001"/>\n',
+        xml,
+    )
+    assert count == 1
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    data.qpos[:] = start.qp
+    static = (TORQUE_MAP[start.stance] @ tau)[1:]
+    normal = []
+    for k in range(6000):
+        data.ctrl[:] = static + 2000.0 * (start.qp[1:] - data.qpos[1:]) - 20.0 * data.qvel[1:]
+        mujoco.mj_step(model, data)
+        if k >= 4000:
+            assert data.ncon == 1  # the rear foot stays down
+            force = np.zeros(6)
+            mujoco.mj_contactForce(model, data, 0, force)
+            normal.append(force[0])
+    assert np.mean(normal) == pytest.approx(f_rear[1], rel=0.05)
+    assert np.abs(data.qpos - start.qp).max() < 5e-3  # it stands

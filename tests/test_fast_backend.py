@@ -184,6 +184,8 @@ def test_sim_bench_json_has_the_rows(tmp_path):
         ("pd-timed", "fast"),
         ("hf-foothold", "reference"),
         ("hf-foothold", "fast"),
+        ("hf-stairs-0.03", "reference"),
+        ("hf-stairs-0.03", "fast"),
     } <= pairs
     for row in data["rows"]:
         assert row["us_per_step"] > 0 and row["realtime_factor"] > 0, row

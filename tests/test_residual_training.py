@@ -17,9 +17,13 @@ from crane_rl.closed_loop.residual_training import CURVE_COLUMNS, ResidualTrainC
 from crane_rl.learning.checkpoint import CheckpointError
 from crane_rl.walking.residual import load_residual_policy
 
+# Walks end only by a fall or their steps (a 3-step walk is about 67 decisions): 4 walkers and 320
+# decisions finish a few of them.
 TINY = ResidualTrainConfig(
-    total_decisions=120,
-    episode_steps=4,
+    total_decisions=320,
+    num_walkers=4,
+    frames_per_batch=40,
+    episode_steps=3,
     cells=(("stones", "step_length_m", 0.3), ("flat", None, None)),
     learning_starts=48,
     batch_size=16,

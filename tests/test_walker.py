@@ -89,7 +89,7 @@ def walk(case, controller: str, contact_model: str = "frictional"):
             height_m=h,
             step_length_m=length,
             walker=WalkerConfig(ik=IKConfig(method="closed-form")),
-            sim={"contact_model": contact_model},
+            contact_model=contact_model,
         )
         _RUNS[key] = simulate_walk(spec)
     return _RUNS[key]

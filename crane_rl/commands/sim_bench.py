@@ -3,7 +3,9 @@ anchor, the compiled walkers batched, and the reference loop's cost split.
 
 Rows: the PD timed gait on flat ground (``pd-timed``) on the reference and fast backends and, when the
 ``mujoco`` package is installed (the bench extra), MuJoCo's RK4 on the same pinned chain with a numpy PD;
-the paper's foothold walker with HF and the QP IK (``hf-foothold``, flat ground) on both backends.
+the paper's foothold walker with HF and the QP IK (``hf-foothold``, flat ground) on both backends, and
+over the 0.03 m stairs (``hf-stairs-0.03``, 20 steps, the frictional contact model's double-support and
+time-stepper periods included).
 Batch: n compiled PD walkers stepped one control period per call. Times are wall-clock on this machine:
 compare ratios within one run.
 """
@@ -52,22 +54,41 @@ def measure_foothold_walk(backend: str, sim_time_s: float) -> WalkerTiming:
     return WalkerTiming("hf-foothold", backend, float(result.t[-1]), result.wall_time_s, len(result.t) - 1)
 
 
+def measure_stairs_walk(backend: str, sim_time_s: float) -> WalkerTiming:
+    """The foothold walker with HF over the 0.03 m stairs on the default frictional contact model (its
+    step down runs double-support and time-stepper periods): 20 steps at the default ``sim_time_s`` of
+    5 s (as far as it walks), proportionally fewer for a shorter one."""
+    from crane_rl.walking.walks import WalkSpec, simulate_walk
+
+    steps = min(20, max(1, math.ceil(4.0 * sim_time_s)))
+    spec = WalkSpec(terrain="stairs", height_m=0.03, controller="hf", steps=steps, backend=backend)
+    result = simulate_walk(spec).result
+    return WalkerTiming("hf-stairs-0.03", backend, float(result.t[-1]), result.wall_time_s, len(result.t) - 1)
+
+
 def run(args: argparse.Namespace) -> int:
     rows = [measure_timed_walk(backend, args.sim_time) for backend in ("reference", "fast")]
     mujoco_row = measure_mujoco_pd(args.sim_time)
     if mujoco_row is not None:
         rows.append(mujoco_row)
     rows += [measure_foothold_walk(backend, args.sim_time) for backend in ("reference", "fast")]
+    rows += [measure_stairs_walk(backend, args.sim_time) for backend in ("reference", "fast")]
     batch = [measure_batch(n) for n in BATCH_SIZES]
     split = [measure_closed_loop(args.sim_time, integ) for integ in ("rk4", "semi-implicit-euler")]
     print(format_rows(rows, batch))
     ref, fast = rows[0], rows[1]
-    hf_ref, hf_fast = rows[-2], rows[-1]
+    hf_ref, hf_fast = rows[-4], rows[-3]
+    stairs_ref, stairs_fast = rows[-2], rows[-1]
     print(f"\npd-timed: fast {ref.us_per_step / fast.us_per_step:.1f}x the reference backend", end="")
     if mujoco_row is not None:
         print(f", {mujoco_row.us_per_step / fast.us_per_step:.1f}x MuJoCo", end="")
     print(
         f"; hf-foothold: fast {hf_ref.us_per_step / hf_fast.us_per_step:.1f}x the reference backend", end=""
+    )
+    print(
+        f"; hf-stairs-0.03: fast {stairs_ref.us_per_step / stairs_fast.us_per_step:.1f}x the reference "
+        "backend",
+        end="",
     )
     gain = batch[0]["us_per_walker_step"] / batch[2]["us_per_walker_step"]
     print(f"; batch n=64 {gain:.1f}x cheaper per walker-step than n=1")
