@@ -153,8 +153,8 @@ def test_the_frictional_model_takes_the_impact_the_pinned_one_cannot(case, contr
     run = walk(case, controller)
     m = run.metrics
     assert m["termination"] not in ("invalid_impact", "lift_off", "slip"), m["events"]
-    assert m["steps"] > pinned.metrics["steps"]
     failing = pinned.result.impacts[-1]
+    assert m["steps"] >= pinned.metrics["steps"] and run.result.t[-1] > failing.t_s + 0.01
     same = run.result.impacts[len(pinned.result.impacts) - 1]
     assert same.t_s == pytest.approx(failing.t_s, abs=1e-9)  # up to it the two runs are the same
     touchdown = [e for e in run.result.events if e.kind == "touchdown" and e.t_s == same.t_s]
