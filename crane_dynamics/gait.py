@@ -129,7 +129,7 @@ class TimedGait:
     def compiled(self, sim: HybridSimulator):
         """This gait's compiled form for the fast backend
         (:class:`~crane_dynamics.fast.kernel.CompiledTimedGait`), or None when its joint controller has
-        none (PD and HF have one)."""
+        none (PD and HF have one) or the gait is a subclass (the C mirrors this class's code only)."""
         from crane_dynamics.fast.kernel import CompiledTimedGait, timed_gait_params
 
         params = timed_gait_params(self, sim)

@@ -229,9 +229,12 @@ def test_whole_foothold_walks_agree(terrain, controller, ik):
         assert sum(runs[0].metrics["ik_outcomes"].values()) > 1000
 
 
-#: Every setting the compiled walker packs into foothold.c, each moved off its default to its own value (the
-#: defaults share values — apex and lift phase are both 0.5 — so a swapped name would pass at the defaults).
-PACKED_SETTINGS = {
+#: An off-default value for each setting the compiled walker packs, each its own (the defaults share values —
+#: apex and lift phase are both 0.5 — so two swapped fields would pass at the defaults). The settings come
+#: from the packer's own tables (``PACKED_SETTINGS``, ``PACKED_FILTER_SETTINGS``, ``PACKED_GAINS``): a setting
+#: added there and not here fails the test below until it is given a value.
+OFF_DEFAULT = {
+    "start.steps": 3,
     "swing.xfrac": 0.82,
     "swing.apex_phase": 0.46,
     "swing.descent_m_per_phase": 0.33,
@@ -244,29 +247,157 @@ PACKED_SETTINGS = {
     "stance.step_down_knee_end_phase": 0.65,
     "stance.step_down_knee_release": 0.25,
     "control.transition_time_s": 0.1,
-    "start.steps": 3,
+    "contact.min_normal_force_n": 6.5,
+    "contact.friction_mu": 0.66,
+    "contact.speed_fraction": 0.86,
+    "control.stance_kp": (310.0, 140.0),
+    "control.stance_kd": (11.0, 11.5),
+    "control.swing_kp": (390.0, 85.0),
+    "control.swing_kd": (8.5, 0.9),
+    "start.kp": (160.0, 55.0, 155.0, 65.0),
+    "start.kd": (8.5, 2.2, 7.5, 1.8),
 }
+#: Switches: walked both ways (the parametrization), not at one off-default value.
+SWITCHES = ("swing.smooth", "control.gravity_compensation")
+#: The start-up's timed gait (``TIMED_GAIT_SETTINGS``: fields of the walker's ``startup_config``), moved too.
+STARTUP_OFF_DEFAULT = {
+    "step_time_s": 0.36,
+    "torso_lean_rad": 0.24,
+    "stance_knee_rad": 0.16,
+    "step_angle_rad": 0.31,
+    "swing_knee_peak_rad": 0.58,
+    "swing_knee_end_rad": 0.11,
+    "target_speed_mps": 0.78,
+    "speed_gain_rad_per_mps": 0.16,
+}
+# Packed but not varied here: ``ik.method`` (``ik_closed_form``, a choice of solver: both are walked by
+# test_whole_foothold_walks_agree), ``control.controller`` (the joint controller's kind: PD and HF walks
+# there too), the leg lengths (the model's, not settings).
 
 
-@pytest.mark.parametrize("smooth", [True, False])
-def test_every_packed_setting_reaches_the_compiled_walker(smooth):
-    """The compiled walker reads each setting from the field that holds it: the reference and fast walks
-    agree with every packed setting off its default (and the swing shape's switch both ways)."""
+def _packed_walker_paths() -> list[str]:
+    from crane_rl.walking.walker_compiled import PACKED_FILTER_SETTINGS, PACKED_GAINS, PACKED_SETTINGS
+
+    gains = [path for paths in PACKED_GAINS.values() for path in paths]
+    return [*PACKED_SETTINGS.values(), *PACKED_FILTER_SETTINGS.values(), *gains]
+
+
+def _with_startup(monkeypatch, startup):
+    """Walks whose foothold walker starts up on the timed gait ``startup`` (its ``startup_config``)."""
+    import dataclasses
+
+    from crane_rl.walking import walks
+
+    build = walks.build_controller
+    monkeypatch.setattr(
+        walks,
+        "build_controller",
+        lambda *args, **kw: dataclasses.replace(build(*args, **kw), startup_config=startup),
+    )
+
+
+def test_the_off_default_values_cover_every_packed_setting():
+    from crane_dynamics.fast.kernel import TIMED_GAIT_SETTINGS
     from crane_rl.walking.walker_config import default_walker_config
 
-    walker = default_walker_config({**PACKED_SETTINGS, "swing.smooth": smooth, "control.controller": "hf"})
+    paths = _packed_walker_paths()
+    missing = sorted(set(paths) - set(OFF_DEFAULT) - set(SWITCHES))
+    assert not missing, f"give each packed setting an off-default value in OFF_DEFAULT: {missing}"
+    assert not sorted(set(OFF_DEFAULT) - set(paths)), "OFF_DEFAULT names a setting the walker does not pack"
+    assert set(SWITCHES) <= set(paths)
+    assert set(TIMED_GAIT_SETTINGS.values()) == {*STARTUP_OFF_DEFAULT, "gravity_compensation"}
+    defaults = default_walker_config()
+    for path, value in OFF_DEFAULT.items():
+        group, name = path.split(".")
+        default = getattr(getattr(defaults, group), name)
+        assert tuple(np.atleast_1d(default)) != tuple(np.atleast_1d(value)), path
+    floats = [v for v in OFF_DEFAULT.values() if isinstance(v, float)]
+    assert len(set(floats)) == len(floats)  # no two settings share a value
+
+
+@pytest.mark.parametrize(
+    "terrain, switches, startup_gravity",
+    [
+        ("stairs", True, True),
+        ("stairs", False, True),
+        ("flat", True, False),  # the start-up without gravity compensation hits the stairs' first riser
+    ],
+)
+def test_every_packed_setting_reaches_the_compiled_walker(monkeypatch, terrain, switches, startup_gravity):
+    """The compiled walker reads each setting from the field that holds it: the reference and fast walks
+    agree with every packed setting off its default (the switches both ways)."""
+    from crane_dynamics.gait import GaitConfig
+    from crane_rl.walking.walker_config import default_walker_config
+
+    overrides = {**OFF_DEFAULT, **dict.fromkeys(SWITCHES, switches), "control.controller": "hf"}
+    walker = default_walker_config(overrides)
+    _with_startup(monkeypatch, GaitConfig(**STARTUP_OFF_DEFAULT, gravity_compensation=startup_gravity))
     runs = [
-        simulate_walk(WalkSpec(terrain="stairs", controller="hf", steps=7, backend=b, walker=walker))
+        simulate_walk(WalkSpec(terrain=terrain, controller="hf", steps=7, backend=b, walker=walker))
         for b in ("reference", "fast")
     ]
+    sim = HybridSimulator(runs[1].result.crane, runs[1].terrain, SimConfig())
+    compiled = runs[1].controller.compiled(sim)
+    assert compiled is not None and compiled.params.startup.step_time_s == 0.36
     ref, fast = runs[0].result, runs[1].result
-    assert ref.steps >= 5  # past the start-up and onto the stairs (a step down included by step 7)
+    assert ref.steps >= 5  # past the start-up (and on the stairs a step down included by step 7)
     assert (fast.termination, fast.steps, len(fast.t)) == (ref.termination, ref.steps, len(ref.t))
     np.testing.assert_allclose(fast.qp, ref.qp, rtol=0, atol=1e-9)
     logs = runs[0].controller.reference_log(), runs[1].controller.reference_log()
     np.testing.assert_allclose(logs[1]["q_ref"], logs[0]["q_ref"], rtol=0, atol=1e-9)
-    default = simulate_walk(WalkSpec(terrain="stairs", controller="hf", steps=7, backend="fast"))
+    assert runs[1].metrics["contact_filter"] == runs[0].metrics["contact_filter"]
+    monkeypatch.undo()
+    default = simulate_walk(WalkSpec(terrain=terrain, controller="hf", steps=7, backend="fast"))
     assert not np.array_equal(default.result.qp[: len(fast.qp)], fast.qp[: len(default.result.qp)])
+
+
+#: HFCDDPG-CL's residual settings off their defaults (``PACKED_RESIDUAL_SETTINGS``), each its own value.
+RESIDUAL_OFF_DEFAULT = {
+    "decision_period_ticks": 7,
+    "dq_max_rad": (0.045, 0.055),
+    "obs_scale": (0.05, 0.11, 2.8, 3.2, 0.9, 0.33, 0.18),
+    # The phase clip binds at no decision tick of these walks (the phase passes 1 by < 0.01, in the last
+    # ticks before a late touchdown, and max_phase may not be below 1): the walks cannot show it, so the
+    # test reads it (with the others) from the packed fields too.
+    "max_phase": 1.2,
+}
+
+
+def test_every_packed_residual_setting_reaches_the_compiled_walker():
+    """The residual's interface (decision period, Δq_max, scales, phase clip) and its joint limits (here
+    tighter than the joints', so that they bind) read from the fields that hold them."""
+    import dataclasses
+
+    from crane_rl.walking.residual import ResidualConfig, ResidualCorrection, load_residual_policy
+    from crane_rl.walking.walker_compiled import PACKED_RESIDUAL_SETTINGS
+
+    assert set(PACKED_RESIDUAL_SETTINGS.values()) == set(RESIDUAL_OFF_DEFAULT)
+    defaults = ResidualConfig()
+    for name, value in RESIDUAL_OFF_DEFAULT.items():
+        assert getattr(defaults, name) != value, name
+    crane = walked_crane()
+    params = crane.params
+    runs = []
+    for backend in ("reference", "fast"):
+        policy = load_residual_policy()
+        config = dataclasses.replace(policy.config, **RESIDUAL_OFF_DEFAULT)
+        lower, upper = params.lower_limits_rad + 0.02, params.upper_limits_rad - 0.02
+        correction = ResidualCorrection(policy, lower, upper, config)
+        spec = WalkSpec(terrain="stairs", controller="hfcddpg-cl", steps=6, backend=backend)
+        runs.append(simulate_walk(spec, crane, correction=correction))
+    sim = HybridSimulator(crane, runs[1].terrain, SimConfig())
+    compiled = runs[1].controller.compiled(sim)
+    assert compiled is not None and compiled.params.residual.on
+    packed = compiled.params.residual
+    for c_name, setting in PACKED_RESIDUAL_SETTINGS.items():
+        value = np.ravel(getattr(packed, c_name))
+        np.testing.assert_array_equal(value, RESIDUAL_OFF_DEFAULT[setting], err_msg=c_name)
+    ref, fast = runs[0].result, runs[1].result
+    assert ref.steps >= 4, ref.steps
+    assert (fast.termination, fast.steps, len(fast.t)) == (ref.termination, ref.steps, len(ref.t))
+    np.testing.assert_allclose(fast.qp, ref.qp, rtol=0, atol=1e-9)
+    logs = runs[0].controller.reference_log(), runs[1].controller.reference_log()
+    np.testing.assert_allclose(logs[1]["q_ref"], logs[0]["q_ref"], rtol=0, atol=1e-9)
 
 
 def test_a_correction_without_compiled_form_runs_the_reference_loop():

@@ -595,6 +595,92 @@ int crane_struct_sizes(long *out, int n)
     return count;
 }
 
+/* The layout of the structures shared with Python, field by field: every field of SimParams, TerrainTable,
+ * JointCtrl, TimedGaitParams, WalkerState, Mlp, Correction, Residual, LegIk, IkOutcome, FootholdParams and
+ * FootholdState with its offset and size in bytes. crane_dynamics/fast/kernel.py compares each ctypes
+ * field's offset and size with these at load (a structure of the right size with two fields swapped would
+ * pass a size check). A field added to a structure is added here too (a field missing here, or here and not
+ * in Python, is refused at load). */
+typedef struct {
+    const char *structure, *field;
+    long offset, size;
+} FieldLayout;
+
+#define FIELD(S, f) {#S, #f, (long)offsetof(S, f), (long)sizeof(((S *)0)->f)}
+static const FieldLayout field_layout[] = {
+    FIELD(SimParams, control_dt_s), FIELD(SimParams, substep_s), FIELD(SimParams, substeps),
+    FIELD(SimParams, integrator), FIELD(SimParams, max_time_s), FIELD(SimParams, arm_height_m),
+    FIELD(SimParams, min_hip_height_m), FIELD(SimParams, max_pitch_rad), FIELD(SimParams, miss_depth_m),
+    FIELD(SimParams, scuff_depth_m), FIELD(SimParams, friction_mu), FIELD(SimParams, min_normal_force_n),
+    FIELD(SimParams, enforce_torque_limits), FIELD(SimParams, stop_on_physics),
+    FIELD(SimParams, torque_limit_nm), FIELD(SimParams, speed_limit_radps),
+    FIELD(SimParams, lowest_support_m), FIELD(SimParams, force_margin_n), FIELD(SimParams, length_margin_m),
+    FIELD(SimParams, angle_margin_rad), FIELD(SimParams, speed_margin_radps), FIELD(SimParams, relabel_inv),
+    FIELD(SimParams, torque_map), FIELD(SimParams, joint_from_pinned), FIELD(SimParams, swing_foot_frame),
+    FIELD(SimParams, stance_knee_frame), FIELD(SimParams, hip_frame), FIELD(SimParams, swing_knee_frame),
+    FIELD(TerrainTable, breaks_m), FIELD(TerrainTable, heights_m), FIELD(TerrainTable, n_breaks),
+    FIELD(JointCtrl, kind), FIELD(JointCtrl, kp), FIELD(JointCtrl, kd), FIELD(JointCtrl, limit_nm),
+    FIELD(JointCtrl, scale_e), FIELD(JointCtrl, scale_de), FIELD(JointCtrl, slope_e),
+    FIELD(JointCtrl, slope_de), FIELD(JointCtrl, coef),
+    FIELD(TimedGaitParams, step_time_s), FIELD(TimedGaitParams, torso_lean_rad),
+    FIELD(TimedGaitParams, stance_knee_rad), FIELD(TimedGaitParams, step_angle_rad),
+    FIELD(TimedGaitParams, swing_knee_peak_rad), FIELD(TimedGaitParams, swing_knee_end_rad),
+    FIELD(TimedGaitParams, target_speed_mps), FIELD(TimedGaitParams, speed_gain_rad_per_mps),
+    FIELD(TimedGaitParams, gravity_compensation), FIELD(TimedGaitParams, ctrl),
+    FIELD(TimedGaitParams, shank_m), FIELD(TimedGaitParams, thigh_m),
+    FIELD(WalkerState, qp), FIELD(WalkerState, vp), FIELD(WalkerState, t_s), FIELD(WalkerState, step_start_s),
+    FIELD(WalkerState, stance_foot_xz), FIELD(WalkerState, swing_thigh_start_rad),
+    FIELD(WalkerState, swing_knee_start_rad), FIELD(WalkerState, stance), FIELD(WalkerState, armed),
+    FIELD(WalkerState, stop),
+    FIELD(Mlp, n_inputs), FIELD(Mlp, n_layers), FIELD(Mlp, rows), FIELD(Mlp, cols), FIELD(Mlp, weight),
+    FIELD(Mlp, bias), FIELD(Mlp, obs_scale), FIELD(Mlp, dq_max),
+    FIELD(Correction, on), FIELD(Correction, net), FIELD(Correction, lower_rad), FIELD(Correction, upper_rad),
+    FIELD(Residual, on), FIELD(Residual, decision_period_ticks), FIELD(Residual, external),
+    FIELD(Residual, net), FIELD(Residual, lower_rad), FIELD(Residual, upper_rad), FIELD(Residual, dq_max),
+    FIELD(Residual, obs_scale), FIELD(Residual, max_phase),
+    FIELD(LegIk, thigh_m), FIELD(LegIk, shank_m), FIELD(LegIk, max_iterations), FIELD(LegIk, damping),
+    FIELD(LegIk, lm_damping), FIELD(LegIk, tolerance_m), FIELD(LegIk, stall_rad),
+    FIELD(LegIk, reach_tolerance_m), FIELD(LegIk, lower), FIELD(LegIk, upper),
+    FIELD(IkOutcome, status), FIELD(IkOutcome, iterations), FIELD(IkOutcome, error_m), FIELD(IkOutcome, foot),
+    FIELD(FootholdParams, startup), FIELD(FootholdParams, stance_ctrl), FIELD(FootholdParams, startup_steps),
+    FIELD(FootholdParams, xfrac), FIELD(FootholdParams, apex_phase),
+    FIELD(FootholdParams, descent_m_per_phase), FIELD(FootholdParams, smooth_swing),
+    FIELD(FootholdParams, lift_phase), FIELD(FootholdParams, lift_time_s),
+    FIELD(FootholdParams, max_reach_fraction), FIELD(FootholdParams, jacobian_damping),
+    FIELD(FootholdParams, stance_knee_rad), FIELD(FootholdParams, step_down_knee_end_phase),
+    FIELD(FootholdParams, step_down_knee_release), FIELD(FootholdParams, transition_time_s),
+    FIELD(FootholdParams, feedforward_filter_s), FIELD(FootholdParams, gravity_compensation),
+    FIELD(FootholdParams, thigh_m), FIELD(FootholdParams, shank_m), FIELD(FootholdParams, ik_closed_form),
+    FIELD(FootholdParams, ik), FIELD(FootholdParams, filter_on),
+    FIELD(FootholdParams, filter_min_normal_force_n), FIELD(FootholdParams, filter_mu),
+    FIELD(FootholdParams, filter_speed_fraction), FIELD(FootholdParams, correction),
+    FIELD(FootholdParams, residual),
+    FIELD(FootholdState, step_index), FIELD(FootholdState, start_x), FIELD(FootholdState, start_z),
+    FIELD(FootholdState, target_x), FIELD(FootholdState, target_z), FIELD(FootholdState, apex_z),
+    FIELD(FootholdState, hip_x0), FIELD(FootholdState, hip_travel), FIELD(FootholdState, lean_rad),
+    FIELD(FootholdState, knee_extra), FIELD(FootholdState, has_lp), FIELD(FootholdState, lp_x),
+    FIELD(FootholdState, lp_z), FIELD(FootholdState, has_offset), FIELD(FootholdState, delta),
+    FIELD(FootholdState, eps), FIELD(FootholdState, ik_q), FIELD(FootholdState, last_increment),
+    FIELD(FootholdState, residual_ticks), FIELD(FootholdState, residual_stance),
+    FIELD(FootholdState, raw_increment), FIELD(FootholdState, desired_speed_mps),
+    FIELD(FootholdState, ik_outcomes), FIELD(FootholdState, handover),
+};
+#undef FIELD
+
+/* Writes at most n entries of the table (structure and field names, offsets, sizes; any output may be
+ * NULL when n is 0) and returns how many there are. */
+int crane_struct_layout(const char **structures, const char **fields, long *offsets, long *sizes, int n)
+{
+    const int count = (int)(sizeof field_layout / sizeof field_layout[0]);
+    for (int i = 0; i < n && i < count; ++i) {
+        structures[i] = field_layout[i].structure;
+        fields[i] = field_layout[i].field;
+        offsets[i] = field_layout[i].offset;
+        sizes[i] = field_layout[i].size;
+    }
+    return count;
+}
+
 void crane_correct_swing_leg(const Correction *c, const double *joints, int hip_w, int knee_w, const double *q_ref,
                              double *command, double *increment)
 {

@@ -10,6 +10,8 @@ compiled controller (the timed gait, :class:`CompiledTimedGait`; the foothold wa
 from __future__ import annotations
 
 import ctypes
+import inspect
+import warnings
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -287,10 +289,132 @@ def check_layouts(lib: ctypes.CDLL) -> None:
                 f"{mirror.__name__} is {size} bytes in C and {ctypes.sizeof(mirror)} in Python: the compiled "
                 "library and crane_dynamics/fast/kernel.py are out of step"
             )
+    check_field_layout(lib)
+
+
+def c_field_layout(lib: ctypes.CDLL) -> dict[tuple[str, str], tuple[int, int]]:
+    """``(structure, field) -> (offset, size)`` [bytes] of every field the C shares with Python, from the
+    library's own ``offsetof`` / ``sizeof`` table (``crane_struct_layout`` in ``foothold.c``)."""
+    fn = lib.crane_struct_layout
+    fn.restype = ctypes.c_int
+    names_p, long_p = ctypes.POINTER(ctypes.c_char_p), ctypes.POINTER(ctypes.c_long)
+    fn.argtypes = [names_p, names_p, long_p, long_p, ctypes.c_int]
+    count = fn(None, None, None, None, 0)
+    structures, fields = (ctypes.c_char_p * count)(), (ctypes.c_char_p * count)()
+    offsets, sizes = (ctypes.c_long * count)(), (ctypes.c_long * count)()
+    fn(structures, fields, offsets, sizes, count)
+    return {(structures[i].decode(), fields[i].decode()): (offsets[i], sizes[i]) for i in range(count)}
+
+
+def check_field_layout(lib: ctypes.CDLL, mirrors: tuple[type, ...] | None = None) -> None:
+    """Every field of the ctypes mirrors lies where the C has it (offset and size), and the C shares no
+    field the mirrors lack.
+
+    Args:
+        lib: the compiled library.
+        mirrors: the ctypes structures to check (by default all those shared with ``tick.c`` and
+            ``foothold.c``); each is compared with the C structure of its class name.
+
+    Raises:
+        FastBackendError: naming the first field (in the mirror's order) that differs.
+    """
+    from crane_dynamics.fast.build import FastBackendError
+
+    mirrors = LAYOUT_MIRRORS if mirrors is None else mirrors
+    layout = c_field_layout(lib)
+    where = "the compiled library and crane_dynamics/fast/kernel.py are out of step"
+    for mirror in mirrors:
+        name = mirror.__name__
+        in_c = {f for s, f in layout if s == name}
+        if not in_c:
+            raise FastBackendError(f"the compiled library has no layout of {name}: {where}")
+        for field, _ in mirror._fields_:
+            desc = getattr(mirror, field)
+            got = layout.get((name, field))
+            if got is None:
+                raise FastBackendError(f"{name}.{field} is in Python and not in C: {where}")
+            if got != (desc.offset, desc.size):
+                raise FastBackendError(
+                    f"{name}.{field} is at byte {got[0]} ({got[1]} bytes) in C and at byte {desc.offset} "
+                    f"({desc.size} bytes) in Python: {where}"
+                )
+        extra = sorted(in_c - {f for f, _ in mirror._fields_})
+        if extra:
+            raise FastBackendError(f"{name}.{extra[0]} is in C and not in Python: {where}")
+
+
+#: The structures whose every field is checked against the C's own offsets (:func:`check_field_layout`).
+LAYOUT_MIRRORS = (
+    SimParams,
+    TerrainTable,
+    JointCtrl,
+    TimedGaitParams,
+    WalkerState,
+    Mlp,
+    Correction,
+    Residual,
+    LegIk,
+    IkOutcome,
+    FootholdParams,
+    FootholdState,
+)
 
 
 def _ptr(array: np.ndarray):
     return array.ctypes.data_as(_c_double_p)
+
+
+class ReferenceLoopWarning(RuntimeWarning):
+    """An object the fast backend would compile is a subclass of, or a patched, class the C mirrors: the
+    rollout runs on the reference loop instead (said once per class and process)."""
+
+
+_said_reference_loop: set[type] = set()
+
+
+def _replaced_methods(obj, cls: type) -> list[str]:
+    """The methods of ``cls`` that ``obj`` replaces in its own ``__dict__`` (monkeypatched on the
+    instance)."""
+    own = getattr(obj, "__dict__", None)
+    if not own:
+        return []
+    names = set()
+    for klass in cls.__mro__[:-1]:  # not object
+        for name, value in vars(klass).items():
+            if name.startswith("__"):
+                continue
+            if inspect.isfunction(value) or isinstance(value, (staticmethod, classmethod, property)):
+                names.add(name)
+    return sorted(name for name in names if name in own)
+
+
+def mirrors(obj, cls: type) -> bool:
+    """Whether the compiled code mirrors ``obj``: it is exactly a ``cls`` (the C copies that class's
+    code, not a subclass's) and replaces none of its methods on the instance.
+
+    A subclass of ``cls`` or an instance with a replaced method gets False and one
+    :class:`ReferenceLoopWarning` per class and process saying it runs on the reference loop; an object of
+    an unrelated type gets False silently (it simply has no compiled form).
+    """
+    kind = type(obj)
+    if kind is cls:
+        replaced = _replaced_methods(obj, cls)
+        if not replaced:
+            return True
+        why = f"a {cls.__name__} with {', '.join(replaced)} replaced on the instance"
+    elif isinstance(obj, cls):
+        why = f"{kind.__qualname__} (a subclass of {cls.__name__})"
+    else:
+        return False
+    if kind not in _said_reference_loop:
+        _said_reference_loop.add(kind)
+        warnings.warn(
+            f"{why} runs on the reference loop: the fast backend compiles only the exact classes its C "
+            "mirrors",
+            ReferenceLoopWarning,
+            stacklevel=2,
+        )
+    return False
 
 
 class FastDynamics:
@@ -306,8 +430,7 @@ class FastDynamics:
 
     def __init__(self, crane: CraneModel):
         source = generate_source(crane.pinned)
-        self.lib = load_library(source)
-        check_layouts(self.lib)
+        self.lib = load_library(source, validate=check_layouts)
         self.frame_names = frame_names(crane.pinned)
         lib = self.lib
         lib.crane_timed_ticks_batch.restype = ctypes.c_int
@@ -419,18 +542,19 @@ def simulator_tables(sim: HybridSimulator, frame_names: list[str]):
 
 def joint_ctrl(controller) -> JointCtrl | None:
     """``tick.c``'s form of a :class:`~crane_dynamics.controllers.pd.PDController` or
-    :class:`~crane_dynamics.controllers.hf.HFController` (exact types); None for any other."""
+    :class:`~crane_dynamics.controllers.hf.HFController` (exact types, see :func:`mirrors`); None for any
+    other."""
     from crane_dynamics.controllers.hf import HFController
     from crane_dynamics.controllers.pd import PDController
 
     c = JointCtrl()
-    if type(controller) is PDController:
+    if mirrors(controller, PDController):
         c.kind = 0
         c.kp[:] = [float(x) for x in controller.kp]
         c.kd[:] = [float(x) for x in controller.kd]
         c.limit_nm[:] = [float(x) for x in controller.torque_limits_nm]
         return c
-    if type(controller) is HFController:
+    if mirrors(controller, HFController):
         c.kind = 1
         for j, (se, sd, ke, kd, tmax, base) in enumerate(controller._joint_params):
             c.scale_e[j], c.scale_de[j], c.slope_e[j], c.slope_de[j], c.limit_nm[j] = se, sd, ke, kd, tmax
@@ -440,22 +564,39 @@ def joint_ctrl(controller) -> JointCtrl | None:
     return None
 
 
+#: The timed gait's settings ``tick.c`` reads: ``TimedGaitParams`` field -> field of
+#: :class:`~crane_dynamics.gait.GaitConfig` (:func:`timed_gait_params` packs from this table; the joint
+#: controller is packed by :func:`joint_ctrl`, the leg lengths from the model).
+TIMED_GAIT_SETTINGS: dict[str, str] = {
+    "step_time_s": "step_time_s",
+    "torso_lean_rad": "torso_lean_rad",
+    "stance_knee_rad": "stance_knee_rad",
+    "step_angle_rad": "step_angle_rad",
+    "swing_knee_peak_rad": "swing_knee_peak_rad",
+    "swing_knee_end_rad": "swing_knee_end_rad",
+    "target_speed_mps": "target_speed_mps",
+    "speed_gain_rad_per_mps": "speed_gain_rad_per_mps",
+    "gravity_compensation": "gravity_compensation",
+}
+
+
 def timed_gait_params(gait, sim: HybridSimulator) -> TimedGaitParams | None:
     """``tick.c``'s parameters of a :class:`~crane_dynamics.gait.TimedGait` whose joint controller has a
-    compiled form (PD, HF); None otherwise."""
+    compiled form (PD, HF); None otherwise (a subclass of the gait, the simulator or the terrain too:
+    :func:`mirrors`)."""
+    from crane_dynamics.gait import TimedGait
+    from crane_dynamics.simulator import HybridSimulator
+    from crane_dynamics.terrain import Terrain
+
+    # tick.c mirrors the simulator's guards and the terrain's table too: a subclass of either runs in Python.
+    if not (mirrors(gait, TimedGait) and mirrors(sim, HybridSimulator) and mirrors(sim.terrain, Terrain)):
+        return None
     ctrl = joint_ctrl(gait.joint_controller)
     if ctrl is None:
         return None
     cfg, g = gait.config, TimedGaitParams()
-    g.step_time_s = cfg.step_time_s
-    g.torso_lean_rad = cfg.torso_lean_rad
-    g.stance_knee_rad = cfg.stance_knee_rad
-    g.step_angle_rad = cfg.step_angle_rad
-    g.swing_knee_peak_rad = cfg.swing_knee_peak_rad
-    g.swing_knee_end_rad = cfg.swing_knee_end_rad
-    g.target_speed_mps = cfg.target_speed_mps
-    g.speed_gain_rad_per_mps = cfg.speed_gain_rad_per_mps
-    g.gravity_compensation = int(cfg.gravity_compensation)
+    for c_name, setting in TIMED_GAIT_SETTINGS.items():
+        setattr(g, c_name, getattr(cfg, setting))
     g.ctrl = ctrl
     g.shank_m, g.thigh_m = sim.params.shank.length_m, sim.params.thigh.length_m
     return g
@@ -625,11 +766,18 @@ __all__ = [
     "LegIk",
     "JointCtrl",
     "joint_ctrl",
+    "mirrors",
+    "ReferenceLoopWarning",
     "FastDynamics",
+    "LAYOUT_MIRRORS",
+    "c_field_layout",
+    "check_field_layout",
+    "check_layouts",
     "STOP_GUARD",
     "STOP_MAX_TICKS",
     "STOP_NONE",
     "STOP_TIME",
     "sim_params",
+    "TIMED_GAIT_SETTINGS",
     "timed_gait_params",
 ]

@@ -8,10 +8,11 @@
  * force, speed or fall check within a small margin of its bound, a non-finite state, the time limit)
  * it stops *before* committing, and Python runs that tick with the reference code, which decides. */
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 #include "pinned_dynamics.c"
 
-#define CRANE_ABI 1
+#define CRANE_ABI 2
 #define NQ CRANE_NV
 
 /* Stop codes returned in WalkerState.stop. */

@@ -30,9 +30,52 @@ from crane_dynamics.fast.kernel import (
     Mlp,
     Residual,
     joint_ctrl,
+    mirrors,
     timed_gait_params,
 )
 from crane_ik.compiled import IK_STATUSES, leg_ik_params
+
+#: Every walker setting ``foothold.c`` reads from the configuration: ``FootholdParams`` field -> dotted path
+#: in :class:`~crane_rl.walking.walker_config.WalkerConfig` (:func:`compile_foothold_gait` packs from this
+#: table; ``ik_closed_form`` is ``ik.method == "closed-form"``).
+PACKED_SETTINGS: dict[str, str] = {
+    "startup_steps": "start.steps",
+    "xfrac": "swing.xfrac",
+    "apex_phase": "swing.apex_phase",
+    "descent_m_per_phase": "swing.descent_m_per_phase",
+    "smooth_swing": "swing.smooth",
+    "lift_phase": "swing.lift_phase",
+    "lift_time_s": "swing.lift_time_s",
+    "max_reach_fraction": "swing.max_reach_fraction",
+    "jacobian_damping": "ik.jacobian_damping",
+    "stance_knee_rad": "stance.knee_rad",
+    "step_down_knee_end_phase": "stance.step_down_knee_end_phase",
+    "step_down_knee_release": "stance.step_down_knee_release",
+    "transition_time_s": "control.transition_time_s",
+    "feedforward_filter_s": "ik.feedforward_filter_s",
+    "gravity_compensation": "control.gravity_compensation",
+}
+#: The contact filter's settings (``filter_on`` is whether the walker has a filter, ``contact.filter``),
+#: packed from the walker's filter, which is built from these paths.
+PACKED_FILTER_SETTINGS: dict[str, str] = {
+    "filter_min_normal_force_n": "contact.min_normal_force_n",
+    "filter_mu": "contact.friction_mu",
+    "filter_speed_fraction": "contact.speed_fraction",
+}
+#: The gains, packed through the joint controllers built from them (:func:`~crane_dynamics.fast.kernel.
+#: joint_ctrl`: PD's kp, kd; HF's scales and slopes): ``FootholdParams`` field -> the paths.
+PACKED_GAINS: dict[str, tuple[str, ...]] = {
+    "stance_ctrl": ("control.stance_kp", "control.stance_kd", "control.swing_kp", "control.swing_kd"),
+    "startup.ctrl": ("start.kp", "start.kd"),
+}
+#: HFCDDPG-CL's residual: ``Residual`` field -> :class:`~crane_rl.walking.residual.ResidualConfig` field
+#: (its joint limits come from the correction, its network from the policy file).
+PACKED_RESIDUAL_SETTINGS: dict[str, str] = {
+    "decision_period_ticks": "decision_period_ticks",
+    "dq_max": "dq_max_rad",
+    "obs_scale": "obs_scale",
+    "max_phase": "max_phase",
+}
 
 
 class CompiledFootholdGait:
@@ -110,6 +153,13 @@ class CompiledFootholdGait:
             gait.contact_filter.calls += n
 
 
+def _setting(config, path: str):
+    """The value at dotted ``path`` in ``config``."""
+    for name in path.split("."):
+        config = getattr(config, name)
+    return config
+
+
 def state_is_foothold(gait, state) -> bool:
     """Whether ``state`` is in a foothold step (past the timed start-up)."""
     return state.step_index >= gait.config.start.steps
@@ -117,8 +167,12 @@ def state_is_foothold(gait, state) -> bool:
 
 def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
     """The compiled form of ``gait`` in ``sim``, or None when it has none (see the module docstring)."""
-    from crane_rl.walking.leg_ik import CraneIKLegIK
+    from crane_dynamics.controllers.contact_filter import ContactTorqueFilter
+    from crane_rl.walking.leg_ik import ClosedFormLegIK, CraneIKLegIK
+    from crane_rl.walking.walker import FootholdGait
 
+    if not mirrors(gait, FootholdGait):  # a subclass's overrides are Python only: all of it runs there
+        return None
     cfg = gait.config
     if cfg.ik.method not in ("closed-form", "qp-daqp"):
         return None
@@ -135,38 +189,33 @@ def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
     p = FootholdParams()
     p.startup = startup
     p.stance_ctrl[0], p.stance_ctrl[1] = ctrls
-    p.startup_steps = cfg.start.steps
-    for c_name, value in (  # foothold.c's field names (the flat names of the C struct)
-        ("xfrac", cfg.swing.xfrac),
-        ("apex_phase", cfg.swing.apex_phase),
-        ("descent_m_per_phase", cfg.swing.descent_m_per_phase),
-        ("lift_phase", cfg.swing.lift_phase),
-        ("lift_time_s", cfg.swing.lift_time_s),
-        ("max_reach_fraction", cfg.swing.max_reach_fraction),
-        ("jacobian_damping", cfg.ik.jacobian_damping),
-        ("stance_knee_rad", cfg.stance.knee_rad),
-        ("step_down_knee_end_phase", cfg.stance.step_down_knee_end_phase),
-        ("step_down_knee_release", cfg.stance.step_down_knee_release),
-        ("transition_time_s", cfg.control.transition_time_s),
-        ("feedforward_filter_s", cfg.ik.feedforward_filter_s),
-    ):
-        setattr(p, c_name, float(value))
-    p.smooth_swing = int(cfg.swing.smooth)
-    p.gravity_compensation = int(cfg.control.gravity_compensation)
+    for c_name, path in PACKED_SETTINGS.items():
+        value = _setting(cfg, path)
+        kind = dict(FootholdParams._fields_)[c_name]
+        setattr(p, c_name, int(value) if kind is ctypes.c_int else float(value))
     p.thigh_m, p.shank_m = sim.thigh_length_m, sim.shank_length_m
     p.ik_closed_form = int(cfg.ik.method == "closed-form")
-    if not p.ik_closed_form:
-        if gait._ik is None or not isinstance(gait._ik, CraneIKLegIK):
+    if p.ik_closed_form:
+        if gait._ik is not None and not mirrors(gait._ik, ClosedFormLegIK):
             return None
+    else:
+        if gait._ik is None or not mirrors(gait._ik, CraneIKLegIK):
+            return None
+        from crane_ik.methods.qp import DaqpBoxQP
+        from crane_ik.solve import IKSolver
+
         for leg, solver in enumerate(gait._ik._solvers):
+            if not (mirrors(solver, IKSolver) and mirrors(solver.method, DaqpBoxQP)):
+                return None
             if leg_ik_params(solver, p.ik[leg], sim.thigh_length_m, sim.shank_length_m) is None:
                 return None
     flt = gait.contact_filter
     p.filter_on = int(flt is not None)
     if flt is not None:
-        p.filter_min_normal_force_n = flt.config.min_normal_force_n
-        p.filter_mu = flt.config.friction_mu
-        p.filter_speed_fraction = flt.config.speed_fraction
+        if not mirrors(flt, ContactTorqueFilter):
+            return None
+        for c_name, path in PACKED_FILTER_SETTINGS.items():  # from the filter itself, built from them
+            setattr(p, c_name, float(getattr(flt.config, path.rsplit(".", 1)[1])))
     if not all(math.isfinite(x) for x in (p.thigh_m, p.shank_m)):
         return None
     p.correction = correction
@@ -180,7 +229,7 @@ def _fill_mlp(mlp: Mlp, net, n_inputs: int, keep: list) -> bool:
     two outputs (its arrays appended to ``keep``); False when it does not fit."""
     from crane_rl.learning.corrector import Corrector
 
-    if type(net) is not Corrector or len(net.weights) > MLP_MAX_LAYERS or n_inputs > MLP_MAX_INPUTS:
+    if not mirrors(net, Corrector) or len(net.weights) > MLP_MAX_LAYERS or n_inputs > MLP_MAX_INPUTS:
         return False
     mlp.n_inputs, mlp.n_layers = n_inputs, len(net.weights)
     width = n_inputs
@@ -209,24 +258,26 @@ def _residual(reference_correction) -> tuple[Residual | None, list]:
     keep: list = []
     r = Residual()
     correction = reference_correction
-    if type(correction) is not ResidualCorrection or correction.on_tick is not None:
+    if not mirrors(correction, ResidualCorrection) or correction.on_tick is not None:
         return None, keep
     cfg = correction.config
     if len(cfg.obs_scale) != 7:
         return None, keep
-    if type(correction.policy) is ExternalDecisions:
+    if mirrors(correction.policy, ExternalDecisions):
         r.external = 1  # each decision tick runs in Python (the env's action), the held ones here
-    elif type(correction.policy) is not ResidualPolicy:
+    elif not mirrors(correction.policy, ResidualPolicy):
         return None, keep
     elif not _fill_mlp(r.net, correction.policy._mlp, 7, keep):
         return None, keep
     r.on = 1
-    r.decision_period_ticks = cfg.decision_period_ticks
     r.lower_rad[:] = correction.lower_rad.tolist()
     r.upper_rad[:] = correction.upper_rad.tolist()
-    r.dq_max[:] = np.asarray(cfg.dq_max_rad, dtype=float).tolist()
-    r.obs_scale[:] = np.asarray(cfg.obs_scale, dtype=float).tolist()
-    r.max_phase = cfg.max_phase
+    for c_name, setting in PACKED_RESIDUAL_SETTINGS.items():
+        value = getattr(cfg, setting)
+        if isinstance(value, tuple):
+            getattr(r, c_name)[:] = np.asarray(value, dtype=float).tolist()
+        else:
+            setattr(r, c_name, value)
     return r, keep
 
 
@@ -240,10 +291,10 @@ def _correction(reference_correction) -> tuple[Correction | None, list]:
         return c, keep
     from crane_rl.walking.hfcddpg import QuadrantCorrector, SwingLegCorrection
 
-    if type(reference_correction) is not SwingLegCorrection:
+    if not mirrors(reference_correction, SwingLegCorrection):
         return None, keep
     quadrant = reference_correction.corrector
-    if type(quadrant) is not QuadrantCorrector:
+    if not mirrors(quadrant, QuadrantCorrector):
         return None, keep
     c.on = 1
     c.lower_rad[:] = reference_correction.lower_rad.tolist()
@@ -254,4 +305,11 @@ def _correction(reference_correction) -> tuple[Correction | None, list]:
     return c, keep
 
 
-__all__ = ["CompiledFootholdGait", "compile_foothold_gait"]
+__all__ = [
+    "PACKED_FILTER_SETTINGS",
+    "PACKED_GAINS",
+    "PACKED_RESIDUAL_SETTINGS",
+    "PACKED_SETTINGS",
+    "CompiledFootholdGait",
+    "compile_foothold_gait",
+]
