@@ -1,7 +1,10 @@
 """Entry point of the ``crane`` command (and ``python -m crane_rl``).
 
 It imports nothing heavy itself, so a Ctrl-C at any moment — while torch and Pinocchio are still being
-imported, too — ends with the one-line "interrupted" message and exit code 130, never a traceback.
+imported, too — ends with the one-line "interrupted" message and exit code 130, never a traceback. A
+SIGTERM (``kill``, a job scheduler) ends the same way with a "terminated" line and exit code 143: the
+handler installed here raises :class:`crane_rl.interrupts.Terminated`, a KeyboardInterrupt, so every
+clean-up an interrupt runs (stopping worker processes, removing temporary files) runs for it too.
 """
 
 from __future__ import annotations
@@ -10,20 +13,12 @@ import os
 import sys
 from collections.abc import Sequence
 
-
-def interrupted(err: BaseException) -> bool:
-    """Whether ``err`` is a KeyboardInterrupt or was caused by one (its ``__cause__`` / ``__context__``)."""
-    seen = set()
-    while err is not None and id(err) not in seen:
-        if isinstance(err, KeyboardInterrupt):
-            return True
-        seen.add(id(err))
-        err = err.__cause__ or err.__context__
-    return False
+from crane_rl.interrupts import install_signal_handlers, interrupt_exit, interrupted
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     try:
+        install_signal_handlers()
         from crane_rl.cli import main as cli_main
 
         code = cli_main(argv)
@@ -32,16 +27,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         # "PyCapsule_Import could not import module 'datetime'") whose cause is the KeyboardInterrupt.
         if not interrupted(err):
             raise
-        print("crane: interrupted; finished results are kept", file=sys.stderr)
-        code = 130
-    if code == 130:
+        code = interrupt_exit(err)
+    if code in (130, 143):
         # CPython remembers a Ctrl-C that landed inside a C extension's PyRun_String (Pinocchio's
         # boost.python import does one) and then ends by re-raising SIGINT (exit status -2) although
-        # the interrupt was handled; leave with the documented 130 instead (files are written
-        # atomically, so nothing pending is lost).
+        # the interrupt was handled; leave with the documented code instead (files are written
+        # atomically, so nothing pending is lost). Run the exit handlers first: multiprocessing's
+        # releases the semaphores of locks and queues (tqdm's write lock, a process pool's queues), and
+        # one skipped is a "leaked semaphore" warning from its resource tracker.
+        import atexit
+        import gc
+
+        gc.collect()
+        try:
+            atexit._run_exitfuncs()
+        except BaseException:  # noqa: BLE001 - leaving anyway; a second Ctrl-C must not print a traceback
+            pass
         sys.stdout.flush()
         sys.stderr.flush()
-        os._exit(130)
+        os._exit(code)
     return code
 
 

@@ -2,7 +2,9 @@
 
 Each sub-command lives in its own module under :mod:`crane_rl.commands` and exposes
 ``add_parser(subparsers)`` (registering its arguments and ``set_defaults(run=...)``). User mistakes
-(bad arguments, unknown terrain, unreadable files) print one line on stderr and exit with code 2.
+(bad arguments, unknown terrain, unreadable files) and failed writes (a full disk, a file-size limit, a
+read-only folder) print one line on stderr and exit with code 2; Ctrl-C exits 130 and SIGTERM 143, each
+with one line.
 """
 
 from __future__ import annotations
@@ -67,29 +69,40 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def os_error_text(err: OSError) -> str:
+    """An OSError as one line: the file it concerns and the system's words (``errno`` text)."""
+    text = err.strerror or str(err) or type(err).__name__
+    if err.filename is not None:
+        return f"{err.filename}: {text}"
+    return text
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    from crane_rl.interrupts import interrupt_exit, interrupted
+
     try:
         parser = build_parser()
-    except KeyboardInterrupt:  # while the command modules import torch and Pinocchio
-        print("crane: interrupted; finished results are kept", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:  # while the command modules import torch and Pinocchio
+        return interrupt_exit(err)
     args = parser.parse_args(argv)
+    command = f"crane {args.command}"
     try:
         return int(args.run(args) or 0)
     except (CraneError, ValueError, FileNotFoundError, NotADirectoryError, PermissionError) as err:
-        from crane_rl.__main__ import interrupted
-
         if interrupted(err):  # an error a Ctrl-C caused inside a library is the interrupt, not bad input
-            print(f"crane {args.command}: interrupted; finished results are kept", file=sys.stderr)
-            return 130
-        print(f"crane {args.command}: error: {err}", file=sys.stderr)
+            return interrupt_exit(err, command)
+        print(f"{command}: error: {err}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into e.g. `head`: not an error of the command
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        print(f"crane {args.command}: interrupted; finished results are kept", file=sys.stderr)
-        return 130
+    except OSError as err:  # a full disk, a file-size limit (EFBIG), a read-only file system, ...
+        if interrupted(err):
+            return interrupt_exit(err, command)
+        print(f"{command}: error: {os_error_text(err)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as err:  # Ctrl-C (130) or SIGTERM (143, raised by the entry point's handler)
+        return interrupt_exit(err, command)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+
 import pytest
+from process_tree import still_alive, wait_for_workers
 
 from crane_rl.experiments.executors import LocalProcessExecutor, SerialExecutor, make_executor
 from crane_rl.experiments.sweeps import run_walk_grid, walk_grid_specs
@@ -39,3 +46,53 @@ def test_ray_matches_serial(serial_results):
 def test_unknown_executor():
     with pytest.raises(ValueError, match="valid executors: serial, local, ray"):
         make_executor("dask")
+
+
+# A script whose pool workers append to a log each 50 ms for 30 s: a worker left running keeps writing.
+POOL_SCRIPT = """
+import os, sys, time
+from crane_rl.experiments.executors import LocalProcessExecutor
+
+def work(path):
+    for _ in range(600):
+        with open(path, "a") as handle:
+            handle.write(f"{os.getpid()} {time.time()}\\n")
+        time.sleep(0.05)
+    return path
+
+if __name__ == "__main__":
+    LocalProcessExecutor(2).map(work, [os.path.join(sys.argv[1], f"w{i}.log") for i in range(4)])
+"""
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads the process tree from /proc")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["sigterm", "sigint"])
+def test_a_signalled_pool_leaves_no_worker_behind(sig, tmp_path):
+    """SIGTERM or Ctrl-C to a script mapping over a local pool: every worker (and the pool's resource
+    tracker) is gone once the script has ended, and nothing is written into its folder afterwards."""
+    script = tmp_path / "pool.py"
+    script.write_text(POOL_SCRIPT)
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    with open(tmp_path / "stderr.txt", "w") as err:
+        proc = subprocess.Popen(
+            [sys.executable, str(script), str(logs)],
+            stdout=subprocess.DEVNULL,
+            stderr=err,
+            # a background job inherits SIGINT ignored; a terminal's foreground command has the default
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        )
+    try:
+        tree = wait_for_workers(proc.pid, 2)
+        deadline = time.monotonic() + 60
+        while len(list(logs.glob("*.log"))) < 2 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        proc.send_signal(sig)
+        proc.wait(timeout=60)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert still_alive(tree) == [], (tree, (tmp_path / "stderr.txt").read_text()[-2000:])
+    sizes = {log: log.stat().st_size for log in logs.glob("*.log")}
+    time.sleep(0.5)
+    assert {log: log.stat().st_size for log in logs.glob("*.log")} == sizes, "a worker still writes"

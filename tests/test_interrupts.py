@@ -1,6 +1,7 @@
 """Ctrl-C anywhere in a ``crane`` command ends with exit code 130 and one "interrupted" line on stderr —
 while torch and Pinocchio are still importing, and in the middle of a walk — never a traceback, never
-reported as bad input, never swallowed."""
+reported as bad input, never swallowed. SIGTERM ends the same way with exit code 143 and one "terminated"
+line; neither leaves a worker process running or a multiprocessing warning behind."""
 
 from __future__ import annotations
 
@@ -11,6 +12,9 @@ import sys
 import time
 
 import pytest
+from process_tree import descendants, still_alive, wait_for_workers
+
+CRANE = [sys.executable, "-m", "crane_rl"]
 
 
 def _interpreter_start_s() -> float:
@@ -59,6 +63,78 @@ def test_ctrl_c_exits_130_with_one_line(after_start_s: float, walk_args: list[st
     # cache on a fresh machine), but never a traceback.
     assert lines and "interrupted" in lines[-1] and "Traceback" not in err, err[-2000:]
     assert sum("interrupted" in line for line in lines) == 1, err[-2000:]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.name != "posix", reason="signals")
+@pytest.mark.parametrize("after_start_s", [0.4, 8.0], ids=["importing", "walking"])
+def test_sigterm_exits_143_with_one_line(after_start_s: float, tmp_path) -> None:
+    proc = subprocess.Popen(
+        [*CRANE, "walk", "--steps", "200", "--backend", "reference", "--out", str(tmp_path / "walk")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(_interpreter_start_s() + after_start_s)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err[-2000:]
+    lines = err.strip().splitlines()
+    assert lines and "Traceback" not in err, err[-2000:]
+    assert lines[-1] in (
+        "crane walk: terminated; finished results are kept",
+        "crane: terminated; finished results are kept",
+    ), err[-2000:]
+    assert sum("terminated" in line for line in lines) == 1, err[-2000:]
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads the process tree from /proc")
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_a_signalled_pool_command_stops_its_workers_and_says_one_line(sig: str, tmp_path) -> None:
+    """Ctrl-C (to the terminal's whole process group) or SIGTERM (to the command alone) on a command with
+    worker processes: exit 130 / 143 with one line, no multiprocessing warning (leaked semaphores), no
+    worker left running and no temporary file left in the folder."""
+    out = tmp_path / "grid"
+    with open(tmp_path / "stderr.txt", "w") as err_file:
+        proc = subprocess.Popen(
+            [
+                *CRANE,
+                "train-grid",
+                "--steps",
+                "1000000",
+                "--seeds",
+                "1",
+                "--states",
+                "1",
+                "--workers",
+                "2",
+                "--out",
+                str(out),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=err_file,
+            start_new_session=True,
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        )
+    try:
+        tree = wait_for_workers(proc.pid, 2)
+        time.sleep(3.0)  # the workers are training
+        tree = sorted(set(tree) | set(descendants(proc.pid)))
+        if sig == "SIGINT":
+            os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C sends
+        else:
+            proc.send_signal(signal.SIGTERM)  # what kill sends: to the command only
+        proc.wait(timeout=120)
+    finally:
+        proc.kill()
+        proc.wait()
+    err = (tmp_path / "stderr.txt").read_text()
+    assert still_alive(tree) == [], err[-2000:]
+    word, code = ("interrupted", 130) if sig == "SIGINT" else ("terminated", 143)
+    assert proc.returncode == code, err[-2000:]
+    assert err.strip().splitlines() == [f"crane train-grid: {word}; finished results are kept"], err[-2000:]
+    assert not list(out.rglob("*.tmp")), list(out.rglob("*.tmp"))
 
 
 def test_osqp_interrupt_is_a_keyboard_interrupt_not_a_solver_failure(monkeypatch) -> None:

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -122,8 +124,11 @@ class LocalProcessExecutor:
         if self.max_workers == 1 or len(items) <= 1:
             return SerialExecutor().map(fn, items, desc, label)
         ctx = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(max_workers=self.max_workers, mp_context=ctx)
+        pool = ProcessPoolExecutor(
+            max_workers=self.max_workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
+        )
         progress = RunProgress(desc, items, label)
+        restore_sigterm = _raise_on_sigterm()
         try:
             pending = {pool.submit(_timed, fn, item): i for i, item in enumerate(items)}
             results: list[Any] = [None] * len(items)
@@ -134,16 +139,67 @@ class LocalProcessExecutor:
                     results[i], seconds = future.result()
                     progress.finished(i, seconds)
         except BaseException:
-            # Ctrl-C (or a failed task): drop the queued tasks and stop the workers now; a plain
+            # Ctrl-C, SIGTERM or a failed task: drop the queued tasks and stop the workers now; a plain
             # shutdown would wait for every queued run of the grid before the interrupt got through.
-            pool.shutdown(wait=False, cancel_futures=True)
-            for process in list((getattr(pool, "_processes", None) or {}).values()):
-                process.terminate()
+            stop_pool(pool)
             raise
         finally:
             progress.close()
+            restore_sigterm()
         pool.shutdown(wait=True)
         return results
+
+
+def _raise_on_sigterm() -> Callable[[], None]:
+    """While a pool runs, a SIGTERM with the default action (which would end this process at once and
+    leave its workers running) raises :class:`crane_rl.__main__.Terminated` instead, so the pool is
+    stopped first; returns the function that puts the previous action back. The ``crane`` entry point
+    installs that handler for the whole command; elsewhere (a script, a notebook) it holds here."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        return lambda: None
+    from crane_rl.interrupts import _on_sigterm
+
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    return lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _worker_init(parent_pid: int) -> None:
+    """A pool worker leaves Ctrl-C to its parent (a terminal sends it to the whole process group): the
+    parent stops the workers itself, without a traceback from each of them. On Linux a worker also ends
+    with its parent, should the parent be killed outright (SIGKILL) and have no chance to stop it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            pr_set_pdeathsig = 1
+            ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGTERM))
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent_pid:  # the parent was gone before the line above took effect
+        os._exit(1)
+
+
+def stop_pool(pool: ProcessPoolExecutor, grace_s: float = 5.0) -> None:
+    """Stop ``pool`` now: cancel its queued tasks, terminate its worker processes (killed if still alive
+    after ``grace_s``), wait for them and for its manager thread, so that no worker outlives the call,
+    keeps writing results or holds the caller's stdout, and the pool's semaphores are released."""
+    # shutdown() forgets the pool's processes and manager thread: take them first.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.join(grace_s)
+        if process.is_alive():
+            process.kill()
+            process.join(grace_s)
+    if manager is not None and manager.is_alive():
+        manager.join(grace_s)
 
 
 class RayExecutor:
@@ -189,13 +245,22 @@ class RayExecutor:
             index = {ref: i for i, ref in enumerate(refs)}
             results: list[Any] = [None] * len(items)
             progress = RunProgress(desc, items, label)
+            waiting = list(refs)
             try:
-                waiting = list(refs)
                 while waiting:
                     finished, waiting = ray.wait(waiting, num_returns=1)
                     i = index[finished[0]]
                     results[i], seconds = ray.get(finished[0])
                     progress.finished(i, seconds)
+            except BaseException:
+                # Interrupted or a task failed: stop the runs still going (their worker processes) rather
+                # than leave them training and writing into the result folder.
+                for ref in waiting:
+                    try:
+                        ray.cancel(ref, force=True)
+                    except Exception:  # noqa: BLE001 - a task that finished meanwhile
+                        pass
+                raise
             finally:
                 progress.close()
             return results
