@@ -1,4 +1,9 @@
-"""Atomic result files: write to a temporary file in the target folder, then rename over the target."""
+"""Atomic result files: write to a temporary file in the target folder, then rename over the target.
+
+The temporary file is ``.NAME.<pid>.<random>.tmp`` beside the target, removed when the write fails or is
+interrupted; one left by a killed process (SIGKILL, a worker stopped mid-write) is recognised by its
+name and removed by :func:`remove_stale_temp_files` once that process is gone.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,7 @@ import csv
 import io
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -24,11 +30,15 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
 
     Raises:
         NotADirectoryError: the target's folder does not exist.
+        OSError: the write failed (a full disk, a file-size limit, a read-only folder); it names ``path``.
     """
     path = Path(path)
     if not path.parent.is_dir():
         raise NotADirectoryError(f"cannot write {path}: folder {path.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
+    except OSError as err:
+        raise _naming(err, path) from err
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
@@ -36,10 +46,55 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
             os.fsync(handle.fileno())
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; results are ordinary files
         os.replace(tmp, path)
+    except OSError as err:
+        Path(tmp).unlink(missing_ok=True)
+        raise _naming(err, path) from err
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def _naming(err: OSError, path: Path) -> OSError:
+    """``err`` naming the target ``path`` (a failed write on a file descriptor names no file)."""
+    if err.filename is not None and Path(err.filename).name == path.name:
+        return err
+    return OSError(err.errno, err.strerror or str(err), str(path))
+
+
+#: A temporary file of :func:`atomic_write_bytes`: ``.NAME.<pid>.<random>.tmp``.
+TEMP_FILE = re.compile(r"^\..+\.(\d+)\.[A-Za-z0-9_]+\.tmp$")
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's process
+    return True
+
+
+def remove_stale_temp_files(folder: str | Path, recursive: bool = True) -> list[Path]:
+    """Remove the temporary files of atomic writes under ``folder`` whose writing process is gone (killed
+    mid-write); returns the removed paths. Other files are never touched."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    removed = []
+    for candidate in folder.rglob(".*.tmp") if recursive else folder.glob(".*.tmp"):
+        match = TEMP_FILE.match(candidate.name)
+        if match is None or not candidate.is_file() or _alive(int(match.group(1))):
+            continue
+        try:
+            candidate.unlink()
+        except OSError:
+            continue
+        removed.append(candidate)
+    return removed
 
 
 def _jsonable(value: Any) -> Any:

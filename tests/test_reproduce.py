@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import errno
 import json
+import os
 
+import matplotlib.pyplot as plt
 import pytest
 
 import crane_rl.experiments.reproduce as rep
@@ -57,6 +60,47 @@ def test_resume_skips_finished_experiments(report_dir, monkeypatch):
     monkeypatch.setattr(rep, "EXPERIMENTS", experiments)
     rep.reproduce(report_dir, quick=True, executor=SerialExecutor(), only=FAST, progress=False)
     assert "IK near the singularity" in (report_dir / "REPORT.md").read_text()
+
+
+def test_a_partial_rerun_reports_every_result_on_disk(report_dir):
+    """--only over a finished report: the report still holds the verdicts and sections of the
+    experiments this call left out (their result files are in results/)."""
+    rep.reproduce(report_dir, quick=True, executor=SerialExecutor(), only=FAST[:1], progress=False)
+    results = json.loads((report_dir / "results.json").read_text())
+    assert set(results) == {"claims", *FAST}
+    verdicts = {c["id"]: c["verdict"] for c in results["claims"]}
+    assert verdicts["C1"] == "reproduced" and verdicts["C2"] == "refuted"
+    assert "§4.1 (2) IK with joint-angle constraints" in (report_dir / "REPORT.md").read_text()
+
+
+def test_a_full_disk_is_one_line_naming_the_file(tmp_path, capsys, monkeypatch):
+    def disk_full(fd):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(os, "fsync", disk_full)  # every atomic write flushes its file with fsync
+    out = tmp_path / "report"
+    args = ["reproduce", "--quick", "--executor", "serial", "--only", "ik_singularity", "--out", str(out)]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    lines = [line for line in err.strip().splitlines() if not line.startswith("reproduce: ")]  # its log
+    assert len(lines) == 1 and "No space left on device" in lines[0] and "Traceback" not in err, err
+    assert str(out / "figures" / "fig3_4_singularity.png") in lines[0], lines
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_a_rerun_experiment_removes_its_earlier_figures_only(tmp_path, monkeypatch):
+    drawn = iter(["first", "second"])
+
+    def draw(ctx):
+        return {"figure": ctx.save_figure(plt.figure(), next(drawn))}
+
+    monkeypatch.setattr(rep, "EXPERIMENTS", [rep.Experiment("ik_singularity", draw)])
+    monkeypatch.setattr(rep, "write_report", lambda out, quick, collected: None)
+    out = tmp_path / "report"
+    rep.reproduce(out, quick=True, executor=SerialExecutor(), progress=False)
+    (out / "figures" / "mine.png").write_bytes(b"")
+    rep.reproduce(out, quick=False, executor=SerialExecutor(), progress=False)  # another mode: runs again
+    assert sorted(p.name for p in (out / "figures").iterdir()) == ["mine.png", "second.png"]
 
 
 def test_corrupt_or_other_mode_result_is_recomputed(tmp_path):

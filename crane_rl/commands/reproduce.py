@@ -1,4 +1,10 @@
-"""``crane reproduce [--quick] --out DIR``: run the paper's experiments and write DIR/REPORT.md."""
+"""``crane reproduce [--quick] --out DIR``: run the paper's experiments and write DIR/REPORT.md.
+
+Each finished experiment is kept in DIR/results/NAME.json (a rerun skips it); REPORT.md and results.json
+are built from every result file in DIR/results of the same mode, those of experiments left out with
+--only included. One run at a time per folder: a second run into a folder in use exits 2 naming the
+other run's pid. Ctrl-C (exit 130) or SIGTERM (exit 143) stops every worker process before it returns.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +14,7 @@ import time
 
 from crane_rl.cli import UsageError, check_out_folder, help_text
 from crane_rl.commands.arguments import int_in
+from crane_rl.commands.out_folder import own_folder
 from crane_rl.experiments.executors import EXECUTORS, make_executor
 
 
@@ -64,7 +71,10 @@ def run(args: argparse.Namespace) -> int:
         load_residual_policy(args.policy)  # a bad file is a one-line error now, not after an hour
     executor = make_executor(args.executor, workers=args.workers, address=args.address)
     start = time.perf_counter()
-    reproduce(out, args.quick, executor, args.only, progress=sys.stderr.isatty(), residual_policy=args.policy)
+    with own_folder(out, "reproduce"):
+        reproduce(
+            out, args.quick, executor, args.only, progress=sys.stderr.isatty(), residual_policy=args.policy
+        )
     minutes = (time.perf_counter() - start) / 60.0
     print(f"wrote {out / 'REPORT.md'} and {out / 'results.json'} in {minutes:.1f} min")
     return 0

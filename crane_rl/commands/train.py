@@ -1,7 +1,8 @@
 """``crane train``: train CDDPG or the conventional DDPG on the deviation task (paper §3.3, §4.2).
 
-Writes ``policy.pt``, ``checkpoint.pt``, ``curve.csv`` and ``summary.json`` to ``--out``; rerunning the
-same command resumes from ``checkpoint.pt``.
+Writes ``policy.pt``, ``checkpoint.pt``, ``curve.csv`` and ``summary.json`` to ``--out``; rerunning the same
+command resumes from ``checkpoint.pt``. One run at a time per folder: a second run into a folder in use
+exits 2 naming the other run's pid.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, apply_overrides, float_in, int_in, seed
+from crane_rl.commands.out_folder import own_folder
 from crane_rl.learning.deviation_env import MAX_DEVIATION_RAD
 
 
@@ -73,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
         method=args.method, state=args.state, seed=args.seed, total_steps=args.steps, env=env
     )
     config = apply_overrides(config, args.set)
-    result = train(config, out, progress=None if not args.quiet else False)
+    with own_folder(out, "train"):
+        result = train(config, out, progress=None if not args.quiet else False)
     keys = (
         "method",
         "state",

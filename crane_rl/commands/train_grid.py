@@ -1,14 +1,17 @@
 """``crane train-grid``: the Fig. 7–9 grid, CDDPG against DDPG over training states × seeds, with the
-convergence-ratio table (each run's files under ``--out``, resumable).
+convergence-ratio table (each run's files under ``--out``, resumable). One run at a time per folder: a
+second run into a folder in use exits 2 naming the other run's pid.
 """
 
 from __future__ import annotations
 
 import argparse
+from contextlib import nullcontext
 from pathlib import Path
 
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import int_in
+from crane_rl.commands.out_folder import own_folder
 
 
 def add_parser(subparsers) -> None:
@@ -42,13 +45,14 @@ def run(args: argparse.Namespace) -> int:
 
     out = None if args.out is None else check_out_folder(args.out)
     executor = SerialExecutor() if args.workers == 0 else LocalProcessExecutor(args.workers)
-    grid = run_grid(
-        states=args.states,
-        seeds=range(args.seeds),
-        total_steps=args.steps,
-        out_dir=out,
-        executor=executor,
-        desc="training",
-    )
+    with own_folder(out, "train-grid") if out is not None else nullcontext():
+        grid = run_grid(
+            states=args.states,
+            seeds=range(args.seeds),
+            total_steps=args.steps,
+            out_dir=out,
+            executor=executor,
+            desc="training",
+        )
     print(grid.table())
     return 0

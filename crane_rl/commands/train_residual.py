@@ -1,8 +1,9 @@
 """``crane train-residual``: train the swing-leg residual in the closed-loop walking simulator (HFCDDPG-CL).
 
-Writes ``policy.pt``, ``checkpoint.pt``, ``curve.csv`` and ``summary.json`` to ``--out``; rerunning the
-same command resumes from ``checkpoint.pt`` (a larger ``--decisions`` continues a finished run). Use the
-policy with ``crane walk --controller hfcddpg-cl --policy OUT/policy.pt``.
+Writes ``policy.pt``, ``checkpoint.pt``, ``curve.csv`` and ``summary.json`` to ``--out``; rerunning the same
+command resumes from ``checkpoint.pt`` (a larger ``--decisions`` continues a finished run). Use the policy
+with ``crane walk --controller hfcddpg-cl --policy OUT/policy.pt``. One run at a time per folder: a second
+run into a folder in use exits 2 naming the other run's pid.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from pathlib import Path
 
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, apply_overrides, int_in, seed
+from crane_rl.commands.out_folder import own_folder
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -55,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed, total_decisions=args.decisions, episode_steps=args.episode_steps
     )
     config = apply_overrides(config, args.set)
-    result = train_residual(config, out, progress=None if not args.quiet else False)
+    with own_folder(out, "train-residual"):
+        result = train_residual(config, out, progress=None if not args.quiet else False)
     keys = ("seed", "decisions", "episodes", "falls_during_training", "first_fifth", "last_fifth")
     print(json.dumps({k: result.summary[k] for k in keys}))
     print(f"wrote {out}/policy.pt, curve.csv, summary.json")

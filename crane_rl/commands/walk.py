@@ -3,7 +3,10 @@
 Writes into ``--out``: ``metrics.json`` (success, steps, speed, joint tracking errors per joint in degrees and
 radians, SAME, foothold errors, misplaced fraction, peak torques, joint-limit violations, ...),
 ``trajectory.npz``, ``footholds.png``, ``joint_errors.png`` and ``replay.html`` (a self-contained meshcat
-replay). Exit code 0 when the robot walked all ``--steps``, 1 when it fell, 2 on bad input.
+replay). A rerun into the same ``--out`` replaces these files and removes those of them it does not
+write (e.g. ``replay.html`` with ``--no-replay``); other files in the folder are left alone. One run at a
+time per folder: a second run into a folder in use exits 2 naming the other run's pid. Exit code 0 when
+the robot walked all ``--steps``, 1 when it fell, 2 on bad input or a failed write.
 
 Every run computes the ground force on the stance foot at both ends of every control period. With
 ``--physics-checks stop`` (the default) the first sample where the foot would pull on the ground, slip or a
@@ -20,6 +23,7 @@ from crane_dynamics.simulator import BACKENDS, PHYSICS_CHECKS
 from crane_dynamics.terrain import TERRAINS
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, float_in, int_in, seed, walk_overrides
+from crane_rl.commands.out_folder import own_folder
 from crane_rl.walking.walker_config import WALKER_PRESETS
 from crane_rl.walking.walks import (
     CONTROLLERS,
@@ -152,13 +156,27 @@ def run(args: argparse.Namespace) -> int:
         sim=sim,
     )
     spec.validate()
-    if args.out is not None:
-        check_out_folder(args.out)
+    if args.out is None:
+        return _walk(spec, args, None)
+    with own_folder(check_out_folder(args.out), "walk") as out:
+        return _walk(spec, args, out)
+
+
+def _outcome(m: dict) -> str:
+    """``success``, or ``FAILED (why)``: the run's termination; only a walk that ran out of steps before
+    its terrain is told to take more."""
+    if m["success"]:
+        return "success"
+    if m["termination"] == "steps_done" and not m["reached_terrain"]:
+        return f"FAILED ({failure_reason(m)}; use more --steps)"
+    before = "" if m["reached_terrain"] else ", before reaching the terrain"
+    return f"FAILED ({failure_reason(m)}{before})"
+
+
+def _walk(spec: WalkSpec, args: argparse.Namespace, out) -> int:
     walk = simulate_walk(spec, progress=sys.stderr.isatty())
     m = walk.metrics
-    outcome = "success"
-    if not m["success"]:
-        outcome = f"FAILED ({failure_reason(m)}{'' if m['reached_terrain'] else '; use more --steps'})"
+    outcome = _outcome(m)
     line = (
         f"{spec.terrain} / {spec.controller}: {outcome}"
         f" - {m['steps']} steps, {m['distance_m']:.2f} m in {m['sim_time_s']:.2f} s"
@@ -186,7 +204,7 @@ def run(args: argparse.Namespace) -> int:
             f"(max {m['max_joint_speed_rad_s']:.1f} rad/s); torque reversals in "
             f"{m['torque_reversal_share']:.1%} of the control periods"
         )
-    if args.out is not None:
-        paths = write_walk(args.out, walk.result, m, walk, replay=not args.no_replay)
+    if out is not None:
+        paths = write_walk(out, walk.result, m, walk, replay=not args.no_replay)
         print("wrote " + ", ".join(str(p) for p in paths.values()))
     return 0 if m["success"] else 1

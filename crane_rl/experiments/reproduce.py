@@ -51,9 +51,17 @@ class Context:
         return path
 
     def save_figure(self, fig, name: str) -> str:
-        """Save a figure as PNG under ``figures/``; returns the path relative to the report."""
-        fig.savefig(self.figures / f"{name}.png", dpi=110, bbox_inches="tight")
-        plt.close(fig)
+        """Save a figure as PNG under ``figures/`` (atomically); returns the path relative to the report."""
+        import io
+
+        from crane_dynamics.io import atomic_write_bytes
+
+        buffer = io.BytesIO()
+        try:
+            fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
+        finally:
+            plt.close(fig)
+        atomic_write_bytes(self.figures / f"{name}.png", buffer.getvalue())
         return f"figures/{name}.png"
 
 
@@ -403,16 +411,51 @@ def policy_identity(residual_policy: str | None) -> dict:
     return {"path": residual_policy, "sha256": digest}
 
 
-def _load(path: Path, quick: bool, residual_policy: dict | None = None) -> dict | None:
+#: :func:`_load`'s ``residual_policy`` for a result kept whatever policy it was computed with.
+ANY_POLICY = object()
+
+
+def _load(path: Path, quick: bool, residual_policy: dict | None | object = None) -> dict | None:
     try:
         payload = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
+    if not isinstance(payload, dict) or "results" not in payload:
+        return None
     if payload.get("version") != RESULT_VERSION or payload.get("quick") != quick:
         return None
-    if payload.get("residual_policy") != residual_policy:
+    if residual_policy is not ANY_POLICY and payload.get("residual_policy") != residual_policy:
         return None
     return payload
+
+
+def _read_any(path: Path):
+    """A result file's payload whatever its version or mode (None if unreadable)."""
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _figure_paths(value) -> set[str]:
+    """The ``figures/NAME.png`` paths an experiment's results name (its figures under ``out/figures``)."""
+    if isinstance(value, dict):
+        return set().union(*(_figure_paths(v) for v in value.values())) if value else set()
+    if isinstance(value, list):
+        return set().union(*(_figure_paths(v) for v in value)) if value else set()
+    if (
+        isinstance(value, str)
+        and value.startswith("figures/")
+        and value.endswith(".png")
+        and "/" not in value[8:]
+    ):
+        return {value}
+    return set()
+
+
+def _remove_figures(out: Path, names: set[str]) -> None:
+    for name in names:
+        (out / name).unlink(missing_ok=True)
 
 
 def reproduce(
@@ -423,7 +466,9 @@ def reproduce(
     progress: bool = True,
     residual_policy: str | None = None,
 ) -> dict:
-    """Run (or resume) every experiment and write REPORT.md and results.json.
+    """Run (or resume) every experiment (``only``: these) and write REPORT.md and results.json from
+    every result of this mode in ``out/results`` — those of experiments ``only`` leaves out included. An
+    experiment run again removes the figures its earlier result named and this run did not draw again.
 
     ``residual_policy``: the HFCDDPG-CL policy of the walking tables (None: the shipped one).
     """
@@ -448,7 +493,9 @@ def reproduce(
             t0 = time.perf_counter()
             if log:
                 print(f"reproduce: {exp.name} started", file=sys.stderr, flush=True)
+            earlier = _figure_paths(_read_any(path))
             results = exp.run(ctx)
+            _remove_figures(out, earlier - _figure_paths(results))  # an earlier run's, not drawn again
             payload = {
                 "version": RESULT_VERSION,
                 "quick": quick,
@@ -467,5 +514,12 @@ def reproduce(
         elif log:
             print(f"reproduce: {exp.name} kept from {path}", file=sys.stderr, flush=True)
         collected[exp.name] = payload
-    write_report(out, quick, collected)
-    return collected
+    # The report covers every finished experiment in the folder, not only this call's (--only).
+    on_disk = {e.name: _load(results_dir / f"{e.name}.json", quick, ANY_POLICY) for e in EXPERIMENTS}
+    report = {
+        name: collected[name] if name in collected else on_disk[name]
+        for name in (e.name for e in EXPERIMENTS)
+        if name in collected or on_disk[name] is not None
+    }
+    write_report(out, quick, report)
+    return report

@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from crane_dynamics.io import atomic_write_bytes
 from crane_rl.experiments.executors import Executor, LocalProcessExecutor, SerialExecutor  # noqa: F401
 from crane_rl.learning.training import TrainConfig, train
 from crane_rl.report.paper import PAPER_RATIOS
@@ -139,8 +140,11 @@ def run_grid(
     runs = (executor or LocalProcessExecutor()).map(run_one, specs, desc=desc, label=run_label)
     agg = aggregate([r["summary"] for r in runs])
     if out is not None:
-        (out / "runs.json").write_text(json.dumps([r["summary"] for r in runs], indent=1) + "\n")
-        (out / "aggregate.json").write_text(json.dumps({str(k): v for k, v in agg.items()}, indent=1) + "\n")
+        # Atomic: a full disk or an interrupt leaves the old file or the new one, never half of one.
+        runs_text = json.dumps([r["summary"] for r in runs], indent=1) + "\n"
+        atomic_write_bytes(out / "runs.json", runs_text.encode())
+        agg_text = json.dumps({str(k): v for k, v in agg.items()}, indent=1) + "\n"
+        atomic_write_bytes(out / "aggregate.json", agg_text.encode())
     return GridResult(runs=runs, aggregate=agg)
 
 

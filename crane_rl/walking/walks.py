@@ -413,6 +413,10 @@ def reference_on_samples(result: SimResult, log_t: np.ndarray, log_q_ref: np.nda
     return np.asarray(log_q_ref)[idx]
 
 
+#: Every file :func:`write_walk` may write (a rerun removes those of them it does not write again).
+WALK_FILES = ("trajectory.npz", "metrics.json", "footholds.png", "joint_errors.png", "replay.html")
+
+
 def write_walk(
     out_dir: str | Path, result: SimResult, metrics: dict, run: WalkRun | None = None, replay: bool = True
 ) -> dict[str, Path]:
@@ -422,7 +426,8 @@ def write_walk(
     foothold-gait run ``footholds.png`` and ``joint_errors.png`` (the timed gait has no footholds and no
     joint reference log). ``trajectory.npz`` then also
     holds ``q_ref`` (N, 4) [rad] (the reference in force over the control period ending at each sample),
-    ``foothold_target_xz`` and ``foothold_achieved_xz`` (K, 2) [m] (NaN: never landed).
+    ``foothold_target_xz`` and ``foothold_achieved_xz`` (K, 2) [m] (NaN: never landed). Any file of
+    :data:`WALK_FILES` already in ``out_dir`` that this run does not write is removed; other files stay.
     """
     out = Path(out_dir)
     if not out.parent.exists():
@@ -478,6 +483,11 @@ def write_walk(
             run.terrain,
             table["target_xz"] if gait is not None else np.zeros((0, 2)),
         )
+    # A rerun into the folder replaces an earlier run's files: the ones it does not write again (a timed
+    # gait's plots, replay.html with replay=False) would otherwise sit beside its own as if they were.
+    for name in WALK_FILES:
+        if out / name not in paths.values():
+            (out / name).unlink(missing_ok=True)
     return paths
 
 
@@ -489,6 +499,7 @@ __all__ = [
     "STONES_FIRST_X_M",
     "STONE_COUNT",
     "STONE_WIDTH_M",
+    "WALK_FILES",
     "WalkInProgress",
     "WalkRun",
     "WalkSpec",
