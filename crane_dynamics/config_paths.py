@@ -1,14 +1,22 @@
 """Dotted paths into nested configuration dataclasses (``"swing.clearance_m"``): the leaves of a
-configuration, a copy with some of them replaced, and a configuration rebuilt from its plain dict.
+configuration, a copy with some of them replaced, a configuration rebuilt from its plain dict, and the
+valid range of every numeric leaf.
 
-One implementation for every nested config of the project (the walker's, the trainers'), used by the
-Python API (``WalkerConfig.with_overrides``) and the command line's ``--set KEY=VALUE`` alike.
+One implementation for every nested config of the project (the walker's, the simulator's, the trainers'),
+used by the Python API (``WalkerConfig.with_overrides``) and the command line's ``--set KEY=VALUE`` alike.
+
+Ranges: a config class lists its numeric fields' physical ranges in a ``RANGES`` class attribute
+(``{field name: Range(lo, hi, ...)}``) and calls :func:`check_ranges` first thing in its
+``__post_init__``; a value outside (or not a finite number, or a tuple of the wrong length) raises
+:class:`~crane_dynamics.exceptions.SettingRangeError` naming the dotted path and the range, for Python
+users and ``--set`` alike.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import types
 import typing
 from collections.abc import Mapping
@@ -16,7 +24,108 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from crane_dynamics.exceptions import SettingRangeError
+
 T = TypeVar("T")
+
+
+@dataclasses.dataclass(frozen=True)
+class Range:
+    """The valid values of a numeric setting (each element, for a tuple of numbers).
+
+    Attributes:
+        lo, hi: the bounds, in the setting's unit.
+        lo_open, hi_open: the bound itself is excluded.
+        why: what the bounds rest on (memory, run time, physics), told with the refusal.
+        max_items: most elements of a tuple of any length (``tuple[int, ...]``).
+    """
+
+    lo: float
+    hi: float
+    lo_open: bool = False
+    hi_open: bool = False
+    why: str = ""
+    max_items: int | None = None
+
+    def __post_init__(self) -> None:
+        if not self.lo <= self.hi:
+            raise ValueError(f"Range: lo ({self.lo}) must be <= hi ({self.hi})")
+
+    def interval(self) -> str:
+        """``"[lo, hi]"``, ``"(lo, hi]"``, ..."""
+        left, right = "(" if self.lo_open else "[", ")" if self.hi_open else "]"
+        return f"{left}{_number(self.lo)}, {_number(self.hi)}{right}"
+
+    def contains(self, value: float) -> bool:
+        above = self.lo < value if self.lo_open else self.lo <= value
+        return above and (value < self.hi if self.hi_open else value <= self.hi)
+
+
+def _number(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() and abs(x) >= 1 else f"{x:g}"
+
+
+def _is_real(value: Any) -> bool:
+    real = isinstance(value, int | float | np.integer | np.floating)
+    return real and not isinstance(value, bool | np.bool_)
+
+
+def _range_rule(rng: Range, hint: str) -> tuple[str, int | None, bool]:
+    """``(rule text, fixed length or None, integers only)`` of a field with type ``hint``."""
+    hint = hint.replace(" ", "").removesuffix("|None")
+    integer = hint in ("int", "tuple[int,...]") or (hint.startswith("tuple[int") and "float" not in hint)
+    kind = "integer" if integer else "number"
+    why = f" ({rng.why})" if rng.why else ""
+    if not hint.startswith("tuple["):
+        return f"{'an' if integer else 'a'} {kind} in {rng.interval()}{why}", None, integer
+    if hint.endswith(",...]"):
+        most = f" (at most {rng.max_items})" if rng.max_items else ""
+        return f"{kind}s{most} each in {rng.interval()}{why}", None, integer
+    length = hint.count(",") + 1
+    return f"{length} {kind}s each in {rng.interval()}{why}", length, integer
+
+
+def check_ranges(config: Any) -> None:
+    """Check every field ``type(config).RANGES`` names (see the module docstring); a ``| None`` field may
+    be None.
+
+    Raises:
+        SettingRangeError: the first field whose value is outside its range, not a finite number (an
+            integer, for an int field), or a tuple of the wrong length.
+    """
+    hints = {f.name: str(f.type) for f in dataclasses.fields(config)}
+    for name, rng in getattr(type(config), "RANGES", {}).items():
+        if name not in hints:
+            raise TypeError(f"{type(config).__name__}.RANGES names {name!r}, which is not a field")
+        value, hint = getattr(config, name), hints[name]
+        if value is None and hint.replace(" ", "").endswith("|None"):
+            continue
+        rule, length, integer = _range_rule(rng, hint)
+        if rule.startswith(("a ", "an ")):
+            items = [value]
+        elif isinstance(value, tuple | list | np.ndarray) and np.ndim(value) == 1:
+            items = list(value)
+            too_many = rng.max_items is not None and len(items) > rng.max_items
+            if too_many or (length is not None and len(items) != length):
+                items = None
+        else:
+            items = None
+        ok = items is not None and all(
+            _is_real(v)
+            and (not integer or isinstance(v, int | np.integer))
+            and math.isfinite(v)
+            and rng.contains(v)
+            for v in items
+        )
+        if not ok:
+            raise SettingRangeError(type(config).__name__, name, rule, value)
+
+
+def range_of(config: Any, path: str) -> Range | None:
+    """The :class:`Range` of the leaf at dotted ``path`` of ``config`` (None: the leaf has none)."""
+    head, _, leaf = path.rpartition(".")
+    owner = _group_at(config, head) if head else config
+    return None if owner is None else getattr(type(owner), "RANGES", {}).get(leaf)
 
 
 def _is_config(value: Any) -> bool:
@@ -130,7 +239,10 @@ def _replace(config: T, changes: Mapping[str, Any]) -> T:
         else:
             direct[head] = value
     for head, group_changes in inner.items():
-        direct[head] = _replace(direct.get(head, getattr(config, head)), group_changes)
+        try:
+            direct[head] = _replace(direct.get(head, getattr(config, head)), group_changes)
+        except SettingRangeError as err:  # named from the config the path starts at
+            raise err.within(type(config).__name__, head) from None
     return dataclasses.replace(config, **direct)  # type: ignore[type-var]
 
 
@@ -152,7 +264,10 @@ def from_plain(cls: type[T], data: Mapping[str, Any]) -> T:
     for name, value in data.items():
         hint = hints[name]
         if dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
-            value = from_plain(hint, value)
+            try:
+                value = from_plain(hint, value)
+            except SettingRangeError as err:
+                raise err.within(cls.__name__, name) from None
         elif isinstance(value, list) and _allows_tuple(hint):
             value = _tuples(value)
         values[name] = value
@@ -175,4 +290,12 @@ def _tuples(value: Any) -> Any:
     return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
 
 
-__all__ = ["from_plain", "leaf_fields", "replace_paths", "unknown_path_message"]
+__all__ = [
+    "Range",
+    "check_ranges",
+    "from_plain",
+    "leaf_fields",
+    "range_of",
+    "replace_paths",
+    "unknown_path_message",
+]

@@ -21,11 +21,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 import pinocchio as pin
 
+from crane_dynamics.config_paths import Range, check_ranges
 from crane_dynamics.contact import stance_force, stance_force_from_acceleration
 from crane_dynamics.coordinates import (
     RELABEL_INV,
@@ -98,7 +99,33 @@ class SimConfig:
     min_normal_force_n: float = 0.0
     backend: str = "fast"
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "control_dt_s": Range(1e-5, 0.02, why="s; 10 µs to 20 ms, the rates of real joint controllers"),
+        "substeps": Range(
+            1,
+            20,
+            why="integration steps per control period; RK4's energy error over 3 steps is already 5e-9 J "
+            "at 4, and at 20 the reference backend still takes under a second per step (≈ 0.9 s measured)",
+        ),
+        "friction_mu": Range(0.0, 2.0, why="Coulomb coefficient; rubber on concrete is ≈ 1"),
+        "max_time_s": Range(
+            0.0,
+            3600.0,
+            lo_open=True,
+            why="s of simulated time; above the longest walk (2 s × 1000 steps + 5 s), and every "
+            "sample is recorded in memory",
+        ),
+        "arm_height_m": Range(0.0, 0.05, why="m; the swing apex is a few cm"),
+        "min_hip_height_m": Range(-10.0, 1.0, why="m; the straight leg is 0.7 m; < 0 turns the check off"),
+        "max_pitch_rad": Range(0.0, math.pi, lo_open=True, why="rad"),
+        "miss_depth_m": Range(0.0, 0.5, lo_open=True, why="m"),
+        "scuff_depth_m": Range(0.0, 0.01, why="m"),
+        "min_normal_force_n": Range(0.0, 200.0, why="N; the robot weighs ≈ 81 N"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         if self.backend not in BACKENDS:
             raise ValueError(f"unknown backend {self.backend!r}; valid: {', '.join(BACKENDS)}")
         if not (math.isfinite(self.control_dt_s) and self.control_dt_s > 0):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -222,7 +223,7 @@ def test_config_validation() -> None:
         TrainConfig(method="ppo")
     with pytest.raises(ValueError):
         TrainConfig(state=7)
-    with pytest.raises(ValueError, match="actor_lr must be a finite number >= 0, got nan"):
+    with pytest.raises(ValueError, match=re.escape("actor_lr must be a number in [0, 1], got nan")):
         TrainConfig(actor_lr=float("nan"))
     assert TrainConfig.from_dict(TrainConfig(method="ddpg").to_dict()) == TrainConfig(method="ddpg")
     assert TrainConfig(method="ddpg").env.terminate_on_violation

@@ -25,6 +25,7 @@ import json
 import time
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -33,6 +34,8 @@ from torchrl.data import Bounded
 from torchrl.modules import AdditiveGaussianModule, ValueOperator
 from tqdm.auto import tqdm
 
+from crane_dynamics.config_paths import Range, check_ranges
+from crane_dynamics.exceptions import SettingRangeError
 from crane_dynamics.model import default_crane
 from crane_rl.closed_loop.residual_env import DEFAULT_CELLS, ResidualEnvConfig, ResidualWalkEnv
 from crane_rl.learning.agents import DeviationActorNet, DeviationCriticNet
@@ -139,7 +142,43 @@ class ResidualTrainConfig:
     fall_penalty: float = 100.0
     num_threads: int = 1
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "seed": Range(0, 2**32 - 1, why="numpy's and torch's seeds"),
+        "total_decisions": Range(1, 10_000_000, why="as --decisions"),
+        "num_walkers": Range(1, 64, why="simulated walks stepped together, each a simulator in memory"),
+        "frames_per_batch": Range(
+            1,
+            100_000,
+            why="decisions per batch; the collector holds a batch in memory and every walker steps "
+            "frames_per_batch / num_walkers decisions (10 ms each) before an update",
+        ),
+        "episode_steps": Range(3, 1000, why="touchdowns, as --episode-steps"),
+        "init_noise_rad": Range(0.0, 0.1, why="rad, as walk's --init-noise"),
+        "hidden": Range(1, 1024, max_items=8, why="layer widths; 1024 × 1024 weights are 4 MB a layer"),
+        "actor_lr": Range(0.0, 1.0, lo_open=True),
+        "critic_lr": Range(0.0, 1.0, lo_open=True),
+        "gamma": Range(0.0, 1.0, lo_open=True, hi_open=True),
+        "tau": Range(0.0, 1.0, lo_open=True),
+        "batch_size": Range(1, 65_536, why="transitions per update"),
+        "buffer_size": Range(
+            1,
+            2_000_000,
+            why="transitions; the replay storage is allocated whole at the first write (≈ 100 bytes a "
+            "transition), and 2e6 is 10 × the default",
+        ),
+        "learning_starts": Range(0, 10_000_000, why="transitions"),
+        "actor_starts": Range(0, 10_000_000, why="transitions"),
+        "updates_per_decision": Range(0.0, 64.0),
+        "noise_std_fraction": Range(0.0, 2.0, lo_open=True, why="of Δq_max"),
+        "foothold_weight": Range(0.0, 1000.0),
+        "foothold_cap": Range(0.0, 100.0, lo_open=True, why="foothold tolerances"),
+        "fall_penalty": Range(0.0, 1e5),
+        "num_threads": Range(1, 256, why="torch intra-op threads"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         for name in (
             "total_decisions", "num_walkers", "frames_per_batch", "episode_steps", "batch_size", "buffer_size"
         ):  # fmt: skip
@@ -184,7 +223,10 @@ class ResidualTrainConfig:
     def from_dict(cls, d: dict) -> ResidualTrainConfig:
         known = {f.name for f in fields(cls)}
         d = {k: v for k, v in d.items() if k in known}
-        d["residual"] = ResidualConfig.from_dict(d["residual"])
+        try:
+            d["residual"] = ResidualConfig.from_dict(d["residual"])
+        except SettingRangeError as err:
+            raise err.within(cls.__name__, "residual") from None
         d["cells"] = tuple(tuple(c) for c in d["cells"])
         d["hidden"] = tuple(d["hidden"])
         return cls(**d)

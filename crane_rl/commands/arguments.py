@@ -125,10 +125,11 @@ def apply_overrides(config, pairs: list[tuple[str, str]] | None):
     dotted path of a setting (``swing.clearance_m``); the dataclasses validate the values.
 
     Raises:
-        ValueError: an unknown key (the message names the closest and the valid ones) or a value of the
-            wrong type.
+        ValueError: an unknown key (the message names the closest and the valid ones), a value of the
+            wrong type, or one outside the setting's range (the message names the range).
     """
     from crane_dynamics.config_paths import leaf_fields, replace_paths, unknown_path_message
+    from crane_dynamics.exceptions import SettingRangeError
 
     if not pairs:
         return config
@@ -138,7 +139,11 @@ def apply_overrides(config, pairs: list[tuple[str, str]] | None):
         if key not in leaves:
             raise ValueError(f"--set {unknown_path_message(key, config)}")
         changes[key] = _convert(key, leaves[key], text)
-    return replace_paths(config, changes)
+    try:
+        return replace_paths(config, changes)
+    except SettingRangeError as err:  # named as it was given: --set PATH=VALUE
+        given = dict(pairs).get(err.path, repr(err.value))
+        raise ValueError(f"--set {err.path}={given}: must be {err.rule}") from None
 
 
 #: ``--set`` keys with this prefix set :class:`crane_dynamics.simulator.SimConfig` fields of a walk.

@@ -19,12 +19,15 @@ with numpy float64 matmuls, a few microseconds per call.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
+import torch
 
 from crane_rl.learning.checkpoint import POLICY_FORMAT, CheckpointError, load_checked
 from crane_rl.learning.constraint_layer import constrain_increment_np
-from crane_rl.learning.deviation_env import DeviationEnvConfig
+from crane_rl.learning.deviation_env import QUADRANT_SIGNS, DeviationEnvConfig
 
 
 class Corrector:
@@ -78,11 +81,77 @@ def mlp_weights(state_dict: dict) -> list[tuple[np.ndarray, np.ndarray]]:
     ]
 
 
+def checked_actor(
+    state_dict: Any, n_inputs: int, hidden: Any = None
+) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray, np.ndarray]:
+    """The actor of a policy file (:class:`~crane_rl.learning.agents.DeviationActorNet`'s state dict) as
+    ``(weights, obs_scale, dq_max)``, float64, once every tensor is what the network declares.
+
+    Checked: only ``obs_scale``, ``dq_max`` and ``mlp.<i>.weight`` / ``.bias`` tensors, floating point
+    and finite; ``obs_scale`` of ``n_inputs`` positive scales, ``dq_max`` of 2 positive limits; each layer
+    a 2-D weight and a bias of its output size, chained (a layer's inputs are the previous one's outputs)
+    from ``n_inputs`` inputs to 2 outputs, the hidden widths those of ``hidden`` when the file states
+    them. A file that passes walks the same on the compiled and the reference backend (the compiled MLP
+    reads the sizes the weights give).
+
+    Raises:
+        ValueError: naming the tensor and what is wrong with it.
+    """
+    if not isinstance(state_dict, Mapping):
+        raise ValueError(f"actor_state_dict must be a dict of tensors, got {type(state_dict).__name__}")
+    layers: dict[int, dict[str, torch.Tensor]] = {}
+    for key, tensor in state_dict.items():
+        if not isinstance(tensor, torch.Tensor) or not tensor.is_floating_point():
+            raise ValueError(f"actor_state_dict[{key!r}] must be a floating-point tensor")
+        if not bool(torch.isfinite(tensor).all()):
+            raise ValueError(f"actor_state_dict[{key!r}] holds NaN or infinite values")
+        if key in ("obs_scale", "dq_max"):
+            continue
+        parts = str(key).split(".")
+        layer_key = len(parts) == 3 and parts[0] == "mlp" and parts[1].isdigit()
+        if not layer_key or parts[2] not in ("weight", "bias"):
+            raise ValueError(f"actor_state_dict holds {key!r}, not a tensor of the actor network")
+        layers.setdefault(int(parts[1]), {})[parts[2]] = tensor
+    for key, size in (("obs_scale", n_inputs), ("dq_max", 2)):
+        if key not in state_dict:
+            raise ValueError(f"actor_state_dict has no {key!r}")
+        tensor = state_dict[key]
+        if tuple(tensor.shape) != (size,):
+            raise ValueError(f"actor_state_dict[{key!r}] has shape {tuple(tensor.shape)}, expected ({size},)")
+        if not bool((tensor > 0).all()):
+            raise ValueError(f"actor_state_dict[{key!r}] must be positive, got {tensor.tolist()}")
+    if not layers:
+        raise ValueError("actor_state_dict has no mlp layers")
+    weights = []
+    width = n_inputs
+    for index in sorted(layers):
+        layer = layers[index]
+        missing = [part for part in ("weight", "bias") if part not in layer]
+        if missing:
+            raise ValueError(f"layer mlp.{index} has no {' or '.join(missing)}")
+        w, b = layer["weight"], layer["bias"]
+        if w.ndim != 2 or w.shape[1] != width:
+            raise ValueError(f"mlp.{index}.weight has shape {tuple(w.shape)}, expected (outputs, {width})")
+        if tuple(b.shape) != (w.shape[0],):
+            raise ValueError(f"mlp.{index}.bias has shape {tuple(b.shape)}, expected ({w.shape[0]},)")
+        weights.append((w.double().numpy(), b.double().numpy()))
+        width = w.shape[0]
+    if width != 2:
+        raise ValueError(f"the network has {width} outputs, expected 2 (hip, knee)")
+    widths = [w.shape[0] for w, _ in weights[:-1]]
+    if hidden is not None and list(hidden) != widths:
+        raise ValueError(f"the network's hidden widths {widths} are not the {list(hidden)} the file states")
+    obs_scale = state_dict["obs_scale"].double().numpy()
+    dq_max = state_dict["dq_max"].double().numpy()
+    return weights, obs_scale, dq_max
+
+
 def load_corrector(path: str | os.PathLike) -> Corrector:
     """Load ``policy.pt`` (written by :func:`crane_rl.learning.training.train`) as a numpy :class:`Corrector`.
 
     Raises:
-        CheckpointError: the file is missing, corrupt, foreign, or its weights do not form the actor.
+        CheckpointError: the file is missing, corrupt, foreign, or its weights do not form the actor
+            (:func:`checked_actor`), or its settings are out of range; the message names the file.
     """
     payload = load_checked(path, POLICY_FORMAT)
     if payload.get("kind") == "closed-loop-residual":  # crane_rl.walking.residual.RESIDUAL_KIND
@@ -91,13 +160,18 @@ def load_corrector(path: str | os.PathLike) -> Corrector:
             "(use it with --controller hfcddpg-cl)"
         )
     try:
-        sd = payload["actor_state_dict"]
         cfg = DeviationEnvConfig.from_dict(payload["env_config"])
-        weights = mlp_weights(sd)
-        if not weights or weights[0][0].shape[1] != 2 or weights[-1][0].shape[0] != 2:
-            raise ValueError("the network does not map 2 inputs to 2 outputs")
-        obs_scale = sd["obs_scale"].double().numpy()
-        dq_max = sd["dq_max"].double().numpy()
+        weights, obs_scale, dq_max = checked_actor(payload["actor_state_dict"], 2, payload.get("hidden"))
+        if not np.allclose(dq_max, cfg.dq_max_rad, rtol=1e-6, atol=0.0):
+            raise ValueError(
+                f"the network's Δq_max {dq_max.tolist()} is not its env_config's {list(cfg.dq_max_rad)}"
+            )
+        state = payload.get("state")
+        if state is not None and state not in QUADRANT_SIGNS:
+            raise ValueError(f"state must be 1, 2, 3 or 4, got {state!r}")
+        env_step = payload.get("env_step")
+        if env_step is not None and not (isinstance(env_step, int) and env_step >= 0):
+            raise ValueError(f"env_step must be an integer >= 0, got {env_step!r}")
     except (KeyError, ValueError, TypeError, AttributeError, IndexError) as err:
         raise CheckpointError(f"{path}: policy file is incomplete or malformed: {err}") from err
     low, high = cfg.bounds()

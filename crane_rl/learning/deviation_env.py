@@ -44,7 +44,9 @@ CDDPG's actor output never triggers one (its constraint layer).
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
+from typing import ClassVar
 
 import numpy as np
 import torch
@@ -52,6 +54,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from crane_dynamics.config_paths import Range, check_ranges
 from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS, JointLimits
 from crane_rl.learning.env_specs import done_spec
 
@@ -95,7 +98,21 @@ class DeviationEnvConfig:
     init_min_fraction: float = 0.0
     violation_tol_rad: float = 1e-6
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "e_max_rad": Range(0.0, MAX_DEVIATION_RAD, lo_open=True, why="rad, a swing-leg deviation"),
+        "deviation_low_rad": Range(-math.pi, 0.0, why="rad; the box must contain the target 0"),
+        "deviation_high_rad": Range(0.0, math.pi, why="rad; the box must contain the target 0"),
+        "dq_max_rad": Range(0.0, 0.5, lo_open=True, why="rad per step"),
+        "max_steps": Range(1, 10_000, why="steps per episode"),
+        "violation_penalty": Range(0.0, 1e6),
+        "quadrant": Range(1, 4),
+        "init_min_fraction": Range(0.0, 1.0),
+        "violation_tol_rad": Range(0.0, 0.01, why="rad, slack for rounding"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         if self.quadrant not in QUADRANT_SIGNS:
             raise ValueError(f"quadrant (training state) must be 1, 2, 3 or 4, got {self.quadrant}")
         e = np.asarray(self.e_max_rad, dtype=float)

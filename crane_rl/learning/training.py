@@ -29,12 +29,15 @@ import math
 import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType
 from tqdm.auto import tqdm
 
+from crane_dynamics.config_paths import Range, check_ranges
+from crane_dynamics.exceptions import SettingRangeError
 from crane_rl.learning.agents import METHODS, Agent, make_agent
 from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, POLICY_FORMAT, POLICY_VERSION
 from crane_rl.learning.ddpg_run import (
@@ -139,9 +142,49 @@ class TrainConfig:
     plateau_fraction: float = 0.2
     num_threads: int = 1
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "state": Range(1, 4, why="a quadrant"),
+        "seed": Range(0, 2**32 - 1, why="numpy's and torch's seeds"),
+        "total_steps": Range(1, 10_000_000, why="as --steps"),
+        "num_envs": Range(1, 256, why="environments stepped together"),
+        "frames_per_batch": Range(
+            1,
+            100_000,
+            why="env steps per batch; the collector holds a batch in memory (≈ 100 bytes a frame: "
+            "observation, action, reward, flags and the next observation), and updates wait for it",
+        ),
+        "updates_per_step": Range(0.0, 64.0),
+        "warmup_steps": Range(0, 10_000_000, why="env steps"),
+        "learning_starts": Range(0, 10_000_000, why="env steps"),
+        "hidden": Range(1, 1024, max_items=8, why="layer widths; 1024 × 1024 weights are 4 MB a layer"),
+        "actor_lr": Range(0.0, 1.0),
+        "critic_lr": Range(0.0, 1.0),
+        "gamma": Range(0.0, 1.0, hi_open=True),
+        "tau": Range(0.0, 1.0, lo_open=True),
+        "batch_size": Range(1, 65_536, why="transitions per update"),
+        "buffer_size": Range(
+            1,
+            2_000_000,
+            why="transitions; the replay storage is allocated whole at the first write (≈ 100 bytes a "
+            "transition), and 2e6 is 20 × the default",
+        ),
+        "noise_std_fraction": Range(0.0, 2.0, why="of Δq_max"),
+        "checkpoint_every_steps": Range(1, 10_000_000, why="env steps"),
+        "convergence_window": Range(1, 10_000, why="episodes"),
+        "convergence_threshold": Range(0.0, 1.0, why="a normalised return is at most 1"),
+        "plateau_tolerance": Range(0.0, 1.0, lo_open=True),
+        "plateau_fraction": Range(0.0, 1.0, lo_open=True),
+        "num_threads": Range(1, 256, why="torch intra-op threads"),
+    }
+
     def __post_init__(self) -> None:
         if isinstance(self.env, dict):
-            self.env = DeviationEnvConfig.from_dict(self.env)
+            try:
+                self.env = DeviationEnvConfig.from_dict(self.env)
+            except SettingRangeError as err:
+                raise err.within(type(self).__name__, "env") from None
+        check_ranges(self)
         self.hidden = tuple(int(h) for h in self.hidden)
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")

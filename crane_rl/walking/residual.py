@@ -26,13 +26,15 @@ import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
+from crane_dynamics.config_paths import Range, check_ranges
 from crane_dynamics.gait import LEG_JOINTS
 from crane_rl.learning.checkpoint import POLICY_FORMAT, CheckpointError, load_checked
 from crane_rl.learning.constraint_layer import constrain_increment_np
-from crane_rl.learning.corrector import Corrector, mlp_weights
+from crane_rl.learning.corrector import Corrector, checked_actor
 
 DEFAULT_RESIDUAL_POLICY = Path(__file__).resolve().parent.parent / "data" / "residual_policy.pt"
 #: ``kind`` of a residual policy file (the offline correctors have none).
@@ -66,7 +68,18 @@ class ResidualConfig:
     obs_scale: tuple[float, ...] = (0.045, 0.123, 3.0, 3.0, 1.0, 0.3, 0.2)
     max_phase: float = 1.5
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "dq_max_rad": Range(0.0, 0.5, lo_open=True, why="rad per decision"),
+        "decision_period_ticks": Range(1, 1000, why="control ticks; 1000 at 1 kHz is one decision a second"),
+        "obs_scale": Range(
+            0.0, 1000.0, lo_open=True, max_items=len(OBSERVATION_NAMES), why="in the entries' units"
+        ),
+        "max_phase": Range(1.0, 10.0, why="the swing phase reaches 1 at the planned touchdown"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         if len(self.dq_max_rad) != 2 or not all(math.isfinite(v) and v > 0 for v in self.dq_max_rad):
             raise ValueError(f"dq_max_rad must be two positive numbers, got {self.dq_max_rad!r}")
         if not (isinstance(self.decision_period_ticks, int) and self.decision_period_ticks >= 1):
@@ -233,7 +246,9 @@ def load_residual_policy(path: str | os.PathLike | None = None) -> ResidualPolic
         path: the file; None for the shipped default.
 
     Raises:
-        CheckpointError: missing, corrupt, foreign, an offline corrector, or malformed weights.
+        CheckpointError: missing, corrupt, foreign, an offline corrector, malformed weights
+            (:func:`crane_rl.learning.corrector.checked_actor`) or settings out of range; the message names
+            the file.
     """
     path = DEFAULT_RESIDUAL_POLICY if path is None else Path(path)
     payload = load_checked(path, POLICY_FORMAT)
@@ -244,13 +259,20 @@ def load_residual_policy(path: str | os.PathLike | None = None) -> ResidualPolic
         )
     try:
         config = ResidualConfig.from_dict(payload["residual_config"])
-        sd = payload["actor_state_dict"]
-        weights = mlp_weights(sd)
+        train_config = payload.get("train_config")
+        hidden = train_config.get("hidden") if isinstance(train_config, dict) else None
         n_obs = len(OBSERVATION_NAMES)
-        if not weights or weights[0][0].shape[1] != n_obs or weights[-1][0].shape[0] != 2:
-            raise ValueError(f"the network does not map {n_obs} inputs to 2 outputs")
-        if not np.allclose(sd["dq_max"].double().numpy(), config.dq_max_rad, rtol=1e-6, atol=0.0):
+        weights, obs_scale, dq_max = checked_actor(payload["actor_state_dict"], n_obs, hidden)
+        if not np.array_equal(obs_scale, np.ones(n_obs)):  # the policy sees the observation scaled
+            raise ValueError(
+                f"the network's obs_scale must be ones (residual_config scales the observation), got "
+                f"{obs_scale.tolist()}"
+            )
+        if not np.allclose(dq_max, config.dq_max_rad, rtol=1e-6, atol=0.0):
             raise ValueError("the network's Δq_max does not match its residual_config")
+        decisions = payload.get("decisions")
+        if decisions is not None and not (isinstance(decisions, int) and decisions >= 0):
+            raise ValueError(f"decisions must be an integer >= 0, got {decisions!r}")
     except (KeyError, ValueError, TypeError, AttributeError, IndexError) as err:
         raise CheckpointError(f"{path}: residual policy file is incomplete or malformed: {err}") from err
     ones = np.ones(len(OBSERVATION_NAMES))

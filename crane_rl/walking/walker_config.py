@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from crane_dynamics.config_paths import from_plain, replace_paths
+from crane_dynamics.config_paths import Range, check_ranges, from_plain, replace_paths
 from crane_dynamics.controllers.base import JointController
 from crane_dynamics.controllers.contact_filter import ContactFilterConfig
 from crane_dynamics.controllers.pd import PDController
@@ -105,7 +105,16 @@ class SpeedConfig:
     min_mps: float = 0.4
     max_mps: float = 1.0
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "desired_mps": Range(0.0, 2.0, lo_open=True, why="m/s; the walker reaches ≈ 0.4–1"),
+        "step_time_s": Range(0.1, 2.0, why="s"),
+        "min_mps": Range(0.0, 2.0, lo_open=True, why="m/s"),
+        "max_mps": Range(0.0, 2.0, lo_open=True, why="m/s"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         _positive("speed", self, "step_time_s", "min_mps", "max_mps")
         if self.desired_mps is not None and not (_number(self.desired_mps) and self.desired_mps > 0):
             _fail("speed", "desired_mps", "a positive number or None", self.desired_mps)
@@ -136,7 +145,18 @@ class LeanConfig:
     min_rad: float = 0.0
     max_rad: float = 0.5
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "ref_rad": Range(-1.0, 1.0, why="rad; the torso falls past sim.max_pitch_rad 1.2"),
+        "ref_step_m": Range(0.05, 0.6, why="m, a step length"),
+        "per_step_rad_per_m": Range(-10.0, 10.0, why="rad/m"),
+        "gain_rad_per_mps": Range(-2.0, 2.0, why="rad s/m"),
+        "min_rad": Range(-1.0, 1.0, why="rad"),
+        "max_rad": Range(-1.0, 1.0, why="rad"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         _finite("lean", self, *(f.name for f in fields(self)))
         if self.min_rad > self.max_rad:
             _fail("lean", "min_rad", f"<= max_rad ({self.max_rad})", self.min_rad)
@@ -157,7 +177,15 @@ class FootholdConfig:
     max_step_ratio: float = 1.1
     tolerance_m: float = 0.02
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "flat_step_length_m": Range(0.1, 0.6, why="m, as walk's --step-length"),
+        "max_step_ratio": Range(0.0, 3.0, lo_open=True),
+        "tolerance_m": Range(0.0, 0.2, lo_open=True, why="m"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         _positive("footholds", self, "flat_step_length_m", "max_step_ratio", "tolerance_m")
 
 
@@ -188,7 +216,17 @@ class TouchdownConfig:
     offset_max_m: float = 0.05
     min_hip_travel_m: float = 0.05
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "hip_offset_m": Range(-0.2, 0.2, why="m"),
+        "leg_fraction": Range(0.0, 1.0, lo_open=True),
+        "speed_gain_s": Range(-1.0, 1.0, why="m per m/s"),
+        "offset_max_m": Range(0.0, 0.2, why="m"),
+        "min_hip_travel_m": Range(0.0, 0.5, lo_open=True, why="m"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         _finite("touchdown", self, "hip_offset_m", "speed_gain_s")
         _non_negative("touchdown", self, "offset_max_m")
         _within("touchdown", self, "leg_fraction", "(0, 1]")
@@ -225,7 +263,19 @@ class SwingConfig:
     smooth: bool = True
     max_reach_fraction: float = 0.995
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "clearance_m": Range(0.0, 0.3, why="m; the leg is 0.7 m long"),
+        "xfrac": Range(0.0, 1.0, lo_open=True),
+        "apex_phase": Range(0.0, 1.0, lo_open=True, hi_open=True),
+        "lift_time_s": Range(0.0, 1.0, lo_open=True, why="s"),
+        "lift_phase": Range(0.0, 1.0, hi_open=True),
+        "descent_m_per_phase": Range(0.0, 2.0, lo_open=True, why="m per unit phase"),
+        "max_reach_fraction": Range(0.0, 1.0, lo_open=True),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         _non_negative("swing", self, "clearance_m")
         _within("swing", self, "xfrac", "(0, 1]")
         _within("swing", self, "apex_phase", "(0, 1)")
@@ -262,7 +312,17 @@ class StanceConfig:
     step_down_knee_end_phase: float = 0.6
     step_down_knee_release: float = 0.3
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "knee_rad": Range(-0.5, 1.7, why="rad; the knee's range is 0–100°"),
+        "step_down_knee_rad_per_m": Range(0.0, 50.0, why="rad/m"),
+        "step_down_knee_max_rad": Range(0.0, 1.7, why="rad"),
+        "step_down_knee_end_phase": Range(0.0, 1.0, lo_open=True),
+        "step_down_knee_release": Range(0.0, 1.0),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         _finite("stance", self, "knee_rad")
         _non_negative("stance", self, "step_down_knee_rad_per_m", "step_down_knee_max_rad")
         _within("stance", self, "step_down_knee_end_phase", "(0, 1]")
@@ -293,7 +353,18 @@ class StartConfig:
     kp: tuple[float, float, float, float] = (150.0, 60.0, 150.0, 60.0)
     kd: tuple[float, float, float, float] = (8.0, 2.0, 8.0, 2.0)
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "stance_knee_rad": Range(-0.5, 1.7, why="rad; the knee's range is 0–100°"),
+        "hip_ahead_m": Range(-0.2, 0.2, why="m"),
+        "rear_foot_m": Range(0.0, 0.4, lo_open=True, why="m"),
+        "steps": Range(0, 20, why="start-up steps"),
+        "kp": Range(0.0, 2000.0, why="N m/rad"),
+        "kd": Range(0.0, 200.0, why="N m s/rad; dt kd times the joint's mobility must stay below 1"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         _finite("start", self, "stance_knee_rad", "hip_ahead_m")
         _positive("start", self, "rear_foot_m")
         if not isinstance(self.steps, int) or isinstance(self.steps, bool) or self.steps < 0:
@@ -339,7 +410,17 @@ class JointControlConfig:
     gravity_compensation: bool = True
     transition_time_s: float = 0.12
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "stance_kp": Range(0.0, 2000.0, why="N m/rad"),
+        "stance_kd": Range(0.0, 200.0, why="N m s/rad"),
+        "swing_kp": Range(0.0, 2000.0, why="N m/rad"),
+        "swing_kd": Range(0.0, 200.0, why="N m s/rad"),
+        "transition_time_s": Range(0.0, 1.0, why="s; a step lasts ≈ 0.5 s"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         if self.controller not in JOINT_CONTROLLERS:
             _fail("control", "controller", f"one of {', '.join(JOINT_CONTROLLERS)}", self.controller)
         for name in ("stance_kp", "stance_kd", "swing_kp", "swing_kd"):
@@ -377,7 +458,15 @@ class IKConfig:
     jacobian_damping: float = 1e-3
     feedforward_filter_s: float = 0.02
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "damping": Range(0.0, 1.0, lo_open=True, why="m/rad"),
+        "jacobian_damping": Range(0.0, 1.0, why="m²"),
+        "feedforward_filter_s": Range(0.0, 1.0, why="s"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         if self.method not in IK_METHODS:
             _fail("ik", "method", f"one of {', '.join(IK_METHODS)}", self.method)
         _positive("ik", self, "damping")
@@ -408,7 +497,15 @@ class ContactConfig:
     speed_fraction: float = 0.9
     acceleration_weighted: bool = True
 
+    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
+    RANGES: ClassVar[dict[str, Range]] = {
+        "min_normal_force_n": Range(0.0, 200.0, why="N; the robot weighs ≈ 81 N"),
+        "friction_mu": Range(0.0, 2.0, lo_open=True),
+        "speed_fraction": Range(0.0, 1.0, lo_open=True, why="of the URDF velocity limits"),
+    }
+
     def __post_init__(self) -> None:
+        check_ranges(self)
         _flags("contact", self, "filter", "acceleration_weighted")
         _finite("contact", self, "min_normal_force_n", "friction_mu", "speed_fraction")
         try:  # validates the filter's margins even while the filter is off
