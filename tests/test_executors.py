@@ -82,6 +82,7 @@ def test_a_signalled_pool_leaves_no_worker_behind(sig, tmp_path):
             # a background job inherits SIGINT ignored; a terminal's foreground command has the default
             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
         )
+    tree: list[int] = []
     try:
         tree = wait_for_workers(proc.pid, 2)
         deadline = time.monotonic() + 60
@@ -92,7 +93,8 @@ def test_a_signalled_pool_leaves_no_worker_behind(sig, tmp_path):
     finally:
         proc.kill()
         proc.wait()
-    assert still_alive(tree) == [], (tree, (tmp_path / "stderr.txt").read_text()[-2000:])
+        left = still_alive(tree)  # and kills them: the test leaves no process behind either way
+    assert left == [], (tree, (tmp_path / "stderr.txt").read_text()[-2000:])
     sizes = {log: log.stat().st_size for log in logs.glob("*.log")}
     time.sleep(0.5)
     assert {log: log.stat().st_size for log in logs.glob("*.log")} == sizes, "a worker still writes"

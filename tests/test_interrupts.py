@@ -117,9 +117,15 @@ def test_a_signalled_pool_command_stops_its_workers_and_says_one_line(sig: str, 
             start_new_session=True,
             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
         )
+    tree: list[int] = []
     try:
         tree = wait_for_workers(proc.pid, 2)
-        time.sleep(3.0)  # the workers are training
+        # The workers are training (they have written a policy): they hold locks (tqdm's, torch's) whose
+        # semaphores a worker killed outright would leak.
+        deadline = time.monotonic() + 120
+        while not list(out.glob("*/policy.pt")) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        time.sleep(1.0)
         tree = sorted(set(tree) | set(descendants(proc.pid)))
         if sig == "SIGINT":
             os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C sends
@@ -129,8 +135,9 @@ def test_a_signalled_pool_command_stops_its_workers_and_says_one_line(sig: str, 
     finally:
         proc.kill()
         proc.wait()
+        left = still_alive(tree)  # and kills them: the test leaves no process behind either way
     err = (tmp_path / "stderr.txt").read_text()
-    assert still_alive(tree) == [], err[-2000:]
+    assert left == [], err[-2000:]
     word, code = ("interrupted", 130) if sig == "SIGINT" else ("terminated", 143)
     assert proc.returncode == code, err[-2000:]
     assert err.strip().splitlines() == [f"crane train-grid: {word}; finished results are kept"], err[-2000:]

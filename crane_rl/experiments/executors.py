@@ -170,6 +170,7 @@ def _worker_init(parent_pid: int) -> None:
     parent stops the workers itself, without a traceback from each of them. On Linux a worker also ends
     with its parent, should the parent be killed outright (SIGKILL) and have no chance to stop it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _worker_terminated)
     if sys.platform.startswith("linux"):
         try:
             import ctypes
@@ -180,6 +181,18 @@ def _worker_init(parent_pid: int) -> None:
             pass
     if os.getppid() != parent_pid:  # the parent was gone before the line above took effect
         os._exit(1)
+
+
+def _worker_terminated(signum, frame) -> None:
+    """A worker's SIGTERM (the parent's terminate()): release what the worker registered with the
+    multiprocessing resource tracker (the semaphores of its locks, e.g. tqdm's) and leave now; dying
+    without it makes the tracker warn of leaked semaphores when the command ends."""
+    try:
+        from multiprocessing import util
+
+        util._run_finalizers(0)
+    finally:
+        os._exit(128 + signum)
 
 
 def stop_pool(pool: ProcessPoolExecutor, grace_s: float = 5.0) -> None:
