@@ -2,8 +2,10 @@
 
 Each finished experiment is kept in DIR/results/NAME.json (a rerun skips it); REPORT.md and results.json
 are built from every result file in DIR/results of the same mode, those of experiments left out with
---only included. One run at a time per folder: a second run into a folder in use exits 2 naming the
-other run's pid. Ctrl-C (exit 130) or SIGTERM (exit 143) stops every worker process before it returns.
+--only included; an experiment run again removes the figures of its earlier result that it does not draw
+again (other files are left alone). One run at a time per folder: a second run into a folder in use exits
+2 naming the other run's pid. Ctrl-C (exit 130) or SIGTERM (exit 143) stops every worker process before it
+returns.
 """
 
 from __future__ import annotations
