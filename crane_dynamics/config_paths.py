@@ -38,6 +38,8 @@ class Range:
         lo_open, hi_open: the bound itself is excluded.
         why: what the bounds rest on (memory, run time, physics), told with the refusal.
         max_items: most elements of a tuple of any length (``tuple[int, ...]``).
+        off: a value outside the range that is also valid, turning the check it sets off (``math.inf``
+            for a fall threshold); None: none.
     """
 
     lo: float
@@ -46,6 +48,7 @@ class Range:
     hi_open: bool = False
     why: str = ""
     max_items: int | None = None
+    off: float | None = None
 
     def __post_init__(self) -> None:
         if not self.lo <= self.hi:
@@ -57,6 +60,8 @@ class Range:
         return f"{left}{_number(self.lo)}, {_number(self.hi)}{right}"
 
     def contains(self, value: float) -> bool:
+        if self.off is not None and value == self.off:
+            return True
         above = self.lo < value if self.lo_open else self.lo <= value
         return above and (value < self.hi if self.hi_open else value <= self.hi)
 
@@ -76,6 +81,8 @@ def _range_rule(rng: Range, hint: str) -> tuple[str, int | None, bool]:
     integer = hint in ("int", "tuple[int,...]") or (hint.startswith("tuple[int") and "float" not in hint)
     kind = "integer" if integer else "number"
     why = f" ({rng.why})" if rng.why else ""
+    if rng.off is not None:
+        why = f" or {rng.off:g} (off){why}"
     if not hint.startswith("tuple["):
         return f"{'an' if integer else 'a'} {kind} in {rng.interval()}{why}", None, integer
     if hint.endswith(",...]"):
@@ -113,7 +120,7 @@ def check_ranges(config: Any) -> None:
         ok = items is not None and all(
             _is_real(v)
             and (not integer or isinstance(v, int | np.integer))
-            and math.isfinite(v)
+            and (math.isfinite(v) or v == rng.off)
             and rng.contains(v)
             for v in items
         )

@@ -117,8 +117,10 @@ class SimConfig:
             "sample is recorded in memory",
         ),
         "arm_height_m": Range(0.0, 0.05, why="m; the swing apex is a few cm"),
-        "min_hip_height_m": Range(-10.0, 1.0, why="m; the straight leg is 0.7 m; < 0 turns the check off"),
-        "max_pitch_rad": Range(0.0, math.pi, lo_open=True, why="rad"),
+        "min_hip_height_m": Range(
+            -10.0, 1.0, off=-math.inf, why="m; the straight leg is 0.7 m; < 0 turns the check off"
+        ),
+        "max_pitch_rad": Range(0.0, math.pi, lo_open=True, off=math.inf, why="rad"),
         "miss_depth_m": Range(0.0, 0.5, lo_open=True, why="m"),
         "scuff_depth_m": Range(0.0, 0.01, why="m"),
         "min_normal_force_n": Range(0.0, 200.0, why="N; the robot weighs ≈ 81 N"),

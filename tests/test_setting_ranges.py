@@ -146,6 +146,13 @@ def test_python_users_get_the_same_checks_as_the_command_line() -> None:
         TrainConfig(hidden=(64,) * 9)
 
 
+def test_a_fall_check_is_still_turned_off_by_an_infinite_threshold() -> None:
+    config = SimConfig(max_pitch_rad=math.inf, min_hip_height_m=-math.inf)
+    assert config.max_pitch_rad == math.inf
+    with _refused("max_pitch_rad must be a number in (0, 3.14159] or inf (off)"):
+        SimConfig(max_pitch_rad=-math.inf)
+
+
 def test_a_range_names_a_real_field() -> None:
     class Bad(SimConfig):
         RANGES = {"no_such_field": Range(0, 1)}
@@ -172,8 +179,9 @@ def _crane(*args: str, timeout: float = 120.0) -> tuple[subprocess.CompletedProc
         (["train", "--set", "seed=-1", "--quiet"], "--set seed=-1"),
         (["train", "--set", "total_steps=100000000000", "--quiet"], "--set total_steps=100000000000"),
         (["train-residual", "--set", "num_walkers=100000", "--quiet"], "--set num_walkers=100000"),
+        (["train", "--set", "buffer_size=1000000000", "--quiet"], "--set buffer_size=1000000000"),
     ],
-    ids=["frames_per_batch", "sim.substeps", "num_threads", "seed", "total_steps", "num_walkers"],
+    ids=lambda v: v.split()[-1].split("=")[0] if isinstance(v, str) else None,
 )
 def test_cli_refuses_an_out_of_range_set_in_one_line_with_exit_2(tmp_path, args, named) -> None:
     if args[0].startswith("train"):
