@@ -87,7 +87,8 @@ class SimConfig:
             over its speed limit with ``physics_checks="stop"``). ``"pinned"``: the paper's model, where
             ``physics_checks`` decides what a force outside the cone does and an invalid impact ends
             the run (``stop_on_invalid_impact``).
-        free_step_s: time step of the frictional time-stepper [s] (a divisor of ``control_dt_s``).
+        free_step_s: time step of the frictional time-stepper [s] (at most ``control_dt_s``; the period
+            is split into ``round(control_dt_s / free_step_s)`` equal steps).
         backend: ``"reference"`` runs every control period in Python on ``pin.aba``; ``"fast"`` runs
             the quiet periods of a controller that has a compiled form (``controller.compiled(sim)``: the
             timed gait, the foothold walker with PD / HF, HFCDDPG and HFCDDPG-CL) in C, on dynamics
@@ -140,6 +141,12 @@ class SimConfig:
         "miss_depth_m": Range(0.0, 0.5, lo_open=True, why="m"),
         "scuff_depth_m": Range(0.0, 0.01, why="m"),
         "min_normal_force_n": Range(0.0, 200.0, why="N; the robot weighs ≈ 81 N"),
+        "free_step_s": Range(
+            1e-5,
+            0.02,
+            why="s; the frictional time-stepper's step, at most control_dt_s (first order: 0.25 ms keeps "
+            "a slide's mode sequence and is within 1e-3 rad of a 1/32 ms step)",
+        ),
     }
 
     def __post_init__(self) -> None:

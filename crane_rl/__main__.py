@@ -3,8 +3,8 @@
 It imports nothing heavy itself, so a Ctrl-C at any moment — while torch and Pinocchio are still being
 imported, too — ends with the one-line "interrupted" message and exit code 130, never a traceback. A
 SIGTERM (``kill``, a job scheduler) ends the same way with a "terminated" line and exit code 143: the
-handler installed here raises :class:`crane_rl.interrupts.Terminated`, a KeyboardInterrupt, so every
-clean-up an interrupt runs (stopping worker processes, removing temporary files) runs for it too.
+handler installed here raises :class:`crane_rl.experiments.interrupts.Terminated`, a KeyboardInterrupt,
+so every clean-up an interrupt runs (stopping worker processes, removing temporary files) runs for it too.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from crane_rl.interrupts import install_signal_handlers, interrupt_exit, interrupted
+from crane_rl.experiments.interrupts import install_signal_handlers, interrupt_exit, interrupted
 
 
 def main(argv: Sequence[str] | None = None) -> int:

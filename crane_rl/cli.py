@@ -78,7 +78,7 @@ def os_error_text(err: OSError) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from crane_rl.interrupts import interrupt_exit, interrupted
+    from crane_rl.experiments.interrupts import interrupt_exit, interrupted
 
     try:
         parser = build_parser()

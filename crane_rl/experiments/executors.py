@@ -159,7 +159,7 @@ def _raise_on_sigterm() -> Callable[[], None]:
         return lambda: None
     if signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
         return lambda: None
-    from crane_rl.interrupts import _on_sigterm
+    from crane_rl.experiments.interrupts import _on_sigterm
 
     signal.signal(signal.SIGTERM, _on_sigterm)
     return lambda: signal.signal(signal.SIGTERM, signal.SIG_DFL)

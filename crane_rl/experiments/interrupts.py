@@ -1,9 +1,9 @@
 """Interrupts of a ``crane`` command: Ctrl-C (KeyboardInterrupt, exit code 130) and SIGTERM
 (:class:`Terminated`, exit code 143), each ending with one line on stderr.
 
-Its own module (not the entry point's): ``python -m crane_rl`` runs ``crane_rl/__main__.py`` as the
-module ``__main__``, and a class defined there would be another class than the one ``crane_rl.__main__``
-names when imported.
+Its own module, beside the executors that stop their pools on SIGTERM, not in the entry point:
+``python -m crane_rl`` runs ``crane_rl/__main__.py`` as the module ``__main__``, and a class defined there
+would be another class than the one ``crane_rl.__main__`` names when imported.
 """
 
 from __future__ import annotations
