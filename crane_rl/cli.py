@@ -77,6 +77,17 @@ def os_error_text(err: OSError) -> str:
     return text
 
 
+def _one_line_warnings(command: str) -> None:
+    """A warning of a command is one line, ``crane CMD: warning: ...`` (not Python's two-line form with
+    the source line that raised it)."""
+    import warnings
+
+    def one_line(message, category, filename, lineno, line=None) -> str:
+        return f"{command}: warning: {message}\n"
+
+    warnings.formatwarning = one_line
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     from crane_rl.experiments.interrupts import interrupt_exit, interrupted
 
@@ -86,6 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return interrupt_exit(err)
     args = parser.parse_args(argv)
     command = f"crane {args.command}"
+    _one_line_warnings(command)
     try:
         return int(args.run(args) or 0)
     except (CraneError, ValueError, FileNotFoundError, NotADirectoryError, PermissionError) as err:

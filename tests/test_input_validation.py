@@ -288,3 +288,26 @@ def test_sim_overrides_reach_the_simulator() -> None:
         WalkSpec(terrain="flat", steps=4, controller="pd", sim=sim, contact_model="pinned")
     )
     assert pinned.metrics["termination"] == "slip"
+
+
+def test_a_command_warning_is_one_line_and_a_spec_setting_names_its_option(tmp_path) -> None:
+    """An unusable compile cache: one ``crane walk: warning:`` line (not Python's two lines with the source
+    line), the walk still runs; a spec's own setting passed through ``--set sim.`` names its option."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "CRANE_CACHE_DIR": str(tmp_path / "file")}
+    (tmp_path / "file").write_text("not a folder")
+    done = subprocess.run(
+        [sys.executable, "-m", "crane_rl", "walk", "--steps", "1"], capture_output=True, text=True, env=env
+    )
+    assert done.returncode == 0, done.stderr
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("crane walk: warning: the fast backend"), done.stderr
+    done = subprocess.run(
+        [sys.executable, "-m", "crane_rl", "walk", "--set", "sim.contact_model=pinned"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 2 and "--contact-model" in done.stderr and len(done.stderr.splitlines()) == 1

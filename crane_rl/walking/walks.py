@@ -80,6 +80,14 @@ WALK_LIMITS: dict[str, tuple[float, float]] = {
 
 #: SimConfig fields a WalkSpec sets through its own attributes.
 SPEC_SIM_FIELDS = ("control_dt_s", "integrator", "physics_checks", "contact_model", "backend")
+#: Their command-line options.
+SPEC_SIM_OPTIONS = {
+    "control_dt_s": "--dt",
+    "integrator": "--integrator",
+    "physics_checks": "--physics-checks",
+    "contact_model": "--contact-model",
+    "backend": "--backend",
+}
 
 
 @dataclass
@@ -190,7 +198,10 @@ class WalkSpec:
         settable = sorted({f.name for f in fields(SimConfig)} - own)
         for key in self.sim:
             if key in own:
-                raise ValueError(f"sim.{key}: set it with the spec's own {key} (not through sim)")
+                option = SPEC_SIM_OPTIONS[key]
+                raise ValueError(
+                    f"sim.{key}: set it with the spec's own {key} (not through sim; crane walk {option})"
+                )
             if key not in settable:
                 raise ValueError(f"sim.{key}: no such simulator setting; valid: {', '.join(settable)}")
         self.sim_config()  # SimConfig validates the values
