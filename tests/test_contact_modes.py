@@ -9,38 +9,21 @@ tolerance, crane_dynamics.metrics.FORCE_TOLERANCE_N); static double support to 1
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from crane_dynamics.contact import standing_foot_forces
 from crane_dynamics.contact_modes import AIR, SLIDE, STICK, Support
 from crane_dynamics.gait import TimedGait, standing_start, timed_gait_start
 from crane_dynamics.metrics import FORCE_TOLERANCE_N, contact_mode_metrics, trajectory_arrays, walk_metrics
-from crane_dynamics.model import FOOT_FRAMES, default_crane
+from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
+from tests.test_contact import kkt_force  # the floating model's contact KKT, written once
 
 
 @pytest.fixture(scope="module")
 def crane():
     return default_crane()
-
-
-def _kkt_force(crane, q, v, tau, stance):
-    model = crane.floating
-    data = model.createData()
-    frame = model.getFrameId(FOOT_FRAMES[stance])
-    mass = pin.crba(model, data, q)
-    mass = np.triu(mass) + np.triu(mass, 1).T
-    bias = pin.rnea(model, data, q, v, np.zeros(model.nv))
-    pin.computeJointJacobians(model, data, q)
-    pin.framesForwardKinematics(model, data, q)
-    jac = pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)[[0, 2], :]
-    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-    drift = pin.getFrameClassicalAcceleration(model, data, frame, pin.LOCAL_WORLD_ALIGNED).linear[[0, 2]]
-    kkt = np.block([[mass, -jac.T], [jac, np.zeros((2, 2))]])
-    rhs = np.concatenate([np.concatenate([np.zeros(3), tau]) - bias, -drift])
-    return np.linalg.solve(kkt, rhs)[model.nv :]
 
 
 def _timed(crane, steps=None, **config):
@@ -198,7 +181,7 @@ def test_single_support_samples_of_a_frictional_walk_match_the_floating_kkt(cran
             continue
         if not (result.contact_mode[i + 1] == result.contact_mode[i]).all():
             continue  # the next period ran on the time-stepper: its force is a mean
-        expected = _kkt_force(crane, q[i], v[i], result.tau[i + 1], int(stance[i]))
+        expected = kkt_force(crane, q[i], v[i], result.tau[i + 1], int(stance[i]))
         np.testing.assert_allclose(result.grf[i], expected, atol=1e-9)
         checked += 1
     assert checked > 50

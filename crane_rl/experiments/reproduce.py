@@ -24,8 +24,8 @@ from crane_rl.experiments.executors import Executor
 from crane_rl.report.paper import RANDOM_STONE_SEEDS, STAIR_HEIGHTS_M, STONE_SPACINGS_M, TABLE_CONTROLLERS
 from crane_rl.report.sections import SECTIONS, write_report
 
-RESULT_VERSION = 7  # 4: ground-force figures; 5: the walker that only pushes; 6: foothold-step errors;
-# 7: specs store the walker config by group (the numbers are those of 6)
+RESULT_VERSION = 8  # 4: ground-force figures; 5: the walker that only pushes; 6: foothold-step errors;
+# 7: specs store the walker config by group (the numbers are those of 6); 8: the frictional contact model
 
 
 @dataclass
@@ -253,6 +253,8 @@ def walk_comparison(
                 "physical": m["physical"],
                 "min_normal_force_n": m["min_normal_force_n"],
                 "lift_off_samples": m["lift_off_samples"],
+                "double_support_time_s": m.get("double_support_time_s"),
+                "slip_distance_m": m.get("slip_distance_m"),
                 "footholds": m.get("footholds") if spec.seed == seeds[0] else None,
             }
         )
@@ -310,6 +312,7 @@ def walk_comparison(
         "steps": steps,
         "init_noise_rad": WALK_INIT_NOISE_RAD,
         "physics_checks": base.physics_checks,
+        "contact_model": base.contact_model,
         "runs": cells,
         "summary": summary,
         "foothold_figures": foothold_figures(ctx, terrain, key, cells, seeds[0]),

@@ -240,11 +240,24 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
         total = sum(c["n_runs"] for c in all_cells)
         forces = [c["min_normal_force_n"] for c in all_cells if c["min_normal_force_n"] is not None]
         stopped = r.get("physics_checks") == "stop"
+        frictional = r.get("contact_model") == "frictional"
+        runs = [
+            run
+            for by_ctrl in r.get("runs", {}).values()
+            for cell_runs in by_ctrl.values()
+            for run in cell_runs
+        ]
+        double = sum(run.get("double_support_time_s") or 0.0 for run in runs)
+        slid = sum(sum(run.get("slip_distance_m") or [0.0]) for run in runs)
         contact = (
-            f" **Contact: {physical} of {total} runs physical** (the stance foot never pulls, slips or "
-            f"overspeeds); smallest normal force {min(forces):.0f} N"
+            f" **Contact: {physical} of {total} runs physical** (no foot force outside its cone, no joint "
+            f"past its position or speed limit); smallest normal force {min(forces):.0f} N"
             + (
-                ". The simulator ended each run at its first pull, slip or over-speed (counted as a fall)."
+                ". The frictional contact model: each foot sticks, slides or lifts as the forces ask, and a"
+                " run ends only by a fall (a joint over its speed limit counts as one); over these runs "
+                f"{double:.3f} s of double support and {1000 * slid:.1f} mm of sliding."
+                if frictional
+                else ". The simulator ended each run at its first pull, slip or over-speed (a fall)."
                 if stopped
                 else (
                     ': these walks are measured on a stance foot that pulls on the ground (README, "Ground '
