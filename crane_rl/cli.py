@@ -10,6 +10,7 @@ with one line.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
 from collections.abc import Sequence
@@ -77,15 +78,20 @@ def os_error_text(err: OSError) -> str:
     return text
 
 
-def _one_line_warnings(command: str) -> None:
-    """A warning of a command is one line, ``crane CMD: warning: ...`` (not Python's two-line form with
-    the source line that raised it)."""
+@contextlib.contextmanager
+def _one_line_warnings(command: str):
+    """While a command runs, its warnings are one line, ``crane CMD: warning: ...`` (not Python's
+    two-line form with the source line that raised it); the formatting is restored after it."""
     import warnings
 
     def one_line(message, category, filename, lineno, line=None) -> str:
         return f"{command}: warning: {message}\n"
 
-    warnings.formatwarning = one_line
+    previous, warnings.formatwarning = warnings.formatwarning, one_line
+    try:
+        yield
+    finally:
+        warnings.formatwarning = previous
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -97,9 +103,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return interrupt_exit(err)
     args = parser.parse_args(argv)
     command = f"crane {args.command}"
-    _one_line_warnings(command)
     try:
-        return int(args.run(args) or 0)
+        with _one_line_warnings(command):
+            return int(args.run(args) or 0)
     except (CraneError, ValueError, FileNotFoundError, NotADirectoryError, PermissionError) as err:
         if interrupted(err):  # an error a Ctrl-C caused inside a library is the interrupt, not bad input
             return interrupt_exit(err, command)

@@ -97,7 +97,20 @@ def test_a_walk_rerun_removes_the_files_of_the_earlier_run_it_does_not_write(tmp
 
 
 def test_a_slip_before_the_terrain_names_the_slip_not_more_steps(capsys):
-    code = main(["walk", "--steps", "3", "--terrain", "stairs", "--set", "sim.friction_mu=0.05"])
+    # The pinned model ends the walk at the slip (the frictional one lets the foot slide).
+    code = main(
+        [
+            "walk",
+            "--steps",
+            "3",
+            "--terrain",
+            "stairs",
+            "--set",
+            "sim.friction_mu=0.05",
+            "--contact-model",
+            "pinned",
+        ]
+    )
     text = capsys.readouterr().out
     assert code == 1 and "FAILED (slip" in text, text
     assert "more --steps" not in text, text

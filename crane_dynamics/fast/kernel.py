@@ -506,7 +506,9 @@ def sim_params(sim: HybridSimulator, names: list[str]) -> SimParams:
     p.min_hip_height_m = cfg.min_hip_height_m
     p.max_pitch_rad = cfg.max_pitch_rad
     p.miss_depth_m = cfg.miss_depth_m
-    p.scuff_depth_m = cfg.scuff_depth_m
+    # The frictional model takes a swing foot below the ground (before it has lifted) as a contact: the
+    # compiled ticks hand such a period to the Python loop at once, as they do a scuff.
+    p.scuff_depth_m = 0.0 if cfg.contact_model == "frictional" else cfg.scuff_depth_m
     p.friction_mu = cfg.friction_mu
     p.min_normal_force_n = cfg.min_normal_force_n
     p.enforce_torque_limits = int(cfg.enforce_torque_limits)
