@@ -190,8 +190,11 @@ def measure_closed_loop(sim_time_s: float = 5.0, integrator: str = "rk4") -> Loo
 
 def format_rows(rows: list[WalkerTiming], batch: list[dict]) -> str:
     """The walker rows and the batch rows as two small tables."""
-    lines = [f"{'walker':<14}{'backend':<11}{'us/step':>10}{'real-time x':>13}"]
-    lines += [f"{r.walker:<14}{r.backend:<11}{r.us_per_step:>10.1f}{r.realtime_factor:>13.1f}" for r in rows]
+    width = max([len("walker"), *(len(r.walker) for r in rows)]) + 2
+    lines = [f"{'walker':<{width}}{'backend':<11}{'us/step':>10}{'real-time x':>13}"]
+    lines += [
+        f"{r.walker:<{width}}{r.backend:<11}{r.us_per_step:>10.1f}{r.realtime_factor:>13.1f}" for r in rows
+    ]
     lines += ["", f"{'batch n':<14}{'us/walker-step':>16}"]
     lines += [f"{b['n']:<14}{b['us_per_walker_step']:>16.2f}" for b in batch]
     return "\n".join(lines)
