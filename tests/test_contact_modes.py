@@ -18,7 +18,11 @@ from crane_dynamics.metrics import FORCE_TOLERANCE_N, contact_mode_metrics, traj
 from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
-from tests.test_contact import kkt_force  # the floating model's contact KKT, written once
+
+try:  # the floating model's contact KKT, written once (rootdir package import, or tests/ on sys.path)
+    from tests.test_contact import kkt_force
+except ImportError:  # pragma: no cover - depends on how pytest was started
+    from test_contact import kkt_force
 
 
 @pytest.fixture(scope="module")
