@@ -12,10 +12,10 @@ integrated (:class:`Support`):
   — the frictional time-stepper (:meth:`crane_dynamics.frictional.PointFeet.step`).
 
 After a ``FREE`` period the modes are read from the solve (:func:`modes_from_solution`): a foot in contact
-whose velocity is below :data:`STICK_SPEED_MPS` sticks, a faster one slides, a foot with no impulse is in
-the air; a foot that sticks with its force inside the cone by :data:`CONE_MARGIN` of its normal force
-lets the rollout return to ``SINGLE`` or ``DOUBLE`` (the margin is the hysteresis that keeps a foot at the
-cone's boundary from switching every period).
+whose tangential velocity is below :data:`STICK_SPEED_MPS` sticks, a faster one slides, a foot with no
+impulse is in the air; a foot that sticks with its force inside the cone by :data:`CONE_MARGIN` of its
+normal force lets the rollout return to ``SINGLE`` or ``DOUBLE`` (the margin is the hysteresis that keeps
+a foot at the cone's boundary from switching every period).
 """
 
 from __future__ import annotations
@@ -57,7 +57,9 @@ def modes_from_solution(solution: ContactSolution) -> tuple[int, ...]:
     for k, active in enumerate(solution.active):
         if not active or solution.impulses_ns[k][1] <= IMPULSE_EPS_NS:
             modes.append(AIR)
-        elif np.abs(solution.foot_velocities_mps[k]).max() < STICK_SPEED_MPS:
+        # Tangential speed only: in contact the normal velocity is the solve's own (it closes the gap
+        # left by the step's linear position update, ~1e-5 m/s), not a slide.
+        elif abs(solution.foot_velocities_mps[k][0]) < STICK_SPEED_MPS:
             modes.append(STICK)
         else:
             modes.append(SLIDE)

@@ -36,6 +36,8 @@ from crane_dynamics.exceptions import StateError
 
 #: x and z rows of a 3-row point contact (its anchor frame is the world's: normal +z).
 _XZ = [0, 2]
+#: Share of a foot's penetration below the ground a time step removes [-].
+PENETRATION_RECOVERY = 0.1
 
 
 @dataclass(frozen=True)
@@ -78,7 +80,8 @@ class ContactSolution:
         v: velocity after it (nv,).
         impulses_ns: per foot, the contact impulse ``(p_x, p_z)`` [N s] (zero for a foot not in the
             problem); over a time step ``dt`` the mean force is ``impulses_ns / dt``.
-        foot_velocities_mps: per foot, its velocity ``(v_x, v_z)`` after it [m/s].
+        foot_velocities_mps: per foot, its velocity ``(v_x, v_z)`` after it [m/s], at the configuration the
+            solve constrains (the step's start ``q``: what the contact law holds to zero when it sticks).
         active: per foot, whether it took part in the solve.
         iterations: ADMM iterations (0 when no foot took part).
         converged: ADMM reached its tolerance.
@@ -246,11 +249,14 @@ class PointFeet:
                 True,
                 lambda v_next: q + dt_s * v_next,
             )
-        # The gap closes within the step at most: g_n + dt v_n+ >= 0 (a foot below the ground is pushed
-        # back over one step).
+        # A gap above the ground closes within the step at most: g_n + dt v_n+ >= 0. A foot below it (by
+        # the step's linear position update, nanometres; or a start state in the ground) is moved out by
+        # PENETRATION_RECOVERY of its depth per step, not at once: a full correction would leave the
+        # push-out speed in the state (energy the contact does not have).
         shift = np.zeros(3 * len(feet))
         for i, k in enumerate(feet):
-            shift[3 * i + 2] = heights[k] / dt_s
+            gap = heights[k]
+            shift[3 * i + 2] = (gap if gap >= 0.0 else PENETRATION_RECOVERY * gap) / dt_s
         p, jac, iterations, converged = self._solve(q, feet, v_free, shift)
         return self._solution(
             q, v_free, feet, p, jac, iterations, converged, lambda v_next: q + dt_s * v_next

@@ -245,6 +245,7 @@ def trajectory_arrays(result: SimResult) -> dict[str, np.ndarray]:
         **({"grf_end": result.grf_end} if result.grf_end is not None else {}),
         **({"contact_mode": result.contact_mode} if result.contact_mode is not None else {}),
         **({"foot_force": result.foot_force} if result.foot_force is not None else {}),
+        **({"support": result.support} if result.support is not None else {}),
         "stance": result.stance.astype(np.int8),
         "impact_index": result.impact_index,
     }

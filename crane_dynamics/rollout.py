@@ -41,8 +41,8 @@ from crane_dynamics.simulator import Event, HybridState, ImpactRecord, SimResult
 class _Samples:
     """A rollout's samples, kept in blocks: one per period run in Python, one per compiled chunk."""
 
-    # t qp vp stance foot tau grf mode foot_force foot_v
-    _N_BLOCKS = 10
+    # t qp vp stance foot tau grf mode foot_force foot_v support
+    _N_BLOCKS = 11
 
     def __init__(self) -> None:
         self._blocks: list[list[np.ndarray]] = [[] for _ in range(self._N_BLOCKS)]
@@ -70,6 +70,7 @@ class _Samples:
             np.array([modes if modes is not None else single_support_modes(st.stance)], dtype=np.int8),
             np.full((1, 2, 2), np.nan),
             (np.zeros((1, 2)) if foot_v is None else np.asarray(foot_v, dtype=float).reshape(1, 2)),
+            np.zeros(1, dtype=np.int8),  # how the period that starts here runs: single support until said
         )
         for block, value in zip(self._blocks, values, strict=True):
             block.append(value)
@@ -93,6 +94,7 @@ class _Samples:
             np.tile(np.array(single_support_modes(stance), dtype=np.int8), (n, 1)),
             np.full((n, 2, 2), np.nan),
             np.zeros((n, 2)),
+            np.zeros(n, dtype=np.int8),
         )
         for block, value in zip(self._blocks, values, strict=True):
             block.append(value)
@@ -104,6 +106,13 @@ class _Samples:
     def set_last_foot_forces(self, forces: np.ndarray) -> None:
         """Both feet's forces (left, right) of the last sample, where known besides its stance force."""
         self._blocks[8][-1][-1] = forces
+
+    def set_last_support(self, support: Support) -> None:
+        """How the period that starts at the last sample was integrated (:data:`SUPPORT_CODES`)."""
+        self._blocks[10][-1][-1] = SUPPORT_CODES[support]
+
+    def set_last_foot_v(self, foot_v: np.ndarray) -> None:
+        self._blocks[9][-1][-1] = foot_v
 
     def set_last_modes(self, modes: tuple[int, ...]) -> None:
         """The contact modes (left, right) of the period that starts at the last sample."""
@@ -118,6 +127,9 @@ class _Samples:
     def arrays(self) -> list[np.ndarray]:
         return [np.concatenate(block) for block in self._blocks]
 
+
+#: ``SimResult.support`` codes: how a control period was integrated.
+SUPPORT_CODES = {Support.SINGLE: 0, Support.DOUBLE: 1, Support.FREE: 2}
 
 #: Slack of the time comparisons [s] (the step grid drifts off 1 ms after a located touchdown).
 TIME_EPS_S = 1e-12
@@ -138,15 +150,17 @@ class Rollout:
         self._dt = cfg.control_dt_s
         self._mu, self._f_min = cfg.friction_mu, cfg.min_normal_force_n
         self._frictional = cfg.contact_model == "frictional"
-        # The pinned model stops (or records) where the stance foot's force leaves its cone; the
-        # frictional one changes the contact modes there instead. Joint speeds stop either.
+        # The pinned model stops (or records) where the stance foot's force leaves its cone or a joint
+        # overspeeds; the frictional one changes the contact modes there instead, a run ends only by a
+        # fall, and the metrics count a joint over its speed limit.
         self._stop_on_physics = cfg.physics_checks == "stop" and not self._frictional
-        self._stop_on_speed = cfg.physics_checks == "stop"
+        self._stop_on_speed = self._stop_on_physics
         self._support = Support.SINGLE
         self._modes = single_support_modes(initial.stance)
         self._foot_v = np.zeros(2)
         self._anchors: np.ndarray | None = None
         self._feet = None
+        self._said_unconverged = False
         self._lowest = sim.terrain.lowest_support_m
         self.state = initial.copy()
         controller.reset(self.state, sim)
@@ -223,7 +237,7 @@ class Rollout:
         events = list(self.events)
         if self.termination == EventKind.TIME_LIMIT:
             events.append(Event(EventKind.TIME_LIMIT, state.t_s, float(sim.hip_xz(state)[0][0]), ""))
-        t, qp, vp, stance, feet, taus, grfs, modes, foot_forces, foot_v = samples.arrays()
+        t, qp, vp, stance, feet, taus, grfs, modes, foot_forces, foot_v, support = samples.arrays()
         # Record mode checks nothing while it runs: the end of every period is computed here, so the
         # metrics see a force that leaves the cone within a held period (stop mode ends the run there).
         record = not self._stop_on_physics and not self._frictional
@@ -251,6 +265,7 @@ class Rollout:
             contact_mode=modes,
             foot_force=foot_forces,
             stance_foot_v=foot_v,
+            support=support,
         )
 
     # -- named steps ---------------------------------------------------------------------------------------
@@ -493,8 +508,9 @@ class Rollout:
             valid=True,
             problems=[],
         )
+        self._check_converged(solution, state.t_s)
         self._commit_floating(
-            q, solution.v, new_stance, state.t_s, state.t_s, state.step_index + 1, np.zeros(4)
+            q, solution.v, new_stance, state.t_s, state.t_s, state.step_index + 1, np.zeros(4), modes
         )
         post = self.state
         self.impacts.append(
@@ -511,19 +527,35 @@ class Rollout:
             )
         )
         self._next_support(modes, solution.impulses_ns / self._dt, feet.foot_positions(q))
-        self._set_modes(modes, post, solution.impulses_ns)
+        self._set_modes(modes, post, None)  # an impulse, not a force: it is in the impact record
         if self._bar is not None:
             self._bar.update(1)
         if self._fail(self._speed_event(post)):
             return
         self._after_touchdown(post)
 
+    def _check_converged(self, solution, t_s: float) -> None:
+        """Say once per rollout when the contact solver stopped at its iteration cap (its answer is used)."""
+        if not solution.converged and not self._said_unconverged:
+            self._said_unconverged = True
+            import warnings
+
+            warnings.warn(
+                f"the contact solver reached its {self._point_feet().settings.max_iterations} iterations "
+                f"without converging at t = {t_s:.4f} s; its last iterate is used",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+
     def _next_support(self, modes: tuple[int, ...], forces: np.ndarray, foot_xz: np.ndarray) -> None:
         """The support the next period runs in, and what it keeps (anchors, the stance foot's velocity)."""
         support = support_of(modes, self.state.stance, forces, self._mu)
         self._support = support
         if support is not Support.FREE:
-            self._foot_v = np.zeros(2)  # the stance foot sticks (its velocity is below the stick speed)
+            # The stance foot sticks: its velocity (tangential below the stick speed, normal the solve's
+            # gap closing) is zero from here on, in the state and in the sample just recorded.
+            self._foot_v = np.zeros(2)
+            self.samples.set_last_foot_v(self._foot_v)
         if support is Support.DOUBLE:
             self._anchors = np.asarray(foot_xz, dtype=float).copy()
 
@@ -567,6 +599,7 @@ class Rollout:
         self.samples.set_last_force(forces_start[state.stance])
         self.samples.set_last_foot_forces(forces_start)
         self.samples.set_last_modes((STICK, STICK))
+        self.samples.set_last_support(Support.DOUBLE)
         qp, vp = pinned_from_floating(q, v, state.stance)
         self.state = HybridState(
             qp,
@@ -593,19 +626,18 @@ class Rollout:
         impulses = np.zeros((2, 2))
         terrain = sim.terrain
         solution = None
-        for _ in range(n):
+        for step in range(n):
             feet_xz = feet.foot_positions(q)
             heights = np.array([terrain.height(float(x)) for x in feet_xz[:, 0]])
             gaps = feet_xz[:, 1] - heights
             if np.any(gaps < -cfg.scuff_depth_m):
                 k = int(np.argmin(gaps))
-                self._commit_floating(
-                    q, v, state.stance, state.t_s, state.step_start_s, state.step_index, tau
-                )
+                t_hit = state.t_s + step * h
+                self._commit_floating(q, v, state.stance, t_hit, state.step_start_s, state.step_index, tau)
                 self._fail(
                     Event(
                         terrain.face_hit_event,
-                        state.t_s,
+                        t_hit,
                         float(feet_xz[k][0]),
                         f"{('left', 'right')[k]} foot met a vertical face at z={feet_xz[k][1]:.4f} m "
                         f"(surface at {heights[k]:.4f} m)",
@@ -613,6 +645,7 @@ class Rollout:
                 )
                 return
             solution = feet.step(q, v, generalized, h, heights)
+            self._check_converged(solution, state.t_s + step * h)
             q, v = solution.q, solution.v
             impulses += solution.impulses_ns
             if not math.isfinite(float(np.sum(q) + np.sum(v))):
@@ -624,6 +657,7 @@ class Rollout:
         self._last_tau_p = TORQUE_MAP[state.stance] @ tau
         modes = modes_from_solution(solution)
         self.samples.set_last_modes(modes)
+        self.samples.set_last_support(Support.FREE)
         swing_leg = 1 - state.stance
         feet_xz = feet.foot_positions(q)
         if not self._armed:

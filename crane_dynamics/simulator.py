@@ -83,10 +83,10 @@ class SimConfig:
             model's constrained dynamics; a sliding, lifting or re-landing foot runs a frictional
             time-stepper (Pinocchio's ADMM contact solver, steps of ``free_step_s``); an impact the
             rigid single-foot model cannot take (a pulling, slipping impulse, a trailing foot that does
-            not lift) is a frictional impulse over both feet. A run ends only by a fall (or a joint
-            over its speed limit with ``physics_checks="stop"``). ``"pinned"``: the paper's model, where
-            ``physics_checks`` decides what a force outside the cone does and an invalid impact ends
-            the run (``stop_on_invalid_impact``).
+            not lift) is a frictional impulse over both feet. A run ends only by a fall; a joint over its
+            speed limit is counted by the metrics (``physical``), not stopped. ``"pinned"``: the paper's
+            model, where ``physics_checks`` decides what a force outside the cone or a joint over its
+            speed limit does and an invalid impact ends the run (``stop_on_invalid_impact``).
         free_step_s: time step of the frictional time-stepper [s] (at most ``control_dt_s``; the period
             is split into ``round(control_dt_s / free_step_s)`` equal steps).
         backend: ``"reference"`` runs every control period in Python on ``pin.aba``; ``"fast"`` runs
@@ -286,7 +286,10 @@ class SimResult:
     starts at sample ``i`` (0 air, 1 stick, 2 slide: :data:`crane_dynamics.contact_modes.MODE_NAMES`) and
     ``foot_force[i, k]`` its ground force ``(f_x, f_z)`` [N] there (with ``grf``'s alignment; over a
     time-stepper period, the period's mean force); ``stance_foot_v[i]`` is the stance foot's velocity
-    [m/s] (zero unless it slides or is in the air; :meth:`floating` adds it to the hip velocity).
+    [m/s] (zero unless it slides or is in the air; :meth:`floating` adds it to the hip velocity);
+    ``support[i]`` says how the period that starts at sample ``i`` was integrated (0 single support on the
+    pinned ODE, 1 double support, 2 the frictional time-stepper: ``crane_dynamics.rollout.SUPPORT_CODES``).
+    The modes of a time-stepper period are those at its end.
     """
 
     t: np.ndarray
@@ -306,6 +309,7 @@ class SimResult:
     contact_mode: np.ndarray | None = None
     foot_force: np.ndarray | None = None
     stance_foot_v: np.ndarray | None = None
+    support: np.ndarray | None = None
 
     @property
     def fell(self) -> bool:

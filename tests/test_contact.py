@@ -203,7 +203,14 @@ class _KneeWhip(_KneePull):
 
 
 def test_joint_over_its_velocity_limit_is_an_event(crane) -> None:
+    """On the pinned model it ends the run; on the frictional one (a run ends only by a fall) the metrics
+    count it and the walk is not physical."""
     sim = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.3))
+    counted = sim.run(_KneeWhip(30.0, 0.05), timed_gait_start(sim))
+    assert counted.termination != "joint_speed"
+    m = physics_metrics(counted)
+    assert m["joint_speed_samples"] > 0 and m["max_joint_speed_rad_s"] > 15.0 and not m["physical"]
+    sim = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.3, contact_model="pinned"))
     result = sim.run(_KneeWhip(30.0, 0.05), timed_gait_start(sim))
     assert result.termination == "joint_speed", result.events
     rates = np.abs((RELABEL_INV[int(result.stance[-1])] @ result.vp[-1])[1:])

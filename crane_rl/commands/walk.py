@@ -10,12 +10,13 @@ the robot walked all ``--steps``, 1 when it fell, 2 on bad input or a failed wri
 
 Under ``--contact-model frictional`` (the default) each foot sticks, slides or leaves the ground as the
 forces ask (double support, slipping and lift-off are modes, reported as ``contact_mode`` events and in
-the metrics: double-support and airborne time, slip distance per foot); a run ends only by a fall, or by
-a joint over its velocity limit with ``--physics-checks stop``. Under ``--contact-model pinned`` (the
-paper's model) the ground force on the stance foot is computed at both ends of every control period:
-with ``--physics-checks stop`` the first sample where the foot would pull on the ground, slip or a joint
-overspeeds ends the run as a fall (``lift_off``, ``slip``, ``joint_speed``); with ``record`` the walk runs
-to its end and the output says it is not physical (use it with ``--preset legacy``).
+the metrics: double-support and airborne time, slip distance per foot); a run ends only by a fall, and a
+joint over its velocity limit is counted (the output says the walk is not physical). Under
+``--contact-model pinned`` (the paper's model) the ground force on the stance foot is computed at both ends
+of every control period: with ``--physics-checks stop`` the first sample where the foot would pull on the
+ground, slip or a joint overspeeds ends the run as a fall (``lift_off``, ``slip``, ``joint_speed``); with
+``record`` the walk runs to its end and the output says it is not physical (use it with ``--preset
+legacy``).
 """
 
 from __future__ import annotations

@@ -254,7 +254,8 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
             f"past its position or speed limit); smallest normal force {min(forces):.0f} N"
             + (
                 ". The frictional contact model: each foot sticks, slides or lifts as the forces ask, and a"
-                " run ends only by a fall (a joint over its speed limit counts as one); over these runs "
+                " run ends only by a fall (a joint over its speed limit makes a run not physical); over"
+                " these runs "
                 f"{double:.3f} s of double support and {1000 * slid:.1f} mm of sliding."
                 if frictional
                 else ". The simulator ended each run at its first pull, slip or over-speed (a fall)."
