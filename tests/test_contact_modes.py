@@ -19,10 +19,14 @@ from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
 
-try:  # the floating model's contact KKT, written once (rootdir package import, or tests/ on sys.path)
-    from tests.test_contact import kkt_force
+try:  # the floating model's contact KKT and the extra-torque gaits, written once (rootdir package import,
+    # or tests/ on sys.path)
+    from tests.test_contact import _HipPush, _KneePull, kkt_force
 except ImportError:  # pragma: no cover - depends on how pytest was started
-    from test_contact import kkt_force
+    from test_contact import _HipPush, _KneePull, kkt_force
+
+#: The timed gait plus a constant torque on one stance joint from t_on_s on.
+EXTRA_TORQUE = {"stance_knee": _KneePull, "stance_hip": _HipPush}
 
 
 @pytest.fixture(scope="module")
@@ -80,27 +84,6 @@ def test_the_timed_gait_slides_on_at_mu_0_3_where_the_pinned_model_stops(crane) 
     assert m["lift_off_samples"] == 0 and m["slip_samples"] == 0
 
 
-class _Extra:
-    """The timed gait plus a constant torque on one joint role from ``t_on_s`` on."""
-
-    def __init__(self, role: str, torque_nm: float, t_on_s: float) -> None:
-        self.role, self.torque_nm, self.t_on_s = role, torque_nm, t_on_s
-        self.gait = TimedGait()
-
-    def reset(self, state, sim) -> None:
-        self.gait.reset(state, sim)
-
-    def on_touchdown(self, state, sim) -> None:
-        self.gait.on_touchdown(state, sim)
-
-    def torque(self, state, sim) -> np.ndarray:
-        tau = np.array(self.gait.torque(state, sim), dtype=float)
-        if state.t_s >= self.t_on_s - 1e-12:
-            stance_joints = (0, 1) if state.stance == 0 else (2, 3)
-            tau[stance_joints[0 if self.role == "stance_hip" else 1]] += self.torque_nm
-        return tau
-
-
 @pytest.mark.parametrize(
     ("role", "torque", "mu", "pinned_end"),
     [("stance_knee", 120.0, 0.8, "lift_off"), ("stance_hip", 40.0, 0.5, "slip")],
@@ -115,10 +98,11 @@ def test_a_force_leaving_the_cone_changes_the_mode_where_the_pinned_model_stops(
     start_sim = HybridSimulator(crane, flat(), SimConfig(**config))
     start = timed_gait_start(start_sim)
     pinned = HybridSimulator(crane, flat(), SimConfig(contact_model="pinned", **config)).run(
-        _Extra(role, torque, 0.02), start
+        EXTRA_TORQUE[role](torque, 0.02), start
     )
     assert pinned.termination == pinned_end
-    frictional = HybridSimulator(crane, flat(), SimConfig(**config)).run(_Extra(role, torque, 0.02), start)
+    gait = EXTRA_TORQUE[role](torque, 0.02)
+    frictional = HybridSimulator(crane, flat(), SimConfig(**config)).run(gait, start)
     assert frictional.termination != pinned_end
     changes = [e for e in frictional.events if e.kind == "contact_mode" and e.t_s > 1e-9]
     first = changes[0]
@@ -234,7 +218,7 @@ def test_the_time_stepper_step_converges_at_first_order_through_a_slide(crane) -
             backend="reference",
         )
         sim = HybridSimulator(crane, flat(), config)
-        result = sim.run(_Extra("stance_hip", 40.0, 0.02), timed_gait_start(sim))
+        result = sim.run(_HipPush(40.0, 0.02), timed_gait_start(sim))
         changes = [e.detail for e in result.events if e.kind == "contact_mode"]
         return result.floating()[0][-1], changes
 
