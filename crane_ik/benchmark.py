@@ -87,7 +87,7 @@ class BenchmarkRobot:
 
 
 def example_robot_data_dir() -> Path:
-    """``cmeel.prefix/share`` of the example-robot-data wheel (data only, no Python module; DESIGN.md §6)."""
+    """``cmeel.prefix/share`` of the example-robot-data wheel (data only, no Python module)."""
     import importlib.metadata
 
     return Path(str(importlib.metadata.distribution("example-robot-data").locate_file("cmeel.prefix/share")))

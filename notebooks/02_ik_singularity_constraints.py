@@ -113,7 +113,7 @@ for gain, q, err, indefinite in zip(sweep.gains, sweep.q_rad, sweep.error_m, swe
     )
 
 # %% [markdown]
-# **Confirmed (DESIGN.md §6):** φ(q) = k (q − q_min)(q_max − q) is largest at mid-range, exactly zero at
+# **Measured here:** φ(q) = k (q − q_min)(q_max − q) is largest at mid-range, exactly zero at
 # both limits and negative outside. It is extra damping where none is needed, none at the limit, and
 # negative damping beyond it, where JᵀJ + λ²I + Φ turns indefinite. Damping only scales the step, so the
 # fixed points are still the points where Jᵀe = 0; for this square 2-DoF leg the solution on the knee

@@ -1,5 +1,5 @@
-"""Leg relabelling between floating-base and stance-rooted (pinned) coordinates (DESIGN.md section 5,
-check 4; issue 2, item 6).
+"""Leg relabelling between floating-base and stance-rooted (pinned) coordinates (the relabelling
+round trip).
 
 The functions of :mod:`crane_dynamics.coordinates` are checked against Pinocchio's forward kinematics
 of the floating URDF model and against the hand-written map of :mod:`tests.lagrangian_reference`.

@@ -15,7 +15,7 @@ from crane_ik.solve import make_method
 
 LIMITS = PAPER_SWING_LEG_LIMITS
 QP_METHODS = ["qp-daqp", "qp-proxsuite", "qp-osqp", "qp-quadprog", "qp-proxqp"]
-#: The box must hold to this [rad] (issue 3).
+#: The box must hold to this [rad] (the QP methods' guarantee).
 LIMIT_TOLERANCE_RAD = 1e-9
 
 

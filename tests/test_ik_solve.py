@@ -23,7 +23,7 @@ LIMITS = PAPER_SWING_LEG_LIMITS
 LEG = TwoLinkLeg(0.401, 0.300)
 KIN = crane_swing_foot_from_hip()
 QP_METHODS = ["qp-daqp", "qp-proxsuite", "qp-osqp", "qp-quadprog"]
-#: Issue 3: QP answers inside the limits to 1e-9 rad, reachable targets reached to 1e-6 m.
+#: QP answers inside the limits to 1e-9 rad, reachable targets reached to 1e-6 m.
 LIMIT_TOLERANCE_RAD = 1e-9
 REACH_TOLERANCE_M = 1e-6
 #: Persistent methods, one per name, reused across examples (as the walking controller does).

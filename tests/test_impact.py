@@ -1,4 +1,4 @@
-"""Rigid plastic impact at touchdown (DESIGN.md section 5, check 3 and "Impact validity"; issue 2, item 6).
+"""Rigid plastic impact at touchdown (momentum, energy, validity).
 
 Pre-impact states come from the default gait walking 3 steps on flat ground from ``timed_gait_start``
 (the sample recorded just before each located touchdown), plus random states built in pinned

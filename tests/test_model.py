@@ -1,4 +1,4 @@
-"""Model-level physics tests of CRANE (issue 2, item 6; DESIGN.md section 5, check 1).
+"""Model-level physics tests of CRANE (mass matrix, gravity, Coriolis against a hand Lagrangian).
 
 Pinocchio's floating (URDF, PX-PZ-RY root) and pinned (stance-rooted) models are checked against the
 hand-written planar Lagrangian in :mod:`tests.lagrangian_reference`, which uses Table 2 typed in

@@ -1,4 +1,4 @@
-"""The meshcat replay is one self-contained HTML file made without a server or a browser (issue 4, item 4).
+"""The meshcat replay is one self-contained HTML file made without a server or a browser.
 
 Checks: no external resource is referenced (no ``src``/``href`` to http(s), every ``fetch`` is a ``data:``
 URL), the viewer script is inlined, the scene holds the robot, the terrain and an animation whose tracks

@@ -1,5 +1,5 @@
 """Hybrid simulator: energy, power balance, event location, failure reports, time-step convergence and
-bad input (DESIGN.md section 5, checks 2 and 5, "Events"; issue 2, item 6).
+bad input (energy, time-step convergence, events).
 
 Energies are recomputed from the floating-base trajectory (``SimResult.floating()``) with Pinocchio's
 ``computeMechanicalEnergy`` on the URDF model, not taken from the simulator. The mechanical energy of

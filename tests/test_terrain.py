@@ -1,4 +1,4 @@
-"""Terrain geometry: flat ground, stairs, uniform and random stepping stones (issue 2, items 3 and 6).
+"""Terrain geometry: flat ground, stairs, uniform and random stepping stones .
 
 Heights are set from the parameters by additions of at most a few O(1) numbers, so positions and heights
 are compared at 1e-12 m (double rounding of sums like ``0.45 + 4 * 0.3`` is ~1e-16 m). Gaps are exact

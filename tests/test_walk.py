@@ -1,5 +1,5 @@
 """``crane walk`` end to end: exit codes, ``metrics.json``, ``trajectory.npz`` in the URDF's floating
-coordinates, periodicity, bad arguments, determinism (issue 2, items 4-6).
+coordinates, periodicity, bad arguments, determinism .
 
 Everything recomputed here from the files uses only the files and ``load_floating_model`` (the URDF with
 a PX-PZ-RY root), as a user of the files would.

@@ -1,4 +1,4 @@
-"""The paper's control chain walking every terrain of issue 4 (item 3), with PD and HF.
+"""The paper's control chain walking every terrain of the paper, with PD and HF.
 
 Each terrain run is the layout ``crane walk`` uses (:func:`crane_rl.walking.walks.build_terrain`), short
 and seeded:

@@ -15,7 +15,7 @@ With the tracking error :math:`e = q_{ref} - q` [rad] and its rate :math:`\dot e
     \qquad \tau \leftarrow \operatorname{clip}(\tau, -\tau_{max}, \tau_{max}) \ [\mathrm{N\,m}].
 
 The paper that defined HF (Liu et al., ICAE 30(2), 2023) is not available, so the fuzzy law ``F`` below
-is this module's own design (DESIGN.md §8).
+is this module's own design.
 
 Fuzzy system
 ------------
@@ -35,7 +35,7 @@ one (a partition of unity). With product AND and weighted-average defuzzificatio
     F(e, \dot e) = \sum_{i,j} \mu_i(e)\,\nu_j(\dot e)\, c_{ij},
 
 which is exactly the piecewise-**bilinear** interpolation of the 5 x 5 rule table :math:`c_{ij}` [N m]
-(DESIGN.md §8). Every rule consequent is written as a *scheduled PD*:
+Every rule consequent is written as a *scheduled PD*:
 
 .. math::
 

@@ -8,7 +8,7 @@ warm-started workspace per method object, with tolerances tight enough to hold t
 
 * ``qp-daqp``: DAQP (a dual active-set method: exact on box QPs), ``daqp.Model`` reused;
 * ``qp-proxsuite``: ProxSuite dense ProxQP with its native box constraints, warm-started,
-  eps 1e-12 and the duality-gap check (DESIGN.md §6: at the default eps 1e-5 a warm start returned
+  eps 1e-12 and the duality-gap check (measured: at the default eps 1e-5 a warm start returned
   answers up to 0.1 rad off while reporting success);
 * ``qp-osqp``: OSQP 1.x, ``update()`` on one workspace, eps 1e-10 (absolute and relative), warm start;
 * ``qp-<name>`` / ``qpsolvers-<name>``: any other ``qpsolvers`` backend (``quadprog``, ``proxqp`` ...):

@@ -16,7 +16,7 @@ so identical seeds give identical numbers whatever the executor.
 * constraint violations during training per method (CDDPG must be exactly 0).
 
 The default task binds the limits: the deviation box equals ±e_max, so initial states reach the limit
-(DESIGN.md §7 — with loose limits the two methods look the same).
+(measured: with loose limits the two methods look the same).
 
 Measured on this 2-core machine (5 seeds, defaults, 5000 steps): CDDPG converges in 2280–2568 steps
 (mean per state) with 0 violations; the conventional DDPG reaches the criterion in only 4 of 20 runs

@@ -1,4 +1,4 @@
-"""Every terrain of issue 4 × controller in one table (markdown on stdout).
+"""Every terrain of the paper × controller in one table (markdown on stdout).
 
 Usage::
 

@@ -10,7 +10,7 @@ Given a state ``s`` (the swing leg's (hip, knee) joint-angle deviation [rad]) an
 For a state inside ``[q_min, q_max]`` the result satisfies ``|Δq| <= Δq_max`` and
 ``q_min <= s + Δq <= q_max`` (up to one float rounding of ``s + (s' - s)``; the environment clips once
 more, so the executed state is exactly inside). Exploration noise must be added **before** this layer
-(DESIGN.md §7), otherwise an executed action can leave the bounds again.
+— otherwise an executed action can leave the bounds again.
 
 The gradient of a clip is zero where it is active; that is the paper's layer taken literally. The
 deterministic actor is pushed towards the target (the box's interior), so the clip is rarely active on

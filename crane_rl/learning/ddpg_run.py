@@ -63,7 +63,7 @@ class DDPGLearner:
         loss: TD(0) critic loss and actor loss with target networks
             (:class:`crane_rl.learning.ddpg_loss.LeanDDPGLoss`: DDPGLoss's losses and gradients).
         target: the soft target updater (SoftUpdate's numbers in one fused lerp).
-        optimizer: grouped Adam, actor and critic (DESIGN §7).
+        optimizer: grouped Adam, actor and critic (one backward on both losses).
         buffer: the replay buffer.
         updates: gradient updates made [-].
         update_credit: updates paid for but not made yet (< 1) [-].

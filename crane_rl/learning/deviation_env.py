@@ -21,10 +21,10 @@ so ``s0_j = sign_j · e_max_j · u_j`` with ``u_j ~ U(init_min_fraction, 1)``.
 Bounds. The state box ``[low, high]`` is the deviation the joint limits allow: with a reference posture
 ``q_r`` and joint limits ``[q_min, q_max]``, ``low = q_min − q_r`` and ``high = q_max − q_r``
 (:func:`deviation_bounds_from_joint_limits`). Without a reference, the default box is ``±e_max``: the
-initial states then reach the limit itself, which is where the constraint matters (DESIGN.md §7: with
+initial states then reach the limit itself, which is where the constraint matters (measured: with
 loose limits CDDPG and the conventional baseline behave the same).
 
-Reward (chosen so that violating is never rewarding, DESIGN.md §7 trap):
+Reward (chosen so that violating is never rewarding):
 
 * inside the box, ``r = 1 − mean_j |s'_j| / b_j`` with ``b_j = max(|low_j|, |high_j|)``, so ``r ∈ [0, 1]``
   and the perfect step scores 1;
@@ -34,7 +34,7 @@ Reward (chosen so that violating is never rewarding, DESIGN.md §7 trap):
 Every in-box step is worth ``>= 0``, and a violation ``< 0`` ends the episode in the conventional
 baseline (``terminate_on_violation=True``). Hence (a) from any state, violating scores less than any
 in-box continuation, and (b) with ``violation_penalty >= max_steps`` every violating episode scores
-``< 0 <=`` every non-violating one — early termination can never look good (the DESIGN.md §7 trap
+``< 0 <=`` every non-violating one — early termination can never look good (the trap
 arises with negative per-step rewards, where ending early avoids further losses).
 
 The executed state is always clipped to the box (the environment keeps its own clip: the collector's

@@ -411,7 +411,8 @@ def train(
             pending_violations = int(ep_viol.sum())
             statistics = running_statistics(data)
 
-            # gradient updates: one backward on loss_actor + loss_value, grouped optimizers (DESIGN §7)
+            # gradient updates: one backward on loss_actor + loss_value, grouped optimizers (stepping the
+            # critic first fails with an in-place modification error)
             if env_step >= config.learning_starts and len(learner.buffer) >= config.batch_size:
                 learner.pay(updates_per_batch)
             agent.warmup.active = env_step < config.warmup_steps

@@ -1,4 +1,4 @@
-"""A swing-leg residual policy trained in the closed-loop walking simulator (issue 5, item 6).
+"""A swing-leg residual policy trained in the closed-loop walking simulator.
 
 The paper's corrector (:mod:`crane_rl.walking.hfcddpg`) is trained offline on a task that knows nothing of
 walking: move a 2-D deviation to 0. This module's policy instead sees the walking tick and is trained on

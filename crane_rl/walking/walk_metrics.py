@@ -1,4 +1,4 @@
-"""Metrics of a foothold-gait walking run (issue 4, item 4), on top of
+"""Metrics of a foothold-gait walking run, on top of
 :func:`crane_dynamics.metrics.walk_metrics`.
 
 * **Joint tracking error** ``e = q_ref − q`` [rad] per joint, sampled at every control call of the run (the

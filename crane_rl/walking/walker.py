@@ -23,7 +23,7 @@
    ``swing.descent_m_per_phase`` so the touchdown always happens. A timed lift
    ``s_z = max(s, swing.lift_phase · min(t / swing.lift_time_s, 1))``
    raises the foot even before the hip moves (no toe scuff at a slow start). A phase variable instead of
-   a clock is the classic robust choice for point-foot walkers (HZD, RABBIT; DESIGN.md §5): the swing
+   a clock is the classic robust choice for point-foot walkers (HZD, RABBIT): the swing
    keeps step with the body whatever its speed.
 3. **IK.** The swing-foot point relative to the hip (world axes) is turned into the swing hip and knee
    references by :data:`IK_METHODS`: by default the exact box QP of the paper's constrained damped least

@@ -539,7 +539,7 @@ GROUPS: dict[str, type] = {
 class WalkerConfig:
     """Gait parameters of :class:`~crane_rl.walking.walker.FootholdGait`, grouped by concern (SI units,
     angles in the code convention). Defaults were chosen on the simulator (seeded runs of every terrain
-    of issue 4, PD and HF) and are explained per field in each group.
+    of the paper, PD and HF) and are explained per field in each group.
 
     Attributes:
         speed: the walking speed (:class:`SpeedConfig`).

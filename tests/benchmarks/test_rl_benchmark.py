@@ -75,7 +75,7 @@ def test_gradient_updates_per_second(benchmark, hidden: tuple[int, int], loss_cl
 def test_plain_pytorch_gradient_updates_per_second(benchmark, hidden: tuple[int, int]) -> None:
     """The same update written in plain PyTorch on the same networks (TD(0) target from target copies,
     the actor's loss through a frozen critic, Adam, soft update): the anchor of the TorchRL row above
-    (issue 11: TorchRL within 1.1x; see the README)."""
+    (TorchRL within 1.1x; see the README)."""
     import copy
 
     benchmark.group = "rl-gradient-updates"
