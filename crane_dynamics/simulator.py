@@ -26,6 +26,8 @@ from typing import ClassVar, Protocol
 import numpy as np
 import pinocchio as pin
 
+# The option names live in a light module (the command line lists them); still importable from here.
+from crane_dynamics.choices import BACKENDS, CONTACT_MODELS, INTEGRATORS, PHYSICS_CHECKS
 from crane_dynamics.config_paths import Range, check_ranges
 from crane_dynamics.contact import stance_force, stance_force_from_acceleration
 from crane_dynamics.coordinates import (
@@ -41,16 +43,6 @@ from crane_dynamics.exceptions import StateError
 from crane_dynamics.impact import ImpactResult
 from crane_dynamics.model import CraneModel
 from crane_dynamics.terrain import Terrain
-
-INTEGRATORS = ("rk4", "semi-implicit-euler")
-#: ``"fast"``: compiled dynamics and, for a controller with a compiled form, compiled ticks
-#: (:mod:`crane_dynamics.fast`); ``"reference"``: Pinocchio called from this module's Python loop.
-BACKENDS = ("fast", "reference")
-#: What the simulator does when the stance foot would pull or slip or a joint overspeeds.
-PHYSICS_CHECKS = ("stop", "record")
-#: ``"frictional"``: per-foot contact modes (air, stick, slide) on Pinocchio's contact solver;
-#: ``"pinned"``: the paper's model (a pinned stance foot, instantaneous double support).
-CONTACT_MODELS = ("frictional", "pinned")
 
 
 @dataclass

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from crane_dynamics.choices import TERRAIN_NAMES
 from crane_dynamics.events import EventKind
 from crane_dynamics.exceptions import TerrainError
 
@@ -267,12 +268,11 @@ def random_stones(
     return stepping_stones(centres, width_m, heights, name="random-stones", params=params)
 
 
-TERRAINS: dict[str, Callable[..., Terrain]] = {
-    "flat": flat,
-    "stairs": stairs,
-    "stones": uniform_stones,
-    "random-stones": random_stones,
-}
+#: Terrain builders by name; the names, in this order, are :data:`crane_dynamics.choices.TERRAIN_NAMES`
+#: (kept there so the command line lists them without importing numpy).
+TERRAINS: dict[str, Callable[..., Terrain]] = dict(
+    zip(TERRAIN_NAMES, (flat, stairs, uniform_stones, random_stones), strict=True)
+)
 
 
 def make_terrain(name: str, **params) -> Terrain:

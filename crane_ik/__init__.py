@@ -28,3 +28,12 @@ feasible foot position and ``result.reachable is False``. For the other leg use
 ``crane_swing_foot_from_hip("left")``; for a pitched torso pass ``torso_pitch_rad`` (targets in world axes)
 or call ``kinematics.set_reference_configuration``.
 """
+
+
+def __getattr__(name: str):
+    # ``__version__`` on first use: reading the installed metadata is not worth paying on every import.
+    if name == "__version__":
+        from crane_dynamics.version import package_version
+
+        return package_version()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

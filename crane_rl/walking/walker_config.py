@@ -22,6 +22,7 @@ from crane_dynamics.controllers.contact_filter import ContactFilterConfig
 from crane_dynamics.controllers.pd import PDController
 from crane_dynamics.gait import LEG_JOINTS, TIMED_START_POSE
 from crane_ik.swing_trajectory import SwingShape
+from crane_rl.walking.choices import WALKER_PRESET_NAMES
 
 #: IK back-ends of the walker: the closed form, or any crane_ik method name (``qp-daqp`` is exact).
 IK_METHODS = ("closed-form", "qp-daqp", "qp-proxsuite", "qp-osqp", "dls-clip", "dls-barrier")
@@ -722,10 +723,10 @@ def legacy_walker_config(overrides: Mapping[str, Any] | None = None, **keywords:
 
 #: Named walker configurations: the default (contact-respecting) walker, and the legacy one whose stance
 #: foot pulls on the ground (kept to reproduce the tables measured before the ground force was checked).
-WALKER_PRESETS: dict[str, Callable[..., WalkerConfig]] = {
-    "default": default_walker_config,
-    "legacy": legacy_walker_config,
-}
+#: The names, in this order, are :data:`crane_rl.walking.choices.WALKER_PRESET_NAMES`.
+WALKER_PRESETS: dict[str, Callable[..., WalkerConfig]] = dict(
+    zip(WALKER_PRESET_NAMES, (default_walker_config, legacy_walker_config), strict=True)
+)
 
 
 def make_joint_controller(name: str, kp, kd) -> JointController:

@@ -42,14 +42,10 @@ from crane_dynamics.simulator import (
     SimResult,
 )
 from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
+from crane_rl.walking.choices import CONTROLLERS, CORRECTED_CONTROLLERS, GAITS, WALK_LIMITS
 from crane_rl.walking.walk_metrics import foothold_walk_metrics
 from crane_rl.walking.walker import FootholdGait
 from crane_rl.walking.walker_config import WALKER_PRESETS, WalkerConfig, make_joint_controller
-
-CONTROLLERS = ("pd", "hf", "hfcddpg", "hfcddpg-cl")
-#: Controllers that are HF tracking a learned correction of the swing-leg reference.
-CORRECTED_CONTROLLERS = ("hfcddpg", "hfcddpg-cl")
-GAITS = ("foothold", "timed")
 
 #: x of the first stair riser [m]: the start-up (≈ 0.6 m) and two ramp steps come first.
 STAIRS_START_X_M = 1.0
@@ -63,19 +59,6 @@ STONE_WIDTH_M = 0.10
 STONE_COUNT = 14
 #: Default stone height amplitude of ``random-stones`` [m] (heights uniform in ±this).
 RANDOM_STONE_HEIGHT_M = 0.02
-
-#: Physically sensible ranges of a run's numbers (``WalkSpec.validate`` and ``crane walk --help``):
-#: touchdowns; control period [s] (the gains are tuned at 1 kHz: a 2 ms period slips within 10 ms);
-#: start-pose noise std [rad]; riser height / stone height amplitude [m] (CRANE's leg is 0.70 m long);
-#: stone spacing, stair tread or free step [m]; seed.
-WALK_LIMITS: dict[str, tuple[float, float]] = {
-    "steps": (1, 1000),
-    "control_dt_s": (2.5e-4, 1e-3),
-    "init_noise_rad": (0.0, 0.1),
-    "height_m": (0.0, 0.1),
-    "step_length_m": (0.1, 0.6),
-    "seed": (0, 2**32 - 1),
-}
 
 
 #: SimConfig fields a WalkSpec sets through its own attributes.
