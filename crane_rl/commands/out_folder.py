@@ -20,7 +20,6 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from crane_dynamics.exceptions import CraneError
-from crane_dynamics.io import remove_stale_temp_files
 
 #: The lock file in an output folder (kept between runs: removing it would let two runs lock two files).
 LOCK_FILE = ".crane.lock"
@@ -49,6 +48,8 @@ def own_folder(out: str | Path, command: str) -> Iterator[Path]:
         FolderInUse: another run holds it; the message names the folder and that run's pid.
         OSError: the folder cannot be written (read-only, full); it names the folder.
     """
+    from crane_dynamics.io import remove_stale_temp_files  # numpy: not on the path of `crane --help`
+
     out = Path(out)
     try:
         out.mkdir(exist_ok=True)

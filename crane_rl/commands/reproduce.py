@@ -21,8 +21,6 @@ from crane_rl.experiments.executors import EXECUTORS, make_executor
 
 
 def add_parser(subparsers) -> None:
-    from crane_rl.experiments.reproduce import EXPERIMENTS
-
     parser = subparsers.add_parser(
         "reproduce", help="reproduce the paper's experiments", description=help_text(__doc__)
     )
@@ -44,12 +42,15 @@ def add_parser(subparsers) -> None:
         default=None,
         help="processes / Ray CPUs, 1..1024 (default: the machine's cores)",
     )
+    # No `choices`: the experiment list lives with the experiments, whose module imports matplotlib;
+    # `run` checks the names before any work starts.
     parser.add_argument(
         "--only",
         nargs="+",
-        choices=[e.name for e in EXPERIMENTS],
+        metavar="EXPERIMENT",
         default=None,
-        help="run only these experiments",
+        help="run only these experiments, named as in REPORT.md's sections (e.g. walk_flat training; an "
+        "unknown name lists them all)",
     )
     parser.add_argument(
         "--policy",
@@ -60,13 +61,17 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from crane_rl.experiments.reproduce import reproduce
-
     out = check_out_folder(args.out)
     if args.address is not None and args.executor != "ray":
         raise UsageError(
             f"--address is a Ray cluster address; use it with --executor ray, not {args.executor}"
         )
+    from crane_rl.experiments.reproduce import EXPERIMENTS, reproduce
+
+    names = [e.name for e in EXPERIMENTS]
+    unknown = [name for name in args.only or () if name not in names]
+    if unknown:
+        raise UsageError(f"--only {' '.join(unknown)}: unknown experiment; valid: {', '.join(names)}")
     if args.policy is not None:
         from crane_rl.walking.residual import load_residual_policy
 

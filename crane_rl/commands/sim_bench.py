@@ -14,19 +14,14 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import TYPE_CHECKING
 
-from crane_dynamics.benchmark import (
-    WalkerTiming,
-    format_rows,
-    format_timing,
-    measure_batch,
-    measure_closed_loop,
-    measure_mujoco_pd,
-    measure_timed_walk,
-)
-from crane_dynamics.io import write_json
+# Only light modules at the top: `crane --help` builds this parser without numpy, Pinocchio or torch.
 from crane_rl.cli import help_text
 from crane_rl.commands.arguments import float_in, writable_file
+
+if TYPE_CHECKING:
+    from crane_dynamics.benchmark import WalkerTiming
 
 BATCH_SIZES = (1, 8, 64, 256)
 
@@ -47,6 +42,7 @@ def add_parser(subparsers) -> None:
 
 def measure_foothold_walk(backend: str, sim_time_s: float) -> WalkerTiming:
     """The foothold walker with HF on flat ground, about ``sim_time_s`` [s] of walking."""
+    from crane_dynamics.benchmark import WalkerTiming
     from crane_rl.walking.walks import WalkSpec, simulate_walk
 
     steps = max(1, math.ceil(sim_time_s / 0.5))
@@ -58,6 +54,7 @@ def measure_stairs_walk(backend: str, sim_time_s: float) -> WalkerTiming:
     """The foothold walker with HF over the 0.03 m stairs on the default frictional contact model (its
     step down runs double-support and time-stepper periods): 20 steps at the default ``sim_time_s`` of
     5 s (as far as it walks), proportionally fewer for a shorter one."""
+    from crane_dynamics.benchmark import WalkerTiming
     from crane_rl.walking.walks import WalkSpec, simulate_walk
 
     steps = min(20, max(1, math.ceil(4.0 * sim_time_s)))
@@ -67,6 +64,16 @@ def measure_stairs_walk(backend: str, sim_time_s: float) -> WalkerTiming:
 
 
 def run(args: argparse.Namespace) -> int:
+    from crane_dynamics.benchmark import (
+        format_rows,
+        format_timing,
+        measure_batch,
+        measure_closed_loop,
+        measure_mujoco_pd,
+        measure_timed_walk,
+    )
+    from crane_dynamics.io import write_json
+
     rows = [measure_timed_walk(backend, args.sim_time) for backend in ("reference", "fast")]
     mujoco_row = measure_mujoco_pd(args.sim_time)
     if mujoco_row is not None:

@@ -14,7 +14,7 @@ from pathlib import Path
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, apply_overrides, float_in, int_in, seed
 from crane_rl.commands.out_folder import own_folder
-from crane_rl.learning.deviation_env import MAX_DEVIATION_RAD
+from crane_rl.learning.choices import MAX_DEVIATION_RAD, METHODS, TRAINING_STATES
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -26,14 +26,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--method",
-        choices=("cddpg", "ddpg"),
+        choices=METHODS,
         default="cddpg",
         help="cddpg: actor with the eq. 16-17 constraint layer; ddpg: terminate on violation",
     )
     parser.add_argument(
         "--state",
         type=int,
-        choices=(1, 2, 3, 4),
+        choices=TRAINING_STATES,
         default=1,
         help="training state = quadrant of the initial (hip, knee) deviation (Fig. 7 a-d)",
     )

@@ -12,6 +12,7 @@ from pathlib import Path
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import int_in
 from crane_rl.commands.out_folder import own_folder
+from crane_rl.learning.choices import TRAINING_STATES
 
 
 def add_parser(subparsers) -> None:
@@ -27,7 +28,12 @@ def add_parser(subparsers) -> None:
         "--seeds", type=int_in(1, 100), default=5, help="seeds 0..N-1 per cell, N in 1..100 (default 5)"
     )
     parser.add_argument(
-        "--states", type=int, nargs="+", choices=(1, 2, 3, 4), default=[1, 2, 3, 4], help="(default 1 2 3 4)"
+        "--states",
+        type=int,
+        nargs="+",
+        choices=TRAINING_STATES,
+        default=list(TRAINING_STATES),
+        help="(default 1 2 3 4)",
     )
     parser.add_argument(
         "--workers",

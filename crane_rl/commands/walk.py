@@ -23,22 +23,17 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
-from crane_dynamics.simulator import BACKENDS, CONTACT_MODELS, PHYSICS_CHECKS
-from crane_dynamics.terrain import TERRAINS
+# Only light modules at the top: `crane --help` builds this parser without numpy, Pinocchio or torch.
+from crane_dynamics.choices import BACKENDS, CONTACT_MODELS, INTEGRATORS, PHYSICS_CHECKS, TERRAIN_NAMES
 from crane_rl.cli import check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, float_in, int_in, seed, walk_overrides
 from crane_rl.commands.out_folder import own_folder
-from crane_rl.walking.walker_config import WALKER_PRESETS
-from crane_rl.walking.walks import (
-    CONTROLLERS,
-    GAITS,
-    WALK_LIMITS,
-    WalkSpec,
-    failure_reason,
-    simulate_walk,
-    write_walk,
-)
+from crane_rl.walking.choices import CONTROLLERS, GAITS, WALK_LIMITS, WALKER_PRESET_NAMES
+
+if TYPE_CHECKING:
+    from crane_rl.walking.walks import WalkSpec
 
 
 def _limits(name: str) -> str:
@@ -53,7 +48,7 @@ def add_parser(subparsers) -> None:
         description=help_text(__doc__),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--terrain", choices=list(TERRAINS), default="flat")
+    parser.add_argument("--terrain", choices=list(TERRAIN_NAMES), default="flat")
     parser.add_argument(
         "--height",
         type=float_in(*WALK_LIMITS["height_m"], lo_open=True),
@@ -105,9 +100,7 @@ def add_parser(subparsers) -> None:
         default=1e-3,
         help=f"control period [s], in [{_limits('control_dt_s')}] (default 0.001)",
     )
-    parser.add_argument(
-        "--integrator", choices=["rk4", "semi-implicit-euler"], default="rk4", help="(default rk4)"
-    )
+    parser.add_argument("--integrator", choices=list(INTEGRATORS), default="rk4", help="(default rk4)")
     parser.add_argument(
         "--backend",
         choices=list(BACKENDS),
@@ -117,7 +110,7 @@ def add_parser(subparsers) -> None:
     )
     parser.add_argument(
         "--preset",
-        choices=list(WALKER_PRESETS),
+        choices=list(WALKER_PRESET_NAMES),
         default="default",
         help="walker configuration: default (the stance foot only pushes) or legacy (the walker of the "
         "tables measured before the ground force was checked; its foot pulls, see the README) "
@@ -149,6 +142,9 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from crane_rl.walking.walker_config import WALKER_PRESETS
+    from crane_rl.walking.walks import WalkSpec
+
     walker, sim = walk_overrides(WALKER_PRESETS[args.preset](), args.set)
     spec = WalkSpec(
         terrain=args.terrain,
@@ -179,6 +175,8 @@ def run(args: argparse.Namespace) -> int:
 def _outcome(m: dict) -> str:
     """``success``, or ``FAILED (why)``: the run's termination; only a walk that ran out of steps before
     its terrain is told to take more."""
+    from crane_rl.walking.walks import failure_reason
+
     if m["success"]:
         return "success"
     if m["termination"] == "steps_done" and not m["reached_terrain"]:
@@ -188,6 +186,8 @@ def _outcome(m: dict) -> str:
 
 
 def _walk(spec: WalkSpec, args: argparse.Namespace, out) -> int:
+    from crane_rl.walking.walks import simulate_walk, write_walk
+
     walk = simulate_walk(spec, progress=sys.stderr.isatty())
     m = walk.metrics
     outcome = _outcome(m)

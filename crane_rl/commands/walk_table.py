@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import argparse
 
-from crane_dynamics.simulator import CONTACT_MODELS, PHYSICS_CHECKS
+# Only light modules at the top: `crane --help` builds this parser without numpy, Pinocchio or torch.
+from crane_dynamics.choices import CONTACT_MODELS, PHYSICS_CHECKS
 from crane_rl.cli import UsageError, help_text
 from crane_rl.commands.arguments import MAX_SEED, add_set_option, int_in, walk_overrides
-from crane_rl.walking.walker_config import WALKER_PRESETS
-from crane_rl.walking.walks import CONTROLLERS, WALK_LIMITS
+from crane_rl.walking.choices import CONTROLLERS, WALK_LIMITS, WALKER_PRESET_NAMES
 
 
 def add_parser(subparsers) -> None:
@@ -38,7 +38,10 @@ def add_parser(subparsers) -> None:
     )
     parser.add_argument("--jobs", type=int_in(1, 64), default=2, help="worker processes, 1..64 (default 2)")
     parser.add_argument(
-        "--preset", choices=list(WALKER_PRESETS), default="default", help="walker preset (default: default)"
+        "--preset",
+        choices=list(WALKER_PRESET_NAMES),
+        default="default",
+        help="walker preset (default: default)",
     )
     parser.add_argument(
         "--physics-checks",
@@ -80,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
         return 0 <= value <= MAX_SEED
 
     from crane_rl.experiments.walk_table import print_table
+    from crane_rl.walking.walker_config import WALKER_PRESETS
 
     return print_table(
         args.steps,

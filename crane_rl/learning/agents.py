@@ -26,10 +26,9 @@ from torch import nn
 from torchrl.data import Bounded
 from torchrl.modules import MLP, AdditiveGaussianModule, ValueOperator
 
+from crane_rl.learning.choices import METHODS
 from crane_rl.learning.constraint_layer import ConstraintLayer
 from crane_rl.learning.deviation_env import DeviationEnvConfig
-
-METHODS = ("cddpg", "ddpg")
 
 
 class DeviationActorNet(nn.Module):

@@ -56,15 +56,11 @@ from torchrl.envs import EnvBase
 
 from crane_dynamics.config_paths import Range, check_ranges
 from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS, JointLimits
+from crane_rl.learning.choices import MAX_DEVIATION_RAD
 from crane_rl.learning.env_specs import done_spec
 
 #: Sign of (hip, knee) in each training state (quadrant) 1..4.
 QUADRANT_SIGNS = {1: (1.0, 1.0), 2: (-1.0, 1.0), 3: (-1.0, -1.0), 4: (1.0, -1.0)}
-
-
-#: Largest |e_max| a deviation task may use [rad]: a correction of the swing-leg reference, well inside the
-#: joint range (the paper's 0.3 / 0.4 rad; HF's measured deviations are below 0.13 rad).
-MAX_DEVIATION_RAD = 0.6
 
 
 @dataclass(frozen=True)

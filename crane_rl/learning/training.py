@@ -38,8 +38,9 @@ from tqdm.auto import tqdm
 
 from crane_dynamics.config_paths import Range, check_ranges
 from crane_dynamics.exceptions import SettingRangeError
-from crane_rl.learning.agents import METHODS, Agent, make_agent
+from crane_rl.learning.agents import Agent, make_agent
 from crane_rl.learning.checkpoint import CHECKPOINT_FORMAT, CHECKPOINT_VERSION, POLICY_FORMAT, POLICY_VERSION
+from crane_rl.learning.choices import METHODS, TRAINING_STATES
 from crane_rl.learning.ddpg_run import (
     LEARNER_CHECKPOINT_KEYS,
     DDPGLearner,
@@ -188,7 +189,7 @@ class TrainConfig:
         self.hidden = tuple(int(h) for h in self.hidden)
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
-        if self.state not in (1, 2, 3, 4):
+        if self.state not in TRAINING_STATES:
             raise ValueError(f"state must be 1, 2, 3 or 4, got {self.state}")
         if self.total_steps <= 0:
             raise ValueError(f"total_steps must be > 0, got {self.total_steps}")
