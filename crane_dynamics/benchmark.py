@@ -160,7 +160,7 @@ def measure_closed_loop(sim_time_s: float = 5.0, integrator: str = "rk4") -> Loo
     plain_wall = result.wall_time_s
     sim_time = float(result.t[-1])
 
-    # Instrumented run: wrap the two big pieces with timers (the wrapper costs ~0.2 us per call).
+    # Instrumented run: wrap the two big pieces with timers (the wrappers add a small cost per call).
     sim, initial, gait = _make(integrator, sim_time_s)
     spent = {"dynamics": 0.0, "controller": 0.0, "steps": 0}
     integrate, torque = sim.integrate, gait.torque

@@ -115,7 +115,7 @@ class SimConfig:
             1,
             20,
             why="integration steps per control period; RK4's energy error over 3 steps is already 5e-9 J "
-            "at 4, and at 20 the reference backend still takes under a second per step (≈ 0.9 s measured)",
+            "at 4, and more than 20 would only add cost",
         ),
         "friction_mu": Range(0.0, 2.0, why="Coulomb coefficient; rubber on concrete is ≈ 1"),
         "max_time_s": Range(

@@ -17,6 +17,18 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from crane_dynamics.exceptions import CraneError
+from crane_dynamics.version import package_version
+
+#: ``crane --help``'s description: what crane is, and the commands to start with.
+DESCRIPTION = (
+    "crane: gait optimisation of the CRANE planar biped. Walk it on flat ground, stairs and stepping "
+    "stones with the paper's control chain (foothold planner, constrained IK, HF joint control), train "
+    "the constrained DDPG (CDDPG) that corrects its swing leg, benchmark the IK methods and the "
+    "simulator, and reproduce the paper's experiments. Start with `crane walk --terrain stairs --out "
+    "walk` (one walk: metrics.json, plots and a replay.html) or `crane reproduce --quick --out report` "
+    "(every experiment, written to report/REPORT.md); `crane COMMAND --help` lists a command's options "
+    "and their defaults."
+)
 
 #: Sub-command modules, in the order ``crane --help`` lists them.
 COMMAND_MODULES = (
@@ -55,15 +67,43 @@ def help_text(docstring: str) -> str:
     return docstring.replace("``", "").strip()
 
 
+class HelpFormatter(argparse.HelpFormatter):
+    """Help that states every option's default: ``(default: VALUE)`` is appended to an option's help
+    unless the help already says its default, or the default is None or False (an absent option, a
+    flag: nothing to state)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        stated = "default" in text.lower()
+        # identity, not ==: a default of 0 (a seed) is stated, only None and a flag's False are not
+        nothing = action.default is None or action.default is False or action.default == argparse.SUPPRESS
+        if stated or nothing or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)" if text else "(default: %(default)s)"
+
+
+class RawDescriptionHelpFormatter(argparse.RawDescriptionHelpFormatter, HelpFormatter):
+    """:class:`HelpFormatter` that keeps the description's line breaks (a command's long docstring)."""
+
+
 class OneLineParser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr (exit code 2), without the usage block."""
+    """An argument parser whose errors are one line on stderr (exit code 2), without the usage block,
+    and whose help states the defaults (:class:`HelpFormatter`, unless another is given)."""
+
+    def __init__(
+        self, *args, formatter_class: type[argparse.HelpFormatter] = HelpFormatter, **kwargs
+    ) -> None:
+        super().__init__(*args, formatter_class=formatter_class, **kwargs)
 
     def error(self, message: str):  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineParser(prog="crane", description=help_text(__doc__.splitlines()[0]))
+    """The ``crane`` parser with every sub-command. Imports only light modules (no numpy, Pinocchio, torch
+    or matplotlib): each command imports what it needs when it runs."""
+    parser = OneLineParser(prog="crane", description=DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"crane {package_version()}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(f"crane_rl.commands.{name}").add_parser(sub)

@@ -77,9 +77,13 @@ def test_train_command_writes_outputs_and_refuses_a_corrupt_checkpoint(tmp_path,
         )
         == 0
     )
-    printed = json.loads(capsys.readouterr().out.splitlines()[-2])
-    assert printed["method"] == "ddpg" and printed["state"] == 3 and printed["env_steps"] >= 60
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[-4].startswith("ddpg, training state 3, seed 1: ") and "environment steps" in printed[-4]
+    assert printed[-1].startswith(f"wrote {out}/policy.pt") and "curve.png" in printed[-1]
+    assert not any(line.lstrip().startswith("{") for line in printed), "a summary for a reader, not JSON"
+    assert (out / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     summary = json.loads((out / "summary.json").read_text())
+    assert summary["method"] == "ddpg" and summary["state"] == 3 and summary["env_steps"] >= 60
     assert summary["config"]["env"]["quadrant"] == 3 and summary["config"]["env"]["terminate_on_violation"]
     (out / "checkpoint.pt").write_bytes(b"not a checkpoint")
     assert main(["train", "--steps", "60", "--out", str(out), "--quiet"]) == 2

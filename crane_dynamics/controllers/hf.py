@@ -133,12 +133,12 @@ Fast evaluation
 No fuzzification happens at run time. The bilinear coefficients of every cell
 (:math:`c_0 + c_1 f_e + c_2 f_{\dot e} + c_3 f_e f_{\dot e}`, :func:`bilinear_cell_coefficients`) are
 precomputed; a call maps ``e`` and ``ė`` to grid coordinates, clips them, splits them into cell index and
-fraction and evaluates one cell per joint. For four joints, numpy's per-call overhead (about 1 µs per ufunc
-on a small array) dominates, so :meth:`HFController.torque` does this on Python floats: about 10 µs per
-call for four joints, the cost of the PD controller and 25x faster than scikit-fuzzy
-(``tests/benchmarks/test_controller_benchmark.py``). :meth:`HFController.evaluate` is the same law written
-readably on arrays of errors (for analysis and plots); the tests check the fast path against it and both
-against scikit-fuzzy memberships with explicit Sugeno inference.
+fraction and evaluates one cell per joint. For four joints, numpy's fixed cost per ufunc call on a small
+array dominates, so :meth:`HFController.torque` does this on Python floats: a call costs about what the
+PD controller's does and much less than scikit-fuzzy's inference
+(``tests/benchmarks/test_controller_benchmark.py`` measures both). :meth:`HFController.evaluate` is the
+same law written readably on arrays of errors (for analysis and plots); the tests check the fast path
+against it and both against scikit-fuzzy memberships with explicit Sugeno inference.
 
 Example::
 
@@ -345,8 +345,8 @@ class HFController(JointController):
     def torque(self, q_rad, v_radps, q_ref_rad, v_ref_radps):  # type: ignore[override]
         """Joint torques [N m], shape (4,): the HF law on ``e = q_ref - q`` [rad], ``ė = v_ref - v`` [rad/s].
 
-        This is the 1 kHz fast path. For four joints, per-call numpy overhead (about 1 µs per ufunc on
-        small arrays) dominates, so the bilinear lookup runs on Python floats over precomputed per-cell
+        This is the 1 kHz fast path. For four joints, numpy's fixed cost per ufunc call on small arrays
+        dominates, so the bilinear lookup runs on Python floats over precomputed per-cell
         coefficients (on par with the PD controller); the result is identical to :meth:`evaluate` to
         rounding (tested).
 

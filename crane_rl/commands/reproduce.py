@@ -28,7 +28,7 @@ def add_parser(subparsers) -> None:
     parser.add_argument(
         "--quick",
         action="store_true",
-        help="small budgets (1.9 min measured on an idle 2-core machine; without it 5.1 min)",
+        help="small budgets, about a third of the full run's time (the README gives measured times)",
     )
     parser.add_argument(
         "--executor", choices=list(EXECUTORS), default="local", help="where the runs go (default local)"

@@ -1,14 +1,16 @@
 """``crane train``: train CDDPG or the conventional DDPG on the deviation task (paper §3.3, §4.2).
 
-Writes ``policy.pt``, ``checkpoint.pt``, ``curve.csv`` and ``summary.json`` to ``--out``; rerunning the same
-command resumes from ``checkpoint.pt``. One run at a time per folder: a second run into a folder in use
-exits 2 naming the other run's pid.
+Writes ``policy.pt``, ``checkpoint.pt``, ``curve.csv``, ``curve.png`` (episode return against environment
+steps) and ``summary.json`` to ``--out``, each atomically; rerunning the same command resumes from
+``checkpoint.pt``. Progress: a bar on a terminal, else (a log file) one line every tenth of ``--steps``
+on stderr; at the end a rounded summary on stdout (``summary.json`` keeps every digit). One run at a time
+per folder: a second run into a folder in use exits 2 naming the other run's pid.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import sys
 from pathlib import Path
 
 from crane_rl.cli import check_out_folder, help_text
@@ -59,7 +61,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "also the bound)",
     )
     add_set_option(parser, "crane_rl.learning.training.TrainConfig", "gamma=0.95")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or progress lines")
     parser.set_defaults(run=run)
     return parser
 
@@ -75,18 +77,14 @@ def run(args: argparse.Namespace) -> int:
         method=args.method, state=args.state, seed=args.seed, total_steps=args.steps, env=env
     )
     config = apply_overrides(config, args.set)
+    from crane_rl.commands.train_output import ProgressLines, summary_lines, write_curve_png
+
+    # A terminal shows tqdm's bar; a log (stderr not a terminal) gets a line every tenth of the budget.
+    lines = None if args.quiet or sys.stderr.isatty() else ProgressLines("crane train")
     with own_folder(out, "train"):
-        result = train(config, out, progress=None if not args.quiet else False)
-    keys = (
-        "method",
-        "state",
-        "seed",
-        "env_steps",
-        "steps_to_converge",
-        "max_reward",
-        "violations_during_training",
-        "wall_time_s",
-    )
-    print(json.dumps({k: result.summary[k] for k in keys}))
-    print(f"wrote {out}/policy.pt, curve.csv, summary.json")
+        result = train(config, out, progress=None if not args.quiet else False, on_progress=lines)
+        write_curve_png(out / "curve.png", result.curve, result.summary)
+    for line in summary_lines(result.summary):
+        print(line)
+    print(f"wrote {out}/policy.pt, checkpoint.pt, curve.csv, curve.png, summary.json")
     return 0

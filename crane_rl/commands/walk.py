@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 
 # Only light modules at the top: `crane --help` builds this parser without numpy, Pinocchio or torch.
 from crane_dynamics.choices import BACKENDS, CONTACT_MODELS, INTEGRATORS, PHYSICS_CHECKS, TERRAIN_NAMES
-from crane_rl.cli import check_out_folder, help_text
+from crane_rl.cli import RawDescriptionHelpFormatter, check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, float_in, int_in, seed, walk_overrides
 from crane_rl.commands.out_folder import own_folder
 from crane_rl.walking.choices import CONTROLLERS, GAITS, WALK_LIMITS, WALKER_PRESET_NAMES
@@ -46,9 +46,14 @@ def add_parser(subparsers) -> None:
         "walk",
         help="walk CRANE on a terrain",
         description=help_text(__doc__),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--terrain", choices=list(TERRAIN_NAMES), default="flat")
+    parser.add_argument(
+        "--terrain",
+        choices=list(TERRAIN_NAMES),
+        default="flat",
+        help="the ground to walk on (layouts in the README; default flat)",
+    )
     parser.add_argument(
         "--height",
         type=float_in(*WALK_LIMITS["height_m"], lo_open=True),
@@ -70,7 +75,11 @@ def add_parser(subparsers) -> None:
         help=f"touchdowns to simulate, {_limits('steps')} (default 20)",
     )
     parser.add_argument(
-        "--controller", choices=list(CONTROLLERS), default="pd", help="joint controller (default pd)"
+        "--controller",
+        choices=list(CONTROLLERS),
+        default="hf",
+        help="joint controller: hf, the paper's human-simulated fuzzy control; pd, fixed gains; hfcddpg / "
+        "hfcddpg-cl, HF with a learned swing-leg correction (default hf)",
     )
     parser.add_argument(
         "--policy",

@@ -9,7 +9,7 @@ import argparse
 
 # Only light modules at the top: `crane --help` builds this parser without numpy, Pinocchio or torch.
 from crane_dynamics.choices import CONTACT_MODELS, PHYSICS_CHECKS
-from crane_rl.cli import UsageError, help_text
+from crane_rl.cli import RawDescriptionHelpFormatter, UsageError, help_text
 from crane_rl.commands.arguments import MAX_SEED, add_set_option, int_in, walk_overrides
 from crane_rl.walking.choices import CONTROLLERS, WALK_LIMITS, WALKER_PRESET_NAMES
 
@@ -19,7 +19,7 @@ def add_parser(subparsers) -> None:
         "walk-table",
         help="walk every terrain of the tables with each controller; print a markdown table",
         description=help_text(__doc__),
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=RawDescriptionHelpFormatter,
     )
     lo, hi = WALK_LIMITS["steps"]
     parser.add_argument(

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import ClassVar
@@ -236,6 +237,32 @@ class TrainResult:
     resumed_from_step: int = 0
 
 
+#: Episodes :attr:`TrainProgress.recent_return` averages over.
+RECENT_EPISODES = 20
+
+
+@dataclass(frozen=True)
+class TrainProgress:
+    """Where a training run stands after a batch of environment steps (:func:`train`'s ``on_progress``).
+
+    Attributes:
+        env_step: environment steps so far (a resumed run's earlier steps included).
+        total_steps: the run's budget of environment steps.
+        episodes: episodes finished so far.
+        recent_return: mean episode return [-] of the last :data:`RECENT_EPISODES` finished episodes (fewer
+            early on); None before the first one ends.
+        violations: constraint violations so far (finished episodes).
+        wall_time_s: wall-clock time of the run so far [s] (a resumed run's earlier time included).
+    """
+
+    env_step: int
+    total_steps: int
+    episodes: int
+    recent_return: float | None
+    violations: int
+    wall_time_s: float
+
+
 def steps_to_converge(
     env_steps: np.ndarray, normalized: np.ndarray, window: int, threshold: float
 ) -> int | None:
@@ -291,7 +318,10 @@ TRAIN_CHECKPOINT_KEYS = (*LEARNER_CHECKPOINT_KEYS, "env_step", "torch_rng", "env
 
 
 def train(
-    config: TrainConfig, out_dir: str | Path | None = None, progress: bool | None = None
+    config: TrainConfig,
+    out_dir: str | Path | None = None,
+    progress: bool | None = None,
+    on_progress: Callable[[TrainProgress], None] | None = None,
 ) -> TrainResult:
     """Run (or resume) one training run and write its files to ``out_dir``.
 
@@ -299,6 +329,8 @@ def train(
         config: all settings.
         out_dir: output folder (created; its parent must exist). ``None`` = in memory only, no files.
         progress: tqdm bar; ``None`` = only when writing to a terminal.
+        on_progress: called with a :class:`TrainProgress` after every batch of environment steps (e.g. to
+            log a line now and then where there is no terminal for the bar).
 
     Returns:
         The :class:`TrainResult`.
@@ -418,6 +450,18 @@ def train(
                 learner.pay(updates_per_batch)
             agent.warmup.active = env_step < config.warmup_steps
             bar.update(data.numel())
+            if on_progress is not None:
+                recent = [row[1] for row in curve_rows[-RECENT_EPISODES:]]
+                on_progress(
+                    TrainProgress(
+                        env_step=env_step,
+                        total_steps=config.total_steps,
+                        episodes=len(curve_rows),
+                        recent_return=float(np.mean(recent)) if recent else None,
+                        violations=violations_total,
+                        wall_time_s=wall_prev + time.perf_counter() - t0,
+                    )
+                )
             if env_step - last_ckpt >= config.checkpoint_every_steps:
                 write_checkpoint()
                 last_ckpt = env_step
@@ -512,7 +556,9 @@ __all__ = [
     "CURVE_COLUMNS",
     "PLATEAU_DEFINITION",
     "steps_to_plateau",
+    "RECENT_EPISODES",
     "TrainConfig",
+    "TrainProgress",
     "TrainResult",
     "evaluate",
     "steps_to_converge",
