@@ -146,6 +146,12 @@ class Problems:
     reachable: np.ndarray
 
 
+#: How far past its upper limit the knee of a "knee beyond its limit" target is [rad] (uniform in).
+KNEE_PAST_LIMIT_RAD = (0.05, 0.4)
+#: The distance of a "beyond reach" target from the hip, in leg lengths (uniform in).
+BEYOND_REACH = (1.02, 1.2)
+
+
 def draw_problems(robot: BenchmarkRobot, n_targets: int, seed: int) -> Problems:
     """``n_targets`` problems: 80 % reachable, 10 % knee beyond its limit, 10 % beyond reach."""
     rng = np.random.default_rng(seed)
@@ -157,11 +163,13 @@ def draw_problems(robot: BenchmarkRobot, n_targets: int, seed: int) -> Problems:
     for i in range(n_targets):
         kind = i % 10
         if kind == 8:  # needs the knee beyond its upper limit
-            q = np.array((rng.uniform(lo[0], hi[0]), hi[1] + rng.uniform(0.05, 0.4)))
+            q = np.array((rng.uniform(lo[0], hi[0]), hi[1] + rng.uniform(*KNEE_PAST_LIMIT_RAD)))
             targets[i] = robot.leg.forward(q)
         elif kind == 9:  # beyond the leg's reach, in the sector the hip range covers
             direction = rng.uniform(lo[0], hi[0])
-            targets[i] = -reach * rng.uniform(1.02, 1.2) * np.array((np.sin(direction), np.cos(direction)))
+            targets[i] = (
+                -reach * rng.uniform(*BEYOND_REACH) * np.array((np.sin(direction), np.cos(direction)))
+            )
         else:
             targets[i] = robot.leg.forward(rng.uniform(lo, hi))
     oracle = [robot.leg.closest_feasible(t, robot.limits) for t in targets]
@@ -397,6 +405,7 @@ def run_benchmark(
                 "robot": robot.name,
                 "floor_fk_jacobian_us": time_floor_us(robot, problems, repeats),
                 "n_targets": n_targets,
+                "reachable_targets": int(np.count_nonzero(problems.reachable)),
                 "seed": seed,
                 "rows": rows,
             }
@@ -409,16 +418,75 @@ def _count(row: dict, outcome: str) -> str:
     return str(row.get("outcomes", {}).get(outcome, 0))
 
 
+def _short(value: float) -> str:
+    """``1e-9`` rather than Python's ``1e-09``."""
+    return f"{value:g}".replace("e-0", "e-")
+
+
+#: How the targets are drawn (:func:`draw_problems`), for a reader of the table.
+TARGET_MIX = (
+    "Targets, drawn once per robot from the seed (--seed; every method solves the same problems): "
+    "8 in 10 are the foot position of random joint angles inside the limits (reachable), 1 in 10 needs "
+    f"the knee {KNEE_PAST_LIMIT_RAD[0]:g}-{KNEE_PAST_LIMIT_RAD[1]:g} rad past its upper limit and 1 in 10 "
+    f"lies {100 * (BEYOND_REACH[0] - 1):.0f}-{100 * (BEYOND_REACH[1] - 1):.0f} % beyond the leg's reach "
+    "(both unreachable: the best answer is the closest feasible foot position); reachable / unreachable "
+    "above is the closed-form oracle's verdict. A fifth of the starts have the knee straight (the "
+    "singularity, the knee's lower limit)."
+)
+#: What each column of :func:`format_table` means, with its unit.
+COLUMN_LEGEND = (
+    ("step µs", "median wall time of one step: FK, Jacobian and the method's update [µs, this machine]"),
+    (
+        "solve µs",
+        f"median wall time of a full solve, up to {MAX_ITERATIONS} steps to {_short(TOLERANCE_M)} m [µs]",
+    ),
+    (
+        "max viol rad",
+        "largest excursion of a final answer outside the joint limits [rad]: 0 (or ~1e-15, rounding) "
+        "means inside, a few tenths that the method ignores the limits, tens of rad (e.g. 72.3, far "
+        "beyond any joint's range) that it diverged",
+    ),
+    (
+        "max err m",
+        "largest distance between the final foot position and the oracle's [m] (for an unreachable "
+        "target, the closest feasible point)",
+    ),
+    (
+        "converged",
+        f"fraction of the targets, in [0, 1], whose solve ended with the right verdict at the oracle's "
+        f"point (within {_short(AGREEMENT_M)} m): reached, or flagged unreachable at the closest "
+        "feasible point",
+    ),
+    ("max-iter", f"solves stopped undecided after {MAX_ITERATIONS} iterations [count]"),
+    ("failed", "steps or solves on which the QP backend failed [count; counted, never raised]"),
+)
+
+
+def format_legend() -> str:
+    """What the rows and columns of :func:`format_table` mean: the mix of targets and each column's unit."""
+    import textwrap
+
+    width = max(len(name) for name, _ in COLUMN_LEGEND) + 2
+    lines = textwrap.wrap(TARGET_MIX, 100) + ["Columns:"]
+    for name, text in COLUMN_LEGEND:
+        wrapped = textwrap.wrap(text, 100 - width - 2)
+        lines.append(f"  {name:<{width}}{wrapped[0]}")
+        lines += [" " * (width + 2) + rest for rest in wrapped[1:]]
+    return "\n".join(lines)
+
+
 def format_table(report: list[dict]) -> str:
-    """The report as fixed-width text tables, one per robot."""
+    """The report as fixed-width text tables, one per robot, each headed by its target mix."""
     lines = []
     header = (
         f"{'method':<14}{'step µs':>9}{'solve µs':>10}{'max viol rad':>14}{'max err m':>11}{'converged':>11}"
         f"{'max-iter':>10}{'failed':>8}"
     )
     for robot in report:
+        n, reachable = robot["n_targets"], robot.get("reachable_targets")
+        mix = "" if reachable is None else f" ({reachable} reachable, {n - reachable} unreachable)"
         lines.append(
-            f"{robot['robot']}: {robot['n_targets']} targets, seed {robot['seed']}, "
+            f"{robot['robot']}: {n} targets{mix}, seed {robot['seed']}, "
             f"FK + Jacobian floor {robot['floor_fk_jacobian_us']:.1f} µs"
         )
         lines.append(header)

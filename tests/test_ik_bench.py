@@ -15,6 +15,7 @@ from crane_ik.benchmark import (
     bolt_robot,
     crane_robot,
     draw_problems,
+    format_legend,
     format_table,
     run_benchmark,
 )
@@ -67,6 +68,21 @@ def test_exact_qp_rows_are_correct_on_both_robots(report):
     assert "crane:" in text and "bolt:" in text and "pink" in text
 
 
+def test_each_table_states_its_mix_of_targets_and_the_legend_every_column(report):
+    text = format_table(report)
+    for robot in report:
+        reachable = robot["reachable_targets"]
+        assert 0 < reachable < robot["n_targets"]
+        assert f"{robot['n_targets']} targets ({reachable} reachable, " in text
+        assert f"{robot['n_targets'] - reachable} unreachable), seed 1" in text
+    legend = " ".join(format_legend().split())
+    header = next(line for line in text.splitlines() if line.startswith("method"))
+    for column in ("step µs", "solve µs", "max viol rad", "max err m", "converged", "max-iter", "failed"):
+        assert column in header and f" {column} " in legend, column
+    assert "diverged" in legend and "in [0, 1]" in legend and "[rad]" in legend and "[m]" in legend
+    assert "8 in 10" in legend and "0.05-0.4 rad past its upper limit" in legend and "2-20 %" in legend
+
+
 def test_bolt_leg_is_a_sagittal_two_link_leg_with_our_limits():
     robot = bolt_robot()
     assert robot.leg.thigh_m == pytest.approx(0.2, abs=1e-8) and robot.leg.shank_m == pytest.approx(
@@ -106,5 +122,7 @@ def test_cli_prints_the_table_and_writes_json(tmp_path, capsys, monkeypatch):
     assert main(["ik-bench", "--targets", "5", "--seed", "2", "--json", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "qp-daqp" in printed and "FK + Jacobian floor" in printed
+    assert "5 targets (5 reachable, 0 unreachable), seed 2" in printed  # the unreachable ones are 9th, 10th
+    assert "Columns:" in printed and "diverged" in printed
     data = json.loads(out.read_text())
     assert [r["robot"] for r in data] == ["crane", "bolt"] and data[0]["seed"] == 2

@@ -14,7 +14,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="benchmark the IK methods (timings, limit violations, accuracy against the closed-form oracle)",
         description="Median µs per step and per solve, max limit violation, max error against the "
         "closed-form oracle and converged fraction for every IK method, pink and the Pinocchio "
-        "FK + Jacobian floor, on CRANE's swing leg and on Bolt's sagittal leg.",
+        "FK + Jacobian floor, on CRANE's swing leg and on Bolt's sagittal leg. The same seeded targets "
+        "for every method: 8 in 10 reachable, 2 in 10 not (the knee past its limit, beyond the leg's "
+        "reach). The table is followed by a legend of its columns and units.",
     )
     parser.add_argument(
         "--json", metavar="FILE", type=writable_file, help="also write the table as JSON (atomically)"
@@ -33,10 +35,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Run the benchmark, print the table, write the JSON if asked."""
     from crane_dynamics.io import write_json
-    from crane_ik.benchmark import format_table, run_benchmark
+    from crane_ik.benchmark import format_legend, format_table, run_benchmark
 
     report = run_benchmark(seed=args.seed, n_targets=args.targets)
     print(format_table(report))
+    print(format_legend())
     if args.json:
         write_json(args.json, report)
         print(f"wrote {args.json}")
