@@ -23,16 +23,11 @@ from crane_dynamics.coordinates import RELABEL_INV, TORQUE_MAP, floating_from_pi
 from crane_dynamics.exceptions import StateError
 from crane_dynamics.gait import TimedGait, gravity_compensation, standing_start, timed_gait_start
 from crane_dynamics.metrics import physics_metrics, torque_reversal_share
-from crane_dynamics.model import FOOT_FRAMES, default_crane
+from crane_dynamics.model import FOOT_FRAMES
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
 
 FORCE_ATOL_N = 1e-9
-
-
-@pytest.fixture(scope="module")
-def crane():
-    return default_crane()
 
 
 def kkt_force(crane, q: np.ndarray, v: np.ndarray, tau: np.ndarray, stance: int) -> np.ndarray:

@@ -15,7 +15,6 @@ from crane_dynamics.contact import standing_foot_forces
 from crane_dynamics.contact_modes import AIR, SLIDE, STICK, Support
 from crane_dynamics.gait import TimedGait, standing_start, timed_gait_start
 from crane_dynamics.metrics import FORCE_TOLERANCE_N, contact_mode_metrics, trajectory_arrays, walk_metrics
-from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
 
@@ -27,11 +26,6 @@ except ImportError:  # pragma: no cover - depends on how pytest was started
 
 #: The timed gait plus a constant torque on one stance joint from t_on_s on.
 EXTRA_TORQUE = {"stance_knee": _KneePull, "stance_hip": _HipPush}
-
-
-@pytest.fixture(scope="module")
-def crane():
-    return default_crane()
 
 
 def _timed(crane, steps=None, **config):

@@ -26,7 +26,7 @@ from crane_dynamics.coordinates import (
     swing_foot_from_pinned,
 )
 from crane_dynamics.exceptions import StateError
-from crane_dynamics.model import FOOT_FRAMES, default_crane
+from crane_dynamics.model import FOOT_FRAMES
 
 try:  # rootdir-relative package import, or tests/ on sys.path (pytest's default "prepend" mode)
     from tests import lagrangian_reference as ref
@@ -50,11 +50,6 @@ SWAP = np.array(
     ],
     dtype=float,
 )
-
-
-@pytest.fixture(scope="module")
-def crane():
-    return default_crane()
 
 
 def _pinned_states(n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:

@@ -10,7 +10,6 @@ import pytest
 from crane_dynamics.fast import build
 from crane_dynamics.fast.kernel import CompiledTicks
 from crane_dynamics.gait import TimedGait, timed_gait_start
-from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, HybridState, SimConfig
 from crane_dynamics.terrain import flat, make_terrain
 
@@ -23,11 +22,6 @@ TERRAINS = {
     ),
     "stones": lambda: make_terrain("stones", step_length_m=0.35, count=6, width_m=0.12, first_x_m=0.5),
 }
-
-
-@pytest.fixture(scope="module")
-def crane():
-    return default_crane()
 
 
 def _gait(controller: str = "pd") -> TimedGait:

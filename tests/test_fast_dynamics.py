@@ -12,16 +12,10 @@ from crane_dynamics.fast import build
 from crane_dynamics.fast.build import FastBackendError, load_library
 from crane_dynamics.fast.codegen import GENERATED_FILE, generate_source, planar_chain
 from crane_dynamics.fast.kernel import FastDynamics
-from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
 
 TOL = 1e-12
-
-
-@pytest.fixture(scope="module")
-def crane():
-    return default_crane()
 
 
 @pytest.fixture(scope="module")

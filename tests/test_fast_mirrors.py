@@ -12,16 +12,10 @@ import pytest
 from crane_dynamics.fast import kernel
 from crane_dynamics.fast.kernel import ReferenceLoopWarning, mirrors
 from crane_dynamics.gait import TimedGait, timed_gait_start
-from crane_dynamics.model import default_crane
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
 from crane_rl.walking.walker import FootholdGait
 from crane_rl.walking.walker_config import default_walker_config
-
-
-@pytest.fixture(scope="module")
-def crane():
-    return default_crane()
 
 
 @pytest.fixture(autouse=True)

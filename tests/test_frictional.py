@@ -17,16 +17,11 @@ from crane_dynamics.coordinates import floating_from_pinned
 from crane_dynamics.frictional import ContactSolverSettings, PointFeet, double_support_rk4
 from crane_dynamics.gait import TimedGait, standing_start, timed_gait_start
 from crane_dynamics.impact import rigid_impact
-from crane_dynamics.model import FOOT_FRAMES, default_crane
+from crane_dynamics.model import FOOT_FRAMES
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
 
 G = 9.81
-
-
-@pytest.fixture(scope="module")
-def crane():
-    return default_crane()
 
 
 @pytest.fixture(scope="module")

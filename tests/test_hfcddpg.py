@@ -16,7 +16,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from crane_dynamics.gait import LEG_JOINTS
-from crane_dynamics.model import default_crane
 from crane_rl.cli import main
 from crane_rl.learning.checkpoint import CheckpointError
 from crane_rl.learning.corrector import Corrector
@@ -37,12 +36,6 @@ LIMIT_TOL_RAD = 1e-12
 @pytest.fixture(scope="module")
 def quadrant_corrector() -> QuadrantCorrector:
     return load_quadrant_corrector()
-
-
-@pytest.fixture(scope="module")
-def limits() -> tuple[np.ndarray, np.ndarray]:
-    params = default_crane().params
-    return np.asarray(params.lower_limits_rad, dtype=float), np.asarray(params.upper_limits_rad, dtype=float)
 
 
 # -- (a) loading and quadrant selection -------------------------------------------------------------------

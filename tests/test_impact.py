@@ -38,11 +38,6 @@ MU = 0.8
 
 
 @pytest.fixture(scope="module")
-def crane():
-    return default_crane()
-
-
-@pytest.fixture(scope="module")
 def walk(crane):
     """3 steps of the default gait on flat ground: (result, floating q, floating v)."""
     sim = HybridSimulator(crane, flat())

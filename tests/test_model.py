@@ -53,12 +53,6 @@ Model = pin.Model
 
 # --- fixtures and helpers -------------------------------------------------------------------------
 @pytest.fixture(scope="module")
-def crane():
-    """The shipped model (floating, pinned, parameters)."""
-    return default_crane()
-
-
-@pytest.fixture(scope="module")
 def pinned_ref() -> ref.PlanarChain:
     """Hand reference of the pinned chain (Table 2)."""
     return ref.pinned_chain()

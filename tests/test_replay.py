@@ -15,14 +15,8 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
-from crane_dynamics.model import default_crane
 from crane_dynamics.terrain import uniform_stones
 from crane_rl.report.replay import RecordingWindow, link_poses, replay_html
-
-
-@pytest.fixture(scope="module")
-def crane():
-    return default_crane()
 
 
 def _trajectory(n: int = 60):

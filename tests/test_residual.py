@@ -17,7 +17,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from crane_dynamics.gait import LEG_JOINTS
-from crane_dynamics.model import default_crane
 from crane_rl.cli import main
 from crane_rl.learning.checkpoint import POLICY_FORMAT, CheckpointError, save_atomic
 from crane_rl.learning.corrector import load_corrector
@@ -33,12 +32,6 @@ from crane_rl.walking.residual import (
 from crane_rl.walking.walks import WalkSpec, run_walk
 
 LIMIT_TOL_RAD = 1e-12
-
-
-@pytest.fixture(scope="module")
-def limits() -> tuple[np.ndarray, np.ndarray]:
-    params = default_crane().params
-    return np.asarray(params.lower_limits_rad, dtype=float), np.asarray(params.upper_limits_rad, dtype=float)
 
 
 def fake_context(v=None, v_ref=None, phase: float = 0.3) -> SimpleNamespace:

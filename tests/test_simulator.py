@@ -17,7 +17,7 @@ import pytest
 from crane_dynamics.exceptions import StateError
 from crane_dynamics.gait import TimedGait, standing_start, timed_gait_start
 from crane_dynamics.metrics import step_table
-from crane_dynamics.model import FOOT_FRAMES, default_crane
+from crane_dynamics.model import FOOT_FRAMES
 from crane_dynamics.simulator import HybridSimulator, HybridState, SimConfig, SimResult
 from crane_dynamics.terrain import Terrain, flat, stairs, stepping_stones
 from crane_rl.walking.walks import WalkSpec, run_walk
@@ -52,11 +52,6 @@ class SineTorque(ZeroTorque):
 
     def torque(self, state: HybridState, sim: HybridSimulator) -> np.ndarray:
         return self.amplitude * np.sin(self.omega * state.t_s + self.phase)
-
-
-@pytest.fixture(scope="module")
-def crane():
-    return default_crane()
 
 
 def _free_flight_config(dt: float, integrator: str = "rk4") -> SimConfig:

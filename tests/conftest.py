@@ -1,0 +1,25 @@
+"""Fixtures shared by the test modules (pytest picks this file up from ``tests/``).
+
+Each is module-scoped, as the copies it replaces were; the model itself is loaded once per process
+(:func:`crane_dynamics.model.default_crane` is cached).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from crane_dynamics.model import CraneModel, default_crane
+
+
+@pytest.fixture(scope="module")
+def crane() -> CraneModel:
+    """The shipped CRANE model (floating and pinned Pinocchio models, parameters)."""
+    return default_crane()
+
+
+@pytest.fixture(scope="module")
+def limits() -> tuple[np.ndarray, np.ndarray]:
+    """The shipped model's joint position limits ``(lower, upper)`` [rad], shape (4,) each."""
+    params = default_crane().params
+    return np.asarray(params.lower_limits_rad, dtype=float), np.asarray(params.upper_limits_rad, dtype=float)
