@@ -69,8 +69,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Validate the arguments, train, print the summary's key numbers."""
     out = check_out_folder(args.out)
-    from crane_rl.learning.deviation_env import DeviationEnvConfig
-    from crane_rl.learning.training import TrainConfig, train
+    # The settings first (numpy only): a bad --set is refused before torch and TorchRL are imported.
+    from crane_rl.learning.configs import DeviationEnvConfig, TrainConfig
 
     env = DeviationEnvConfig() if args.e_max is None else DeviationEnvConfig(e_max_rad=tuple(args.e_max))
     config = TrainConfig(
@@ -78,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
     )
     config = apply_overrides(config, args.set)
     from crane_rl.commands.train_output import ProgressLines, summary_lines, write_curve_png
+    from crane_rl.learning.training import train
 
     # A terminal shows tqdm's bar; a log (stderr not a terminal) gets a line every tenth of the budget.
     lines = None if args.quiet or sys.stderr.isatty() else ProgressLines("crane train")

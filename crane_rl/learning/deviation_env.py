@@ -44,110 +44,15 @@ CDDPG's actor output never triggers one (its constraint layer).
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass
-from typing import ClassVar
-
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from crane_dynamics.config_paths import Range, check_ranges
 from crane_dynamics.limits import PAPER_SWING_LEG_LIMITS, JointLimits
-from crane_rl.learning.choices import MAX_DEVIATION_RAD
+from crane_rl.learning.configs import QUADRANT_SIGNS, DeviationEnvConfig
 from crane_rl.learning.env_specs import done_spec
-
-#: Sign of (hip, knee) in each training state (quadrant) 1..4.
-QUADRANT_SIGNS = {1: (1.0, 1.0), 2: (-1.0, 1.0), 3: (-1.0, -1.0), 4: (1.0, -1.0)}
-
-
-@dataclass(frozen=True)
-class DeviationEnvConfig:
-    """Parameters of the deviation task (all angles in code convention).
-
-    Attributes:
-        e_max_rad: largest initial (hip, knee) deviation |e_max| [rad]. Default (0.3, 0.4) rad
-            ≈ (17°, 23°), the order of the worst swing-leg tracking errors of an HF controller; meant to
-            be set from measured HF walking runs (Fig. 2 of the paper).
-        deviation_low_rad: lower bound of the deviation box [rad]; ``None`` = ``-e_max``.
-        deviation_high_rad: upper bound of the deviation box [rad]; ``None`` = ``+e_max``.
-        dq_max_rad: largest joint increment per step Δq_max [rad] (eq. 16).
-        max_steps: episode length before truncation [steps].
-        violation_penalty: reward of a violating step, negated [-]; >= 0. The default equals
-            ``max_steps``, so any violating episode has a negative return.
-        terminate_on_violation: end the episode on a violation (the conventional baseline).
-        quadrant: training state 1..4 (see module docstring).
-        init_min_fraction: initial states use ``u ~ U(init_min_fraction, 1)`` times e_max [-].
-        violation_tol_rad: slack for float rounding when detecting a violation [rad].
-    """
-
-    e_max_rad: tuple[float, float] = (0.3, 0.4)
-    deviation_low_rad: tuple[float, float] | None = None
-    deviation_high_rad: tuple[float, float] | None = None
-    dq_max_rad: tuple[float, float] = (0.05, 0.05)
-    max_steps: int = 30
-    violation_penalty: float = 30.0
-    terminate_on_violation: bool = False
-    quadrant: int = 1
-    init_min_fraction: float = 0.0
-    violation_tol_rad: float = 1e-6
-
-    #: The valid range of every numeric setting (:func:`crane_dynamics.config_paths.check_ranges`).
-    RANGES: ClassVar[dict[str, Range]] = {
-        "e_max_rad": Range(0.0, MAX_DEVIATION_RAD, lo_open=True, why="rad, a swing-leg deviation"),
-        "deviation_low_rad": Range(-math.pi, 0.0, why="rad; the box must contain the target 0"),
-        "deviation_high_rad": Range(0.0, math.pi, why="rad; the box must contain the target 0"),
-        "dq_max_rad": Range(0.0, 0.5, lo_open=True, why="rad per step"),
-        "max_steps": Range(1, 10_000, why="steps per episode"),
-        "violation_penalty": Range(0.0, 1e6),
-        "quadrant": Range(1, 4),
-        "init_min_fraction": Range(0.0, 1.0),
-        "violation_tol_rad": Range(0.0, 0.01, why="rad, slack for rounding"),
-    }
-
-    def __post_init__(self) -> None:
-        check_ranges(self)
-        if self.quadrant not in QUADRANT_SIGNS:
-            raise ValueError(f"quadrant (training state) must be 1, 2, 3 or 4, got {self.quadrant}")
-        e = np.asarray(self.e_max_rad, dtype=float)
-        dq = np.asarray(self.dq_max_rad, dtype=float)
-        for name, value in (("e_max_rad", e), ("dq_max_rad", dq)):
-            if value.shape != (2,) or not np.all(np.isfinite(value)) or np.any(value <= 0):
-                raise ValueError(f"{name} must be two finite angles > 0 [rad], got {value.tolist()}")
-        if np.any(e > MAX_DEVIATION_RAD):
-            raise ValueError(
-                f"e_max_rad must be <= {MAX_DEVIATION_RAD} rad (a swing-leg deviation, not a new pose), "
-                f"got {e.tolist()}"
-            )
-        low, high = self.bounds()
-        if np.any(low > 0) or np.any(high < 0):
-            raise ValueError(f"the deviation box [{low}, {high}] must contain the target 0")
-        if self.max_steps < 1 or self.violation_penalty < 0 or not 0 <= self.init_min_fraction <= 1:
-            raise ValueError("need max_steps >= 1, violation_penalty >= 0 and 0 <= init_min_fraction <= 1")
-
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """The deviation box ``(low, high)`` [rad], each shape (2,)."""
-        e = np.asarray(self.e_max_rad, dtype=float)
-        low = -e if self.deviation_low_rad is None else np.asarray(self.deviation_low_rad, dtype=float)
-        high = e if self.deviation_high_rad is None else np.asarray(self.deviation_high_rad, dtype=float)
-        return low, high
-
-    def reward_scale(self) -> np.ndarray:
-        """Per-joint normaliser ``b_j = max(|low_j|, |high_j|)`` [rad] of the reward."""
-        low, high = self.bounds()
-        return np.maximum(np.abs(low), np.abs(high))
-
-    def to_dict(self) -> dict:
-        """Plain-python view (lists, floats, ints) for JSON and weights-only checkpoints."""
-        d = asdict(self)
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in d.items()}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> DeviationEnvConfig:
-        """Inverse of :meth:`to_dict`."""
-        return cls(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()})
 
 
 def deviation_bounds_from_joint_limits(
