@@ -17,8 +17,9 @@ from crane_rl.cli import build_parser
 
 HEAVY = ("torch", "torchrl", "tensordict", "matplotlib", "pinocchio")
 
-#: Run in a fresh interpreter: the entry point on each ``--help`` (and on arguments the parser refuses),
-#: then the heavy modules that were imported. One process for all, to keep the suite fast.
+#: Run in a fresh interpreter: the entry point on each ``--help`` and on arguments refused before any work
+#: (by the parser, or a training setting checked before torch is imported), then the heavy modules that
+#: were imported. One process for all, to keep the suite fast.
 _CHILD = """
 import contextlib, io, json, sys
 from crane_rl.__main__ import main
@@ -26,7 +27,8 @@ from crane_rl.cli import build_parser
 
 commands = list(build_parser()._subparsers._group_actions[0].choices)
 argvs = [["--help"], ["--version"], *[[c, "--help"] for c in commands],
-         ["walk", "--steps", "0"], ["train", "--method", "sgd", "--out", "x"], ["ik-bench", "--targets", "0"]]
+         ["walk", "--steps", "0"], ["train", "--method", "sgd", "--out", "x"], ["ik-bench", "--targets", "0"],
+         ["train", "--set", "gamma=2", "--out", "x"], ["reproduce", "--out", "x", "--executor", "dask"]]
 runs = []
 for argv in argvs:
     out, err = io.StringIO(), io.StringIO()
@@ -42,10 +44,12 @@ print(json.dumps({"commands": commands, "runs": runs, "heavy": heavy}))
 
 
 @pytest.fixture(scope="module")
-def child() -> dict:
+def child(tmp_path_factory) -> dict:
     code = f"HEAVY = {HEAVY!r}\n{_CHILD}"
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    cwd = tmp_path_factory.mktemp("cli")  # a refused command writes nothing, here least of all
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=cwd)
     assert done.returncode == 0, done.stderr[-3000:]
+    assert not any(cwd.iterdir()), "a refused command wrote into its folder"
     return json.loads(done.stdout)
 
 
