@@ -1,4 +1,5 @@
-"""``crane walk`` on the paper's terrains writes every file, with the issue-4 metrics; bad input exits 2."""
+"""``crane walk`` on the paper's terrains writes every file, with the foothold metrics (SAME, foothold errors,
+misplaced share); bad input exits 2."""
 
 from __future__ import annotations
 
