@@ -33,7 +33,7 @@ def add_parser(subparsers) -> None:
         nargs="+",
         choices=TRAINING_STATES,
         default=list(TRAINING_STATES),
-        help="(default 1 2 3 4)",
+        help="training states: quadrants of the initial (hip, knee) deviation, Fig. 7 a-d (default 1 2 3 4)",
     )
     parser.add_argument(
         "--workers",
