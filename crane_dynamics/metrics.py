@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from crane_dynamics.events import reason_text
 from crane_dynamics.simulator import SimResult
 
 
@@ -168,13 +169,21 @@ def contact_mode_metrics(result: SimResult) -> dict:
     }
 
 
+def termination_text(result: SimResult) -> str:
+    """How the run ended, in words with the code beside it (``"the robot fell: torso pitch 0.912 rad
+    (fall)"``): the ending event's detail when the run ended by one."""
+    ending = next((e for e in reversed(result.events) if e.kind == result.termination), None)
+    return reason_text(result.termination, ending.detail if ending is not None else None)
+
+
 def walk_metrics(result: SimResult, requested_steps: int | None = None) -> dict:
     """The metrics of ``metrics.json`` (simulator issue fields).
 
-    Keys: ``success``, ``fell``, ``termination``, ``steps``, ``distance_m``, ``mean_speed_mps``,
-    ``impacts``, ``invalid_impacts``, ``max_joint_limit_violation_rad``, ``sim_time_s``, ``wall_time_s``,
-    ``realtime_factor``, ``step_length_m`` / ``period_s`` (mean, std, last), ``convergence``, ``events``,
-    and the :func:`physics_metrics` keys.
+    Keys: ``success``, ``fell``, ``termination``, ``termination_text`` (the termination in words, with the
+    ending event's detail and the code: :func:`crane_dynamics.events.reason_text`), ``steps``,
+    ``distance_m``, ``mean_speed_mps``, ``impacts``, ``invalid_impacts``, ``max_joint_limit_violation_rad``,
+    ``sim_time_s``, ``wall_time_s``, ``realtime_factor``, ``step_length_m`` / ``period_s`` (mean, std,
+    last), ``convergence``, ``events``, and the :func:`physics_metrics` keys.
     """
     q, _ = result.floating()
     params = result.crane.params
@@ -203,6 +212,7 @@ def walk_metrics(result: SimResult, requested_steps: int | None = None) -> dict:
         "success": bool(success),
         "fell": bool(result.fell),
         "termination": result.termination,
+        "termination_text": termination_text(result),
         "steps": int(result.steps),
         "distance_m": distance,
         "mean_speed_mps": distance / sim_time if sim_time > 0 else 0.0,

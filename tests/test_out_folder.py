@@ -112,7 +112,8 @@ def test_a_slip_before_the_terrain_names_the_slip_not_more_steps(capsys):
         ]
     )
     text = capsys.readouterr().out
-    assert code == 1 and "FAILED (slip" in text, text
+    # The reason in words, its code beside it.
+    assert code == 1 and "FAILED (the stance foot would slip" in text and "(slip)" in text, text
     assert "more --steps" not in text, text
 
 

@@ -162,8 +162,10 @@ def test_walk_table_compares_all_three_controllers():
     main_table = text.split("Per joint, ours")[0]
     for ctrl in ("| HF |", "| HFCDDPG |", "| HFCDDPG-CL |"):
         assert main_table.count(ctrl) == 2, ctrl
-    assert "HFCDDPG: lower SAME than HF in 1 of 2 cells, walked 2" in text
-    assert "HFCDDPG-CL: lower SAME than HF in 1 of 2 cells, walked 1" in text
+    compared = "cells both walked in every run; it walked every run in"
+    assert f"HFCDDPG: lower SAME than HF in 1 of the 2 {compared} 2 of 2" in text
+    # The cell HFCDDPG-CL fell in is not compared (its SAME is over a shorter walk).
+    assert f"HFCDDPG-CL: lower SAME than HF in 1 of the 1 {compared} 1 of 2 cells (not compared: 1)" in text
     assert "**no**" in text  # the cell HFCDDPG-CL did not walk
     # The paper's per-joint ME ± SD beside ours, its SAME recomputed from them (0.0780 + 0.0036 + 0.0814 +
     # 0.0763 for HF on 0.2 m stones), and the reading of its unit.
@@ -186,6 +188,26 @@ def test_reproduce_rejects_a_bad_policy_before_running(tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path / "r"), "--policy", str(bad)]) == 2
     assert "not a readable" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_a_cell_nobody_walks_is_not_counted_as_a_lower_same():
+    """Stairs 0.03 m where neither HF nor HFCDDPG walks every run: its SAME (over shorter, different walks)
+    is lower for HFCDDPG, but the summary compares only the cells both walked."""
+    r = {
+        "terrain": "stairs",
+        "seeds": [0, 1],
+        "steps": 12,
+        "init_noise_rad": 0.01,
+        "summary": {
+            "0.01": {"hf": _cell(1.0), "hfcddpg": _cell(1.1)},
+            "0.03": {"hf": _cell(1.0, walked=False), "hfcddpg": _cell(0.5, walked=False)},
+        },
+    }
+    text = sections.report_walk_table(r, PAPER_SAME["stairs"], "stair height [m]")
+    assert (
+        "HFCDDPG: lower SAME than HF in 0 of the 1 cells both walked in every run; it walked every run in 1 "
+        "of 2 cells (not compared: 1, of which neither walked every run: 1)" in text
+    ), text
 
 
 def test_walk_table_reports_the_contact_of_its_runs():
@@ -214,7 +236,7 @@ def test_walk_table_reports_the_contact_of_its_runs():
     text = sections.report_walk_table(stopped, PAPER_SAME["stairs"], "riser [m]")
     assert "ended each run at its first pull, slip or over-speed" in text
     assert "pulls on the ground" not in text
-    assert "**no** (1/2; invalid_impact 1)" in text
+    assert "**no** (1/2 walked; 1 × the touchdown was not physical (invalid_impact))" in text
 
 
 def test_foothold_figures_put_hf_beside_hfcddpg_on_the_same_seed(tmp_path):

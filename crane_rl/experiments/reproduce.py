@@ -99,13 +99,38 @@ def run_ik_singularity(ctx: Context) -> dict:
 
 
 def run_ik_constraints(ctx: Context) -> dict:
-    from crane_ik.experiments import constraint_experiment, plot_knee_references
+    from crane_ik.experiments import constraint_experiment
 
     exp = constraint_experiment()
     limit_deg = float(np.rad2deg(exp.limits.upper_rad[1]))
     holding = [m for m in exp.runs if exp.max_violation_rad(m) <= 1e-6]
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 4), gridspec_kw={"width_ratios": [1.0, 1.2]})
-    plot_knee_references(exp, left, [m for m in ("dls", "dls-phi") if m in exp.runs])
+    # Fig. 5: dls-phi chatters across a band the width of the limit's neighbourhood; drawn first, thin and
+    # translucent, with plain DLS on top as a thick dashed line, so both can be seen where they overlap.
+    styles = {
+        "dls-phi": {"color": "tab:orange", "lw": 0.6, "alpha": 0.55, "zorder": 2},
+        "dls": {"color": "tab:blue", "lw": 2.4, "ls": (0, (5, 2)), "zorder": 3},
+    }
+    for name in [m for m in ("dls-phi", "dls") if m in exp.runs]:
+        run = exp.runs[name]
+        knee = np.rad2deg(run.q_rad[:, 1])
+        left.plot(
+            run.time_s,
+            knee,
+            label=f"{name}: peak {knee.max():.1f}°, ends at {knee[-1]:.1f}°",
+            **styles[name],
+        )
+    left.axhline(limit_deg, color="k", ls="--", lw=1, label=f"limit {limit_deg:.0f}°")
+    left.axhline(
+        np.rad2deg(exp.required_knee_rad),
+        color="0.4",
+        ls=":",
+        lw=1.2,
+        label=f"unconstrained solution {np.rad2deg(exp.required_knee_rad):.1f}°",
+    )
+    left.set_xlabel("time [s]")
+    left.set_ylabel("knee reference q4 [deg]")
+    left.legend(fontsize="x-small", loc="lower right")
     left.set_title("Fig. 5: without a real constraint (DLS; eq. 10's Φ(q) as written)")
     # Fig. 6: the methods that hold the limit lie on top of each other at 100°: a zoom, one marker each.
     markers = "osD^v<>pXh"
@@ -133,6 +158,7 @@ def run_ik_constraints(ctx: Context) -> dict:
         "required_knee_deg": float(np.rad2deg(exp.required_knee_rad)),
         "limit_deg": float(np.rad2deg(exp.limits.upper_rad[1])),
         "max_violation_rad": {name: exp.max_violation_rad(name) for name in exp.runs},
+        "peak_knee_deg": {name: float(np.rad2deg(run.q_rad[:, 1].max())) for name, run in exp.runs.items()},
         "final_knee_deg": {name: float(np.rad2deg(run.q_rad[-1, 1])) for name, run in exp.runs.items()},
         "figure": ctx.save_figure(fig, "fig5_6_constraints"),
     }
@@ -147,7 +173,14 @@ def run_ik_benchmark(ctx: Context) -> dict:
 
 # -- baseline walking --------------------------------------------------------------------------------
 def run_walk_flat(ctx: Context) -> dict:
-    from crane_rl.walking.walks import WalkSpec, run_walk, simulate_walk, write_walk
+    from crane_rl.walking.walks import (
+        RANDOM_STONE_HEIGHT_M,
+        WalkSpec,
+        failure_reason,
+        run_walk,
+        simulate_walk,
+        write_walk,
+    )
 
     # The simulator's periodic baseline (time-based references, PD).
     spec = WalkSpec(terrain="flat", steps=20, controller="pd", seed=0, gait="timed")
@@ -155,30 +188,84 @@ def run_walk_flat(ctx: Context) -> dict:
     write_walk(ctx.out / "walk_flat_pd", result, metrics)
     keys = ("success", "steps", "distance_m", "mean_speed_mps", "step_length_m", "period_s", "convergence")
     out = {k: metrics[k] for k in keys} | {"folder": "walk_flat_pd"}
-    # One 3-D replay per terrain kind, with the paper's chain (HF and HFCDDPG).
+    # One 3-D replay per terrain kind, with the paper's chain (HF and HFCDDPG), and its stick-figure
+    # picture: the paper's "walking" figures (Fig. 10 stairs, per its text; Fig. 13 uniform and Fig. 15
+    # non-uniform stones).
     replays = []
-    for name, terrain, params, controller in (
-        ("replay_stairs_hf", "stairs", {"height_m": 0.03}, "hf"),
-        ("replay_stones_hfcddpg", "stones", {"step_length_m": 0.3}, "hfcddpg"),
+    for name, terrain, params, controller, paper in (
+        ("replay_stairs_hf", "stairs", {"height_m": 0.03}, "hf", "Fig. 10"),
+        ("replay_stones_hfcddpg", "stones", {"step_length_m": 0.3}, "hfcddpg", "Fig. 13"),
+        (
+            "replay_random_stones_hfcddpg",
+            "random-stones",
+            {"height_m": RANDOM_STONE_HEIGHT_M},
+            "hfcddpg",
+            "Fig. 15",
+        ),
     ):
-        run = simulate_walk(WalkSpec(terrain=terrain, steps=12, controller=controller, seed=0, **params))
+        spec = WalkSpec(terrain=terrain, steps=12, controller=controller, seed=0, **params)
+        run = simulate_walk(spec)
         write_walk(ctx.out / name, run.result, run.metrics, run=run)
+        m = run.metrics
         replays.append(
             {
                 "name": name,
-                "success": run.metrics["success"],
+                "paper_figure": paper,
+                "terrain": terrain,
+                "parameters": params,
+                "controller": controller,
+                "seed": spec.seed,
+                "steps_requested": spec.steps,
+                "steps": m["steps"],
+                "success": m["success"],
+                "termination": m["termination"],
+                "outcome": "walked all its steps" if m["success"] else failure_reason(m),
                 "html": f"{name}/replay.html",
                 "footholds": f"{name}/footholds.png",
+                "joint_errors": f"{name}/joint_errors.png",
+                "snapshots": walk_snapshots(ctx, name, run, paper),
             }
         )
     return out | {"replays": replays}
+
+
+def walk_snapshots(ctx: Context, name: str, run, paper: str) -> str:
+    """A walk's stick figures over its terrain (``figures/<name>_snapshots.png``)."""
+    from crane_rl.report.plots import plot_walk_snapshots
+
+    q, _ = run.result.floating()
+    table = getattr(run.controller, "foothold_table", None)
+    fig, ax = plt.subplots(figsize=(13, 3.4))
+    plot_walk_snapshots(
+        ax,
+        run.result.t,
+        q,
+        run.result.crane.params,
+        run.terrain,
+        table()["target_xz"] if table is not None else None,
+        title=f"{paper}: {walk_title(run.spec)} — the robot every {run.result.t[-1] / 13:.2f} s "
+        "(later darker; left leg dark, right leg light)",
+    )
+    return ctx.save_figure(fig, f"{name}_snapshots")
+
+
+def walk_title(spec) -> str:
+    """A walk in words: terrain, its parameter, controller, seed (``stairs, riser 0.03 m, HF, seed 0``)."""
+    terrain = {
+        "stairs": f"stairs, riser {spec.height_m} m",
+        "stones": f"uniform stones, spacing {spec.step_length_m} m",
+        "random-stones": f"non-uniform stones, height amplitude {spec.height_m} m (layout seed {spec.seed})",
+    }.get(spec.terrain, spec.terrain)
+    return f"{terrain}, {spec.controller.upper()}, seed {spec.seed}"
 
 
 # -- §4.2 CDDPG training (Fig. 7–9) ----------------------------------------------------------------------
 
 
 def run_training(ctx: Context) -> dict:
-    from crane_rl.experiments.training_experiment import plot_ratios, plot_reward_curves, run_grid
+    from crane_rl.experiments.training_experiment import run_grid
+    from crane_rl.report import training_plots
+    from crane_rl.report.paper import PAPER_RATIOS
 
     seeds = ctx.seeds[:3] if ctx.quick else ctx.seeds
     steps = 3000 if ctx.quick else 5000
@@ -189,27 +276,36 @@ def run_training(ctx: Context) -> dict:
     # report keeps each run's policy, curve and summary.
     for checkpoint in ctx.training_dir.glob("*/checkpoint.pt"):
         checkpoint.unlink()
-    fig, axes = plt.subplots(1, 4, figsize=(16, 3.5), sharey=True)
-    for state, ax in zip((1, 2, 3, 4), axes, strict=True):
-        plot_reward_curves(ax, [r for r in grid.runs if r["summary"]["state"] == state], state)
-    # One legend below the panels, off the data; Fig. 8 of the paper is the DDPG curves, Fig. 9 CDDPG's.
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2, frameon=False)
-    fig.suptitle(
-        "Fig. 7–9: episode reward during training per state — DDPG (Fig. 8) and CDDPG with the constraint "
-        "layer (Fig. 9); mean and min–max over seeds",
-        y=1.02,
-    )
-    curves = ctx.save_figure(fig, "fig7_rewards")
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    plot_ratios(ax, grid.aggregate)
-    ratios = ctx.save_figure(fig, "fig7_ratios")
+    figures = {
+        "fig7_rewards": ctx.save_figure(training_plots.fig7_rewards(grid.runs), "fig7_rewards"),
+        "fig7_convergence": ctx.save_figure(
+            training_plots.fig7_convergence(grid.runs, grid.aggregate, PAPER_RATIOS), "fig7_convergence"
+        ),
+        "fig8_ddpg": ctx.save_figure(
+            training_plots.fig8_9_states(grid.runs, "ddpg", ctx.training_dir), "fig8_ddpg_training"
+        ),
+        "fig9_cddpg": ctx.save_figure(
+            training_plots.fig8_9_states(grid.runs, "cddpg", ctx.training_dir), "fig9_cddpg_training"
+        ),
+        "c4_violations": ctx.save_figure(training_plots.c4_violations(grid.runs), "c4_violations"),
+    }
+    keys = ("method", "state", "seed", "env_steps", "converged", "steps_to_converge", "steps_to_plateau")
     return {
         "seeds": list(seeds),
         "env_steps_per_run": steps,
         "convergence_definition": grid.runs[0]["summary"]["convergence_definition"],
+        "plateau_definition": grid.runs[0]["summary"].get("plateau_definition"),
         "aggregate": {str(k): v for k, v in grid.aggregate.items()},
-        "figures": [curves, ratios],
+        # Per run, what the convergence figure draws (which seed never converged, the ratio's bound).
+        "runs": [
+            {k: r["summary"].get(k) for k in keys}
+            | {
+                "max_reward": r["summary"].get("max_reward"),
+                "violations": r["summary"].get("violations_during_training"),
+            }
+            for r in grid.runs
+        ],
+        "figures": figures,
     }
 
 
@@ -250,12 +346,14 @@ def walk_comparison(
                 "foothold_mean_abs_error_m": m["foothold_mean_abs_error_m"],
                 "joint_error": m["joint_error"],
                 "termination": m["termination"],
+                "termination_text": m.get("termination_text"),
                 "physical": m["physical"],
                 "min_normal_force_n": m["min_normal_force_n"],
                 "lift_off_samples": m["lift_off_samples"],
                 "double_support_time_s": m.get("double_support_time_s"),
                 "slip_distance_m": m.get("slip_distance_m"),
-                "footholds": m.get("footholds") if spec.seed == seeds[0] else None,
+                # Every seed's (a few dozen numbers): the per-step foothold error figures draw them all.
+                "footholds": m.get("footholds"),
             }
         )
 
@@ -315,52 +413,276 @@ def walk_comparison(
         "contact_model": base.contact_model,
         "runs": cells,
         "summary": summary,
-        "foothold_figures": foothold_figures(ctx, terrain, key, cells, seeds[0]),
+        **walk_figures(ctx, terrain, key, cells, seeds[0]),
     }
 
 
-def foothold_figures(ctx: Context, terrain: str, key: str, cells: dict, seed: int) -> list[str]:
-    """Fig. 11–14 / 16 style: per cell, HF beside HFCDDPG (and HFCDDPG-CL) on the same terrain and seed,
-    planned vs achieved footholds; returns the figure paths."""
-    from crane_rl.report.plots import plot_footholds
+def walk_figures(ctx: Context, terrain: str, key: str, cells: dict, seed: int) -> dict:
+    """A walking table's figures: ``foothold_figures`` (paths, the paper's Fig. 11 / 12 / 14 / 16 style on
+    ``seed``), ``step_error_figure`` (every seed's per-step foothold error) and ``figures`` (each with
+    its paper figure and caption)."""
+    placed = foothold_figures(ctx, terrain, key, cells, seed, captions=True)
+    errors = foothold_step_error_figure(ctx, terrain, key, cells)
+    return {
+        "foothold_figures": [f["file"] for f in placed],
+        "step_error_figure": errors["file"] if errors else None,
+        "figures": placed + ([errors] if errors else []),
+    }
+
+
+#: The paper's figure of each walking table's foot placements, per terrain.
+PAPER_FOOTHOLD_FIGURES = {
+    "stairs": {"hf": "Fig. 11", "hfcddpg": "Fig. 12"},
+    "stones": "Fig. 14",
+    "random-stones": "Fig. 16",
+}
+
+
+def _parameter_name(terrain: str, key: str) -> str:
+    """``riser`` / ``spacing`` / ``height amplitude``: what a table's parameter is on its terrain."""
+    return {"stairs": "riser", "stones": "spacing", "random-stones": "height amplitude"}.get(
+        terrain, key.removesuffix("_m").replace("_", " ")
+    )
+
+
+def _parameter_text(terrain: str, key: str, value) -> str:
+    """``riser 0.02 m`` / ``spacing 0.3 m`` / ``height amplitude 0.02 m``."""
+    return f"{_parameter_name(terrain, key)} {value} m"
+
+
+def _run_outcome(run: dict) -> str:
+    """A run's outcome in words with its code (a table's runs, :func:`walk_comparison`)."""
+    from crane_dynamics.events import reason_text
+
+    if run["success"]:
+        return f"walked all {run['steps']} steps"
+    text = run.get("termination_text") or reason_text(run["termination"])
+    if run["termination"] == "steps_done":
+        text = "ran out of steps before the end of the terrain"
+    return f"stopped after {run['steps']} steps: {text}"
+
+
+def _footholds(run: dict) -> tuple[np.ndarray, np.ndarray]:
+    """A run's planned and achieved footholds [m]; a run that walked all its steps leaves out the target
+    its swing foot was still flying to when they ran out (not a foothold it missed)."""
+    target = np.array(run["footholds"]["target_xz"], dtype=float).reshape(-1, 2)
+    achieved = np.array(run["footholds"]["achieved_xz"], dtype=float).reshape(-1, 2)
+    if run.get("success") and len(achieved) and not np.isfinite(achieved[-1, 0]):
+        target, achieved = target[:-1], achieved[:-1]
+    return target, achieved
+
+
+def foothold_figures(
+    ctx: Context, terrain: str, key: str, cells: dict, seed: int, captions: bool = False
+) -> list:
+    """The paper's foot-placement figures on one seed, planned vs achieved footholds over the terrain
+    (stones and treads as filled boxes) above each step's foothold error [cm], every panel of a table on
+    the same x range: on stairs one figure per controller with a panel per riser (Fig. 11: HF, Fig. 12:
+    HFCDDPG); on stones one figure per cell with every controller in it (Fig. 14 / 16: targets blue, HF
+    green, HFCDDPG red).
+
+    Returns:
+        The figure paths; with ``captions``, ``{"file", "paper_figure", "caption"}`` dicts.
+    """
+    from crane_rl.report.plots import foothold_x_range, plot_foothold_comparison, plot_footholds
     from crane_rl.walking.walks import WalkSpec, build_terrain
 
-    paths = []
-    for value, by_ctrl in cells.items():
-        runs = {
-            c: next((r for r in by_ctrl.get(c, []) if r["seed"] == seed), None) for c in TABLE_CONTROLLERS
+    tolerance = 0.02
+    chosen = {
+        value: {
+            c: r
+            for c in TABLE_CONTROLLERS
+            if (r := next((r for r in by_ctrl.get(c, []) if r["seed"] == seed), None)) is not None
+            and r.get("footholds")
         }
-        runs = {c: r for c, r in runs.items() if r is not None and r.get("footholds")}
-        if not runs:
-            continue
-        ground = build_terrain(WalkSpec(terrain=terrain, seed=seed, **{key: float(value)}))
-        fig, axes = plt.subplots(1, len(runs), figsize=(5.5 * len(runs), 3.2), squeeze=False)
-        for ax, (ctrl, run) in zip(axes[0], runs.items(), strict=True):
-            target = np.array(run["footholds"]["target_xz"], dtype=float).reshape(-1, 2)
-            achieved = np.array(run["footholds"]["achieved_xz"], dtype=float).reshape(-1, 2)
-            outcome = (
-                "walked" if run["success"] else f"ended: {run['termination']} after {run['steps']} steps"
+        for value, by_ctrl in cells.items()
+    }
+    chosen = {v: runs for v, runs in chosen.items() if runs}
+    if not chosen:
+        return []
+    xlim = foothold_x_range(*[a for runs in chosen.values() for r in runs.values() for a in _footholds(r)])
+    grounds = {v: build_terrain(WalkSpec(terrain=terrain, seed=seed, **{key: float(v)})) for v in chosen}
+    out = []
+    if terrain == "stairs":
+        for ctrl in TABLE_CONTROLLERS:
+            panels = {v: runs[ctrl] for v, runs in chosen.items() if ctrl in runs}
+            if not panels:
+                continue
+            fig, axes = plt.subplots(
+                2,
+                len(panels),
+                figsize=(5.2 * len(panels) + 1.2, 4.6),
+                squeeze=False,
+                sharex=True,
+                gridspec_kw={"height_ratios": [2.0, 1.0]},
             )
-            unlanded = int(np.sum(~np.isfinite(achieved[:, 0])))
-            plot_footholds(
+            for col, (value, run) in enumerate(panels.items()):
+                target, achieved = _footholds(run)
+                plot_footholds(
+                    axes[0, col],
+                    grounds[value],
+                    target,
+                    achieved,
+                    tolerance,
+                    title=f"({'abcdef'[col]}) {_parameter_text(terrain, key, value)}: {_short_outcome(run)}",
+                    xlim=xlim,
+                    error_ax=axes[1, col],
+                    error_legend=col == len(panels) - 1,
+                )
+            paper = PAPER_FOOTHOLD_FIGURES["stairs"].get(ctrl, "Not in the paper")
+            fig.suptitle(
+                f"{paper if paper.startswith('Fig') else 'Ours'}: foot placement up and down stairs with "
+                f"{ctrl.upper()} (seed {seed})"
+            )
+            fig.tight_layout()
+            path = ctx.save_figure(fig, f"footholds_{terrain}_{ctrl}")
+            outcomes = "; ".join(
+                f"{_parameter_text(terrain, key, v)}: {_run_outcome(r)}, misplaced "
+                f"{100 * (r['misplaced_fraction'] or 0):.0f}%"
+                for v, r in panels.items()
+            )
+            out.append(
+                {
+                    "file": path,
+                    "paper_figure": paper,
+                    "caption": f"{paper} — foot placement up and down stairs with {ctrl.upper()}, seed {seed}"
+                    f", one panel per riser height. Top: target footholds (blue circles, numbered), "
+                    f"touchdowns (green; red if more than {tolerance * 100:.0f} cm off or on another tread). "
+                    f"Bottom: each step's error achieved − target x [cm], the ±{tolerance * 100:.0f} cm "
+                    f"band shaded. {outcomes}.",
+                }
+            )
+    else:
+        paper = PAPER_FOOTHOLD_FIGURES.get(terrain, "Not in the paper")
+        for value, runs in chosen.items():
+            fig, (top, bottom) = plt.subplots(
+                2, 1, figsize=(12, 5.0), sharex=True, gridspec_kw={"height_ratios": [2.0, 1.0]}
+            )
+            plot_foothold_comparison(
+                top,
+                bottom,
+                grounds[value],
+                {c: _footholds(r) for c, r in runs.items()},
+                tolerance,
+                title=f"{paper}: {_parameter_text(terrain, key, value)}, seed {seed} — "
+                + "; ".join(f"{c.upper()} {_short_outcome(r)}" for c, r in runs.items()),
+                xlim=xlim,
+            )
+            fig.tight_layout()
+            path = ctx.save_figure(fig, f"footholds_{terrain}_{value}")
+            outcomes = "; ".join(
+                f"{c.upper()} {_run_outcome(r)}, misplaced {100 * (r['misplaced_fraction'] or 0):.0f}%"
+                for c, r in runs.items()
+            )
+            kind = "uniform" if terrain == "stones" else "non-uniform"
+            out.append(
+                {
+                    "file": path,
+                    "paper_figure": paper,
+                    "caption": f"{paper} — foot placement on {kind} stepping stones, "
+                    f"{_parameter_text(terrain, key, value)}, seed {seed}: target footholds (blue circles), "
+                    "HF (green ×), HFCDDPG (red +), HFCDDPG-CL (purple, ours) on the stones (grey boxes); "
+                    f"below, each step's error [cm] with the ±{tolerance * 100:.0f} cm band. {outcomes}.",
+                }
+            )
+    return out if captions else [f["file"] for f in out]
+
+
+def _short_outcome(run: dict) -> str:
+    """``walked``, or ``stopped at step 5 (fall)`` (a panel title)."""
+    return "walked" if run["success"] else f"stopped at step {run['steps']} ({run['termination']})"
+
+
+def foothold_step_error_figure(ctx: Context, terrain: str, key: str, cells: dict) -> dict | None:
+    """Every seed's per-step foothold error [cm], one panel per cell (rows) and controller (columns), the
+    error C6 counts (misplaced: outside the ±2 cm band); None when no run has footholds."""
+    from crane_rl.report.plots import (
+        CONTROLLER_STYLE,
+        foothold_errors_cm,
+        plot_foothold_step_errors,
+    )
+
+    tolerance = 0.02
+    grid = {
+        value: {
+            c: [
+                {"seed": r["seed"], "target_xz": _footholds(r)[0], "achieved_xz": _footholds(r)[1]}
+                for r in by_ctrl.get(c, [])
+                if r.get("footholds")
+            ]
+            for c in TABLE_CONTROLLERS
+        }
+        for value, by_ctrl in cells.items()
+    }
+    controllers = [c for c in TABLE_CONTROLLERS if any(row[c] for row in grid.values())]
+    if not controllers:
+        return None
+    errors = [
+        foothold_errors_cm(r["target_xz"], r["achieved_xz"])
+        for row in grid.values()
+        for c in controllers
+        for r in row[c]
+    ]
+    finite = np.concatenate([e[np.isfinite(e)] for e in errors] + [np.zeros(1)])
+    limit = float(np.clip(1.2 * np.max(np.abs(finite)), 5.0, 25.0))  # one y range for every panel
+    fig, axes = plt.subplots(
+        len(grid),
+        len(controllers),
+        figsize=(4.6 * len(controllers), 2.3 * len(grid) + 0.6),
+        squeeze=False,
+        sharey=True,
+    )
+    for row, (value, by_ctrl) in enumerate(grid.items()):
+        for col, ctrl in enumerate(controllers):
+            ax = axes[row, col]
+            runs = by_ctrl[ctrl]
+            misplaced = [
+                r["misplaced_fraction"]
+                for r in cells[value].get(ctrl, [])
+                if r["misplaced_fraction"] is not None
+            ]
+            share = f", misplaced {100 * np.mean(misplaced):.0f}%" if misplaced else ""
+            plot_foothold_step_errors(
                 ax,
-                ground,
-                target,
-                achieved,
-                0.02,
-                title=f"{terrain} {key.removesuffix('_m').replace('_', ' ')} {value} m, {ctrl.upper()}, seed "
-                f"{seed}\n{outcome}; misplaced {100 * (run['misplaced_fraction'] or 0):.0f}%"
-                + (
-                    ""
-                    if not unlanded
-                    else "; the last target in flight at the end"
-                    if run["success"] and unlanded == 1
-                    else f"; {unlanded} target(s) never landed"
-                ),
+                runs,
+                ctrl,
+                tolerance,
+                title=f"{_parameter_text(terrain, key, value)}, {CONTROLLER_STYLE[ctrl]['label']}{share}",
+                limit_cm=limit,
             )
-        fig.tight_layout()
-        paths.append(ctx.save_figure(fig, f"footholds_{terrain}_{value}"))
-    return paths
+            if row < len(grid) - 1:
+                ax.set_xlabel("")
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    fig.legend(
+        handles=[
+            Patch(color="tab:blue", alpha=0.12, label=f"within ±{tolerance * 100:.0f} cm (not misplaced)"),
+            Line2D([], [], marker="v", mfc="none", mec="0.3", ls="none", label="target never landed on"),
+            Line2D([], [], marker="^", color="0.3", ls="none", label=f"error beyond ±{limit:.0f} cm"),
+        ],
+        loc="upper center",
+        bbox_to_anchor=(0.5, 0.0),
+        ncol=3,
+        frameon=False,
+    )
+    name = {"stairs": "stairs", "stones": "uniform stones", "random-stones": "non-uniform stones"}[terrain]
+    paper = {"stairs": "Fig. 11–12", "stones": "Fig. 14", "random-stones": "Fig. 16"}.get(terrain, "")
+    fig.suptitle(f"Per-step foothold error on {name}, every seed (the error behind C6 and {paper})")
+    fig.tight_layout()
+    path = ctx.save_figure(fig, f"foothold_errors_{terrain}")
+    seeds = sorted({r["seed"] for row in grid.values() for runs in row.values() for r in runs})
+    return {
+        "file": path,
+        "paper_figure": f"{paper} (every seed)",
+        "caption": f"Per-step foothold error achieved − target x [cm] on {name}, one panel per "
+        f"{_parameter_name(terrain, key)} (rows) and controller (columns), one "
+        f"line per seed ({', '.join(map(str, seeds))}"
+        + ("; each seed its own stone layout" if terrain == "random-stones" else "")
+        + f"). A step outside the ±{tolerance * 100:.0f} cm band (or on another support) is misplaced: the "
+        "share C6 compares; a hollow triangle at the bottom is a target the robot never landed on (it fell "
+        "or stopped first).",
+    }
 
 
 def run_stairs(ctx: Context) -> dict:

@@ -80,16 +80,32 @@ def judge_c2(results: dict) -> dict:
         verdict = "refuted"
     else:
         verdict = "not reproduced"
+    final = r["final_knee_deg"]["dls-phi"]
+    limit = r.get("limit_deg")
+    # The largest excursion happens mid-run, not at the end: each number is named, so the peak's excess
+    # (violation) is not read against the final angle.
+    if violation <= 1e-6:
+        crossing = f"dls-phi (eq. 10 as written) stays inside the limit: final knee angle {final:.1f}°"
+    elif limit is not None:
+        crossing = (
+            f"dls-phi (eq. 10 as written) does not hold the {limit:.0f}° knee limit: largest excursion "
+            f"{math.degrees(violation):.1f}° past it (knee at {limit + math.degrees(violation):.1f}°), final "
+            f"knee angle {final:.1f}° ({final - limit:.1f}° past it)"
+        )
+    else:
+        crossing = (
+            f"dls-phi (eq. 10 as written): largest excursion past the limit {math.degrees(violation):.1f}°, "
+            f"final knee angle {final:.1f}°"
+        )
     return {
         **claim,
         "measured": {
             "dls_phi_max_violation_rad": violation,
-            "dls_phi_final_knee_deg": r["final_knee_deg"]["dls-phi"],
+            "dls_phi_final_knee_deg": final,
             "methods_that_hold_the_limit": held_by,
         },
         "verdict": verdict,
-        "summary": f"dls-phi crosses the limit by {math.degrees(violation):.1f}° (knee "
-        f"{r['final_knee_deg']['dls-phi']:.1f}°); held by {', '.join(held_by)}",
+        "summary": f"{crossing}; the methods that hold it: {', '.join(held_by) or 'none'}",
     }
 
 
@@ -142,6 +158,22 @@ def judge_c3(results: dict) -> dict:
         if censored
         else ""
     ) + (f"; to each run's own plateau instead: {min(plateau):.2f}–{max(plateau):.2f}" if plateau else "")
+    faster_to_plateau = [p for p in plateau if p < 1.0]
+    reading = (
+        "Converged, for this criterion, means a run's 10-episode average return reached 0.9 of the optimal "
+        "policy's return from the same start and stayed there to the end of training (Fig. 7, bottom row: "
+        "the dashed line and a tick per run). It is not the moment a curve flattens: "
+        + (
+            f"DDPG's mean curve flattens first, at a lower level, so to each run's own plateau DDPG is the "
+            f"faster one in {len(faster_to_plateau)} of {len(plateau)} states (ratio "
+            f"{min(plateau):.2f}–{max(plateau):.2f}, below 1), while to the 0.9 level CDDPG is; the paper's "
+            '"achieves the maximum reward value more rapidly" can be read either way.'
+            if faster_to_plateau
+            else "here each run's own plateau gives the same order."
+            if plateau
+            else "the plateau ratios are not in these results."
+        )
+    )
     return {
         **claim,
         "measured": {
@@ -151,6 +183,7 @@ def judge_c3(results: dict) -> dict:
         "verdict": verdict,
         "summary": f"ratios {ratios} (paper 1.5, 2.5, 2, 2); {reach}/{n} states reach 80 % of the paper's"
         + caveat,
+        "reading": reading,
     }
 
 
@@ -186,6 +219,9 @@ def judge_c4(results: dict) -> dict:
         "measured": {"per_state": measured},
         "verdict": verdict,
         "summary": f"holds in {good}/{n} states; violations CDDPG {total_c}, DDPG {total_d}",
+        "reading": "A violation: a training step whose action would take the joint-angle deviation out of "
+        "its limits (the environment clips it and counts it); the constraint-violation figure of §4.2 draws "
+        "every run's count over training, and Fig. 8 / 9 the states each trained policy passes through.",
     }
 
 
@@ -302,6 +338,8 @@ def judge_c6(results: dict) -> dict:
             "cells": [f"{name} {value}" for name, value, _ in cells],
         },
         "verdict": verdict,
+        "reading": "Each stepping-stone section's per-step foothold error figure shows every step of every "
+        'seed and controller against the ±2 cm band that decides "misplaced".',
         "summary": "misplaced HF "
         + ", ".join(
             f"{label} {'n/a' if v is None else f'{v:.0%}'}"
@@ -337,6 +375,8 @@ def claims_markdown(claims: list[dict], quick: bool) -> str:
     for c in claims:
         lines += [f"### {c['id']}: {c['claim']} ({c['source']})", "", f"Criterion: {c['criterion']}.", ""]
         lines += [f"Verdict: **{c['verdict']}** — {c['summary']}.", ""]
+        if c.get("reading"):
+            lines += [f"How to read it: {c['reading']}", ""]
     return "\n".join(lines)
 
 

@@ -115,5 +115,24 @@ PAPER_JOINT_ERRORS = {
         },
     },
 }
+#: The paper's figures that the reproduction redraws, by number: their captions (as printed) and, for
+#: Fig. 8 and 9 and Fig. 10, what the text says they show.
+PAPER_FIGURES = {
+    3: "Joint angular velocities under the direct inverse kinematics method",
+    4: "Joint angular velocities under constrained damped least square method",
+    5: "The target joint angle without constraints",
+    6: "The target joint angle with constraints",
+    7: "Rewards for different states",
+    8: "Training curve of different states under conventional constraints (the text: the state transitions)",
+    9: "Training curve of different states with constrained layer (the text: the state transitions)",
+    10: "Uniform discrete terrain walking (so captioned; the text cites it for the stairs experiment)",
+    11: "Foot placement up and down stairs with HF",
+    12: "Foot placement up and down stairs with HFCDDPG",
+    13: "Uniform discrete terrain walking",
+    14: "The foot placement of uniform discrete terrain",
+    15: "Non-uniform discrete terrain walking",
+    16: "The foot placement of non-uniform discrete terrain",
+}
+
 #: Controllers of Tables 3 and 4: HF, HF + the paper's offline corrector, HF + the closed-loop residual.
 TABLE_CONTROLLERS = ("hf", "hfcddpg", "hfcddpg-cl")

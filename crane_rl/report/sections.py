@@ -9,8 +9,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from crane_dynamics.events import reason_text
 from crane_dynamics.io import write_json
-from crane_rl.report.paper import PAPER_JOINT_ERRORS, PAPER_RATIOS, PAPER_SAME, TABLE_CONTROLLERS
+from crane_rl.report.paper import (
+    PAPER_FIGURES,
+    PAPER_JOINT_ERRORS,
+    PAPER_RATIOS,
+    PAPER_SAME,
+    TABLE_CONTROLLERS,
+)
 
 
 @dataclass(frozen=True)
@@ -34,6 +41,11 @@ def md_table(header: list[str], rows: list[list]) -> str:
     return "\n".join(lines)
 
 
+def figure(path: str, caption: str, alt: str = "figure") -> str:
+    """A figure and its caption below it (italic), as markdown."""
+    return f"\n\n![{alt}]({path})\n\n*{caption}*\n"
+
+
 def report_ik_singularity(r: dict) -> str:
     rows = [
         ["direct inverse", *[round(v, 2) for v in r["direct_max_speed_radps"]], r["direct_final_error_m"]],
@@ -49,7 +61,13 @@ def report_ik_singularity(r: dict) -> str:
         + md_table(
             ["method", "max abs hip rate [rad/s]", "max abs knee rate [rad/s]", "final foot error [m]"], rows
         )
-        + f"\n\n![singularity]({r['figure']})\n"
+        + figure(
+            r["figure"],
+            "Fig. 3 (left) — joint angular velocities under the direct inverse kinematics method; Fig. 4 "
+            "(right) — the same target under damped least squares: the swing knee is driven straight (0°), "
+            "where the Jacobian is singular.",
+            "Fig. 3 and Fig. 4",
+        )
     )
 
 
@@ -63,11 +81,21 @@ def report_ik_constraints(r: dict) -> str:
         ]
         for name in r["max_violation_rad"]
     ]
+    limit = r.get("limit_deg", 100.0)
     return (
         f"Paper (Fig. 5–6): unconstrained, the target knee angle exceeds the 100° safety limit; with its "
-        f"Φ(q) constraint it stays inside. Here the target needs {r['required_knee_deg']:.1f}°.\n\n"
+        f"Φ(q) constraint it stays inside. Here the target needs {r['required_knee_deg']:.1f}°. Max "
+        "violation: the largest excursion past a limit during the run (it can exceed the final "
+        "one).\n\n"
         + md_table(["method", "final knee [deg]", "max violation [rad]", "holds the limit"], rows)
-        + f"\n\n![constraints]({r['figure']})\n"
+        + figure(
+            r["figure"],
+            f"Fig. 5 (left) — the target knee angle q4 without a working constraint: plain DLS (blue, "
+            f"dashed) settles on the unconstrained solution above the {limit:.0f}° limit, and DLS with eq. "
+            "10's Φ(q) as written (orange, thin) chatters over it. Fig. 6 (right) — the methods that hold "
+            f"the limit, zoomed on {limit:.0f}°: they lie on top of each other, one marker each.",
+            "Fig. 5 and Fig. 6",
+        )
     )
 
 
@@ -116,15 +144,47 @@ def report_walk_flat(r: dict) -> str:
         f"{r['step_length_m']['last10_mean']:.3f} ± {r['step_length_m']['last10_std']:.4f} m, period "
         f"{r['period_s']['last10_mean']:.3f} s; step-to-step change of the post-impact state at the last "
         f"step {r['convergence']['last']:.1e} ({'a periodic gait' if periodic else 'not yet periodic'}). "
-        f"Files: `{r['folder']}/`.\n\n### 3-D replays\n\nSelf-contained meshcat pages (open in any browser; "
-        "no server): the paper's chain on the terrains of Tables 3 and 4.\n"
+        f"Files: `{r['folder']}/`.\n\n### Walks of the paper's chain, and their 3-D replays\n\n"
+        "One walk per terrain with the paper's chain (the paper's walking pictures, Fig. 10, 13 and 15): "
+        "its stick figures, and a self-contained meshcat replay page (open in any browser, no server), "
+        "with the walk's foot placements and joint tracking errors.\n"
     )
     for rep in r.get("replays", []):
-        lines += (
-            f"\n- [{rep['name']}]({rep['html']}) (walked all steps: {rep['success']}), "
-            f"footholds: ![]({rep['footholds']})"
-        )
+        lines += replay_text(rep)
     return lines + "\n"
+
+
+def replay_text(rep: dict) -> str:
+    """One replay in words: terrain and its parameter, seed, controller and how the walk ended."""
+    if "terrain" not in rep:  # results written before the replays said what they are
+        outcome = "walked all its steps" if rep["success"] else "did not walk all its steps"
+        return f"\n- [{rep['name']}]({rep['html']}): {outcome}. ![footholds]({rep['footholds']})"
+    params = rep.get("parameters") or {}
+    terrain = {
+        "stairs": f"stairs up and down, riser {params.get('height_m')} m",
+        "stones": f"uniform stepping stones, spacing {params.get('step_length_m')} m",
+        "random-stones": f"non-uniform stepping stones, height amplitude {params.get('height_m')} m "
+        f"(the stone layout of seed {rep['seed']})",
+    }.get(rep["terrain"], rep["terrain"])
+    outcome = (
+        f"walked all {rep['steps']} steps"
+        if rep["success"]
+        else f"stopped after {rep['steps']} of {rep['steps_requested']} steps: {rep['outcome']}"
+    )
+    caption = (
+        f"{rep['paper_figure']} — {terrain}; controller {rep['controller'].upper()}, seed {rep['seed']}: "
+        f"{outcome}."
+    )
+    text = f"\n#### {rep['paper_figure']}: {terrain.split(',')[0].split(' (')[0]}, {rep['controller'].upper()}\n"
+    if rep.get("snapshots"):
+        text += figure(rep["snapshots"], f"{caption} The robot at evenly spaced instants, later ones darker.")
+    text += (
+        f"\n[3-D replay]({rep['html']}) · [foot placements]({rep['footholds']}) · "
+        f"[joint tracking errors]({rep['joint_errors']})\n"
+        if rep.get("joint_errors")
+        else f"\n[3-D replay]({rep['html']}) · [foot placements]({rep['footholds']})\n"
+    )
+    return text
 
 
 def report_training(r: dict) -> str:
@@ -160,9 +220,78 @@ def report_training(r: dict) -> str:
             ],
             rows,
         )
-        + "".join(f"\n\n![training]({f})" for f in r["figures"])
-        + "\n"
+        + training_figures(r)
     )
+
+
+def training_figures(r: dict) -> str:
+    """The §4.2 figures with their captions (older results: the figures without)."""
+    figs = r.get("figures")
+    if isinstance(figs, list):
+        return "".join(f"\n\n![training]({f})" for f in figs) + "\n"
+    budget = r["env_steps_per_run"]
+    plateau = [
+        row["plateau_ratio"][0] for row in r["aggregate"].values() if row.get("plateau_ratio") is not None
+    ]
+    plateau_text = (
+        f" To each run's own plateau instead (where its curve flattens, whatever its level) the ratio is "
+        f"{min(plateau):.2f}–{max(plateau):.2f}: "
+        + (
+            "DDPG reaches its own, lower, plateau first in some states, as the top row shows; C3 asks "
+            "which one gets to 0.9 of the optimum and stays."
+            if min(plateau) < 1.0
+            else "the same order."
+        )
+        if plateau
+        else ""
+    )
+    parts = [
+        figure(
+            figs["fig7_rewards"],
+            "Fig. 7 — rewards for the four training states (top: episode reward, the paper's figure; bottom: "
+            "the same runs' return normalised by the optimal policy's return from the same start). Mean "
+            "over seeds (line) and min–max (band). **C3 reads the bottom row:** a run has converged at the "
+            "first step from which its 10-episode average stays above the dashed 0.9 line to the end "
+            "(a tick per run); a curve that flattens below the line has not converged, however early it "
+            f"flattens.{plateau_text}",
+            "Fig. 7",
+        ),
+        figure(
+            figs["fig7_convergence"],
+            "Fig. 7, the paper's ratios — left: each run's steps to converge (CDDPG blue, DDPG red, seeds in "
+            f"order); a hatched bar at the budget ({budget} steps) is a run that did not converge within "
+            "budget. Right: DDPG's steps / CDDPG's per state, mean ± SD over seeds, each seed a dot, a "
+            "hollow triangle where one of its runs did not converge (its budget counted: the ratio is a "
+            "bound, not a measurement); red stars: the paper's 1.5 / 2.5 / 2 / 2.",
+            "Fig. 7 ratios",
+        ),
+        figure(
+            figs["fig8_ddpg"],
+            "Fig. 8 — training of DDPG under the conventional constraint (an episode ends at its first "
+            "violation), panels (a)–(d) for states 1–4. Top: each seed's training curve (normalised return, "
+            "10-episode average; dashed: C3's 0.9). Bottom: the state transitions — the (hip solid, knee "
+            "dashed) joint-angle deviation [deg] that seed's trained policy passes through from the state's "
+            "largest initial deviation over one 30-step episode; dotted: the deviation limits; red ×: a step "
+            "that would have crossed them. The paper plots the states over its training steps; we plot the "
+            "final policies' transitions (the training run keeps no state log).",
+            "Fig. 8",
+        ),
+        figure(
+            figs["fig9_cddpg"],
+            "Fig. 9 — the same for CDDPG with the constraint layer (its increments are clipped inside the "
+            "limits before they are applied, so no step crosses them).",
+            "Fig. 9",
+        ),
+        figure(
+            figs["c4_violations"],
+            "Not a figure of the paper (claim C4) — constraint violations during training: each run's "
+            "cumulative count against the environment step, per training state; a violation is a training "
+            "step whose action would take the deviation past its limits. CDDPG (blue, dashed, thick) stays "
+            "at zero; DDPG (red): each violation ends its episode.",
+            "constraint violations",
+        ),
+    ]
+    return "".join(parts)
 
 
 def pct(value: float | None, fmt: str, suffix: str) -> str:
@@ -171,13 +300,38 @@ def pct(value: float | None, fmt: str, suffix: str) -> str:
 
 
 def walked_text(cell: dict) -> str:
-    """ "all", or how many runs walked and how the others ended (e.g. "**no** (3/5; invalid_impact 2)")."""
+    """ "all", or how many runs walked and how the others ended, in words with the code (e.g. "**no**
+    (3/5 walked; 2 × the touchdown was not physical (invalid_impact))")."""
     if cell["all_walked"]:
         return "all"
     if "walked_runs" not in cell:
         return "**no**"
-    ends = ", ".join(f"{kind} {n}" for kind, n in sorted(cell.get("terminations", {}).items()))
-    return f"**no** ({cell['walked_runs']}/{cell['n_runs']}" + (f"; {ends})" if ends else ")")
+    ends = "; ".join(
+        f"{n} × {reason_text(kind, short=True)}" for kind, n in sorted(cell.get("terminations", {}).items())
+    )
+    return f"**no** ({cell['walked_runs']}/{cell['n_runs']} walked" + (f"; {ends})" if ends else ")")
+
+
+def how_runs_ended(r: dict, unit: str = "parameter [m]") -> str:
+    """Every run of a table that did not walk all its steps, and why, in words with the code."""
+    lines = []
+    for value, by_ctrl in r.get("runs", {}).items():
+        for ctrl in [c for c in TABLE_CONTROLLERS if c in by_ctrl]:
+            for run in by_ctrl[ctrl]:
+                if run["success"]:
+                    continue
+                why = (
+                    "ran out of steps before the end of the terrain"
+                    if run["termination"] == "steps_done"
+                    else run.get("termination_text") or reason_text(run["termination"])
+                )
+                lines.append(
+                    f"- {unit.split(' [')[0]} {value} m, {ctrl.upper()}, seed {run['seed']}: stopped after "
+                    f"{run['steps']} of {r.get('steps', '?')} steps — {why}."
+                )
+    if not lines:
+        return ""
+    return "\n\nRuns that did not walk all their steps:\n\n" + "\n".join(lines)
 
 
 def report_walk_table(r: dict, paper: dict, unit: str) -> str:
@@ -224,14 +378,25 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
             )
 
     def lower_same(ctrl: str) -> str:
-        cells = [c for c in r["summary"].values() if ctrl in c]
+        # SAME is compared only where both walked every run: a cell one of them fell in (or that nobody
+        # walks) has SAME over a different, shorter walk and is counted apart.
+        cells = [c for c in r["summary"].values() if ctrl in c and "hf" in c]
+        both = [c for c in cells if c[ctrl]["all_walked"] and c["hf"]["all_walked"]]
         better = sum(
             None not in (c[ctrl]["same_deg"][0], c["hf"]["same_deg"][0])
             and c[ctrl]["same_deg"][0] < c["hf"]["same_deg"][0]
-            for c in cells
+            for c in both
         )
         walked = sum(c[ctrl]["all_walked"] for c in cells)
-        return f"{ctrl.upper()}: lower SAME than HF in {better} of {len(cells)} cells, walked {walked}"
+        nobody = sum(not c[ctrl]["all_walked"] and not c["hf"]["all_walked"] for c in cells)
+        text = (
+            f"{ctrl.upper()}: lower SAME than HF in {better} of the {len(both)} cells both walked in every "
+            f"run; it walked every run in {walked} of {len(cells)} cells"
+        )
+        if len(both) < len(cells):
+            text += f" (not compared: {len(cells) - len(both)}"
+            text += f", of which neither walked every run: {nobody})" if nobody else ")"
+        return text
 
     verdicts = "; ".join(lower_same(c) for c in TABLE_CONTROLLERS[1:])
     all_cells = [c for by_ctrl in r["summary"].values() for c in by_ctrl.values()]
@@ -289,11 +454,19 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
         f"{provenance}). "
         f"{verdicts}.{contact}\n\n"
         + md_table(header, rows)
+        + how_runs_ended(r, unit)
         + foothold_step_table(r, unit)
         + paper_joint_table(r)
-        + "".join(f"\n\n![footholds]({f})" for f in r.get("foothold_figures", []))
+        + walk_table_figures(r)
         + "\n"
     )
+
+
+def walk_table_figures(r: dict) -> str:
+    """A walking table's figures with their captions (older results: the foothold figures without)."""
+    if "figures" in r:
+        return "".join(figure(f["file"], f["caption"], f.get("paper_figure", "figure")) for f in r["figures"])
+    return "".join(f"\n\n![footholds]({f})" for f in r.get("foothold_figures", []))
 
 
 def foothold_step_table(r: dict, unit: str) -> str:
@@ -387,7 +560,6 @@ def paper_joint_table(r: dict) -> str:
 
 
 SECTIONS: dict[str, Section] = {
-    "walk_flat": Section("Baseline walking on flat ground", report_walk_flat),
     "ik_singularity": Section(
         "§4.1 (1) IK near the singularity (Fig. 3–4)",
         report_ik_singularity,
@@ -398,16 +570,19 @@ SECTIONS: dict[str, Section] = {
     ),
     "ik_benchmark": Section("IK solver comparison", report_ik_benchmark),
     "training": Section("§4.2 Constrained DDPG training (Fig. 7–9)", report_training),
+    "walk_flat": Section(
+        "Baseline walking on flat ground; the walks of Fig. 10, 13 and 15", report_walk_flat
+    ),
     "stairs": Section(
-        "§4.3 Up and down stairs (Table 3)",
+        "§4.3 Up and down stairs (Table 3, Fig. 11–12)",
         lambda r: report_walk_table(r, PAPER_SAME["stairs"], "stair height [m]"),
     ),
     "stones": Section(
-        "§4.4 Uniform stepping stones (Table 4)",
+        "§4.4 Uniform stepping stones (Table 4, Fig. 14)",
         lambda r: report_walk_table(r, PAPER_SAME["stones"], "step length [m]"),
     ),
     "random_stones": Section(
-        "§4.4 Non-uniform stepping stones (Fig. 15–16)",
+        "§4.4 Non-uniform stepping stones (Fig. 16)",
         lambda r: (
             "Seeded spacings 0.2–0.32 m and heights within ± the amplitude; one layout per seed "
             "(the paper gives no SAME for this terrain). "
@@ -415,6 +590,81 @@ SECTIONS: dict[str, Section] = {
         ),
     ),
 }
+
+
+def _figure_entries(name: str, r: dict) -> list[tuple[list[int], str]]:
+    """``(paper figure numbers (empty: not in the paper), path)`` of every figure an experiment's results
+    name."""
+    import re
+
+    def numbers(label: str | None) -> list[int]:
+        if not label or not label.startswith("Fig"):
+            return []
+        found = [int(n) for n in re.findall(r"\d+", label.split("(")[0])]
+        if "–" in label.split("(")[0] and len(found) == 2:  # "Fig. 11–12": a range
+            return list(range(found[0], found[1] + 1))
+        return found
+
+    if name == "ik_singularity":
+        return [([3, 4], r["figure"])]
+    if name == "ik_constraints":
+        return [([5, 6], r["figure"])]
+    if name == "training":
+        figs = r.get("figures")
+        if isinstance(figs, list):
+            return [([7, 8, 9], f) for f in figs]
+        which = {"fig7_rewards": [7], "fig7_convergence": [7], "fig8_ddpg": [8], "fig9_cddpg": [9]}
+        return [(which.get(k, []), f) for k, f in (figs or {}).items()]
+    if name == "walk_flat":
+        return [
+            (numbers(rep.get("paper_figure")), rep["snapshots"])
+            for rep in r.get("replays", [])
+            if rep.get("snapshots")
+        ]
+    if "figures" in r:
+        # A per-step error figure covers its paper figure's data, not the figure itself: listed apart.
+        return [
+            (
+                [] if "every seed" in (f.get("paper_figure") or "") else numbers(f.get("paper_figure")),
+                f["file"],
+            )
+            for f in r["figures"]
+        ]
+    return [([], f) for f in r.get("foothold_figures", [])]
+
+
+def figure_index(collected: dict[str, dict]) -> str:
+    """The paper's figures (Fig. 3–16) and the files of this report that redraw them, and the report's
+    figures that are not in the paper."""
+    by_number: dict[int, list[tuple[str, str]]] = {}
+    extra: list[tuple[str, str]] = []
+    for name, payload in collected.items():
+        title = SECTIONS[name].title if name in SECTIONS else name
+        for numbers, path in _figure_entries(name, payload["results"]):
+            if numbers:
+                for n in numbers:
+                    by_number.setdefault(n, []).append((path, title))
+            else:
+                extra.append((path, title))
+    rows = []
+    for n, caption in PAPER_FIGURES.items():
+        files = by_number.get(n, [])
+        rows.append(
+            [
+                f"Fig. {n}",
+                caption,
+                ", ".join(f"[`{Path(p).name}`]({p})" for p, _ in files) or "not in this report",
+                "; ".join(sorted({t for _, t in files})) or "—",
+            ]
+        )
+    text = md_table(["paper", "the paper's caption", "redrawn here", "section"], rows)
+    if extra:
+        text += (
+            "\n\nNot figures of the paper: "
+            + ", ".join(f"[`{Path(p).name}`]({p}) ({t})" for p, t in extra)
+            + "."
+        )
+    return text + "\n"
 
 
 def write_report(out: Path, quick: bool, collected: dict[str, dict]) -> None:
@@ -434,6 +684,7 @@ def write_report(out: Path, quick: bool, collected: dict[str, dict]) -> None:
 
     claims = judge_claims({name: p["results"] for name, p in collected.items()})
     lines += ["## Verdicts on the paper's claims", "", claims_markdown(claims, quick), ""]
+    lines += ["## The paper's figures in this report", "", figure_index(collected), ""]
     for name, section in SECTIONS.items():
         if name not in collected:
             continue

@@ -392,14 +392,17 @@ def terrain_reach(result: SimResult, terrain: Terrain) -> dict:
 
 
 def failure_reason(metrics: dict) -> str:
-    """Why a run is not a success: its termination, or that it ended before its terrain (metrics of
-    :func:`simulate_walk`)."""
+    """Why a run is not a success, in words with the code beside it (``"the robot fell: torso pitch
+    0.912 rad (fall)"``), or that it ended before its terrain (metrics of :func:`simulate_walk`; metrics
+    written before ``termination_text`` existed get the code's text without the event's detail)."""
+    from crane_dynamics.events import reason_text
+
     if metrics["termination"] == "steps_done" and not metrics.get("reached_terrain", True):
         return (
             f"ended before the terrain: its first feature is at x = {metrics['terrain_start_x_m']:.2f} m, "
             f"the farthest foothold at {metrics['farthest_foothold_x_m']:.2f} m"
         )
-    return metrics["termination"]
+    return metrics.get("termination_text") or reason_text(metrics["termination"])
 
 
 def run_walk(
@@ -456,11 +459,10 @@ def write_walk(
         "metrics": write_json(out / "metrics.json", metrics),
     }
     if gait is not None:
-        from crane_rl.report.plots import new_axes, plot_footholds, plot_joint_errors, save_figure
+        from crane_rl.report.plots import foothold_figure, new_axes, plot_joint_errors, save_figure
 
         name = f"{run.spec.terrain} / {run.spec.controller}"
-        fig = plot_footholds(
-            new_axes(9.0, 3.5),
+        fig = foothold_figure(
             run.terrain,
             table["target_xz"],
             table["achieved_xz"],
@@ -476,7 +478,7 @@ def write_walk(
             log["t"],
             log["q_ref"],
             log["q"],
-            title=f"joint errors: {name}" + ("" if startup_end is None else " (y range: after the start-up)"),
+            title=f"joint errors: {name}",
             startup_end_s=startup_end,
         )
         save_figure(fig, out / "joint_errors.png")
