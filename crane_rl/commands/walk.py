@@ -17,6 +17,12 @@ of every control period: with ``--physics-checks stop`` the first sample where t
 ground, slip or a joint overspeeds ends the run as a fall (``lift_off``, ``slip``, ``joint_speed``); with
 ``record`` the walk runs to its end and the output says it is not physical (use it with ``--preset
 legacy``).
+
+With ``--engine mujoco`` the same walker runs in MuJoCo instead (3 mm sphere feet, the terrain as boxes,
+capsules on the links that make a knee or the body on the ground a fall; 1 kHz control over 0.5 ms
+MuJoCo steps; settings by ``--set mujoco.KEY=VALUE``): the same files from the same metric code, the
+engine named in ``metrics.json``, and MuJoCo's contact force on each foot in ``trajectory.npz``'s
+``foot_force`` [N, 2, 2]. Without the ``mujoco`` package it exits 2 naming the extra that installs it.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ from crane_dynamics.choices import BACKENDS, CONTACT_MODELS, INTEGRATORS, PHYSIC
 from crane_rl.cli import RawDescriptionHelpFormatter, check_out_folder, help_text
 from crane_rl.commands.arguments import add_set_option, float_in, int_in, seed, walk_overrides
 from crane_rl.commands.out_folder import own_folder
-from crane_rl.walking.choices import CONTROLLERS, GAITS, WALK_LIMITS, WALKER_PRESET_NAMES
+from crane_rl.walking.choices import CONTROLLERS, ENGINES, GAITS, WALK_LIMITS, WALKER_PRESET_NAMES
 
 if TYPE_CHECKING:
     from crane_rl.walking.walks import WalkSpec
@@ -143,6 +149,14 @@ def add_parser(subparsers) -> None:
     add_set_option(
         parser, "crane_rl.walking.walker_config.WalkerConfig, on top of --preset", "control.stance_kp=320,150"
     )
+    parser.add_argument(
+        "--engine",
+        choices=list(ENGINES),
+        default="crane",
+        help="crane: crane's own hybrid simulator; mujoco: the same walker driven in MuJoCo (needs the "
+        "mujoco package; its settings by --set mujoco.KEY=VALUE, e.g. mujoco.timestep_s=0.00025, see "
+        "crane_dynamics.fast.mujoco_model.MujocoConfig) (default crane)",
+    )
     parser.add_argument("--no-replay", action="store_true", help="skip replay.html")
     parser.add_argument(
         "--out", default=None, help="output folder (its parent must exist; default: write nothing)"
@@ -154,7 +168,14 @@ def run(args: argparse.Namespace) -> int:
     from crane_rl.walking.walker_config import WALKER_PRESETS
     from crane_rl.walking.walks import WalkSpec
 
-    walker, sim = walk_overrides(WALKER_PRESETS[args.preset](), args.set)
+    pairs, mujoco = split_mujoco_settings(args.set)
+    if args.engine == "mujoco":
+        from crane_rl.walking.mujoco_engine import require_mujoco
+
+        require_mujoco()  # one line naming the extra, before any work
+    elif mujoco:
+        raise ValueError("--set mujoco.*: MuJoCo settings apply to --engine mujoco only")
+    walker, sim = walk_overrides(WALKER_PRESETS[args.preset](), pairs)
     spec = WalkSpec(
         terrain=args.terrain,
         steps=args.steps,
@@ -173,12 +194,40 @@ def run(args: argparse.Namespace) -> int:
         preset=args.preset,
         walker=walker,
         sim=sim,
+        engine=args.engine,
+        mujoco=mujoco,
     )
     spec.validate()
     if args.out is None:
         return _walk(spec, args, None)
     with own_folder(check_out_folder(args.out), "walk") as out:
         return _walk(spec, args, out)
+
+
+#: ``--set`` keys with this prefix set :class:`crane_dynamics.fast.mujoco_model.MujocoConfig` fields.
+MUJOCO_PREFIX = "mujoco."
+
+
+def split_mujoco_settings(pairs: list[tuple[str, str]] | None) -> tuple[list[tuple[str, str]], dict]:
+    """``--set`` pairs without the ``mujoco.KEY=VALUE`` ones, and those as ``MujocoConfig`` fields
+    (``WalkSpec.mujoco``), checked against the config's types and ranges.
+
+    Raises:
+        ValueError: an unknown MuJoCo setting or a bad value (the message names it and what is valid).
+    """
+    pairs = pairs or []
+    own = [(k[len(MUJOCO_PREFIX) :], v) for k, v in pairs if k.startswith(MUJOCO_PREFIX)]
+    rest = [(k, v) for k, v in pairs if not k.startswith(MUJOCO_PREFIX)]
+    if not own:
+        return rest, {}
+    from crane_dynamics.fast.mujoco_model import MujocoConfig
+    from crane_rl.commands.arguments import apply_overrides
+
+    try:
+        config = apply_overrides(MujocoConfig(), own)
+    except ValueError as err:
+        raise ValueError(str(err).replace("--set ", f"--set {MUJOCO_PREFIX}", 1)) from None
+    return rest, {key: getattr(config, key) for key, _ in own}
 
 
 def _outcome(m: dict) -> str:
@@ -201,7 +250,7 @@ def _walk(spec: WalkSpec, args: argparse.Namespace, out) -> int:
     m = walk.metrics
     outcome = _outcome(m)
     line = (
-        f"{spec.terrain} / {spec.controller}: {outcome}"
+        f"{spec.terrain} / {spec.controller}{' (MuJoCo)' if spec.engine == 'mujoco' else ''}: {outcome}"
         f" - {m['steps']} steps, {m['distance_m']:.2f} m in {m['sim_time_s']:.2f} s"
         f" ({m['mean_speed_mps']:.2f} m/s), step {m['step_length_m']['last10_mean'] or 0:.3f} m,"
         f" period {m['period_s']['last10_mean'] or 0:.3f} s, limit violation"

@@ -1,6 +1,10 @@
 """``crane walk-table``: every terrain of the tables × the chosen controllers at N steps, one markdown row per
 run (walked, foothold error, misplaced share, SAME, and the contact figures: pulls, smallest normal force,
 largest friction ratio, fastest joint). The README's walk table is its output.
+
+``--engine mujoco`` runs every cell in MuJoCo instead; ``--engine both`` runs it in both and adds, beside
+crane's columns, whether it walks in MuJoCo and MuJoCo's speed, step length and foothold error next to
+crane's (``--set mujoco.KEY=VALUE`` sets the MuJoCo engine's settings).
 """
 
 from __future__ import annotations
@@ -11,7 +15,10 @@ import argparse
 from crane_dynamics.choices import CONTACT_MODELS, PHYSICS_CHECKS
 from crane_rl.cli import RawDescriptionHelpFormatter, UsageError, help_text
 from crane_rl.commands.arguments import MAX_SEED, add_set_option, int_in, walk_overrides
-from crane_rl.walking.choices import CONTROLLERS, WALK_LIMITS, WALKER_PRESET_NAMES
+from crane_rl.walking.choices import CONTROLLERS, ENGINES, WALK_LIMITS, WALKER_PRESET_NAMES
+
+#: ``--engine`` choices: either engine, or both side by side.
+TABLE_ENGINES = (*ENGINES, "both")
 
 
 def add_parser(subparsers) -> None:
@@ -56,6 +63,14 @@ def add_parser(subparsers) -> None:
         help="frictional: contact modes per foot; pinned: the paper's pinned stance foot "
         "(default: frictional)",
     )
+    parser.add_argument(
+        "--engine",
+        choices=list(TABLE_ENGINES),
+        default="crane",
+        help="crane: crane's own simulator; mujoco: the same walkers in MuJoCo (needs the mujoco "
+        "package); both: each cell in both, MuJoCo's walk, speed, step length and foothold error beside "
+        "crane's (default crane)",
+    )
     add_set_option(
         parser, "crane_rl.walking.walker_config.WalkerConfig, on top of --preset", "contact.friction_mu=0.6"
     )
@@ -82,9 +97,17 @@ def run(args: argparse.Namespace) -> int:
         """seeds in [0, 2**32 - 1]"""
         return 0 <= value <= MAX_SEED
 
+    from crane_rl.commands.walk import split_mujoco_settings
     from crane_rl.experiments.walk_table import print_table
     from crane_rl.walking.walker_config import WALKER_PRESETS
 
+    pairs, mujoco = split_mujoco_settings(args.set)
+    if args.engine != "crane":
+        from crane_rl.walking.mujoco_engine import require_mujoco
+
+        require_mujoco()  # one line naming the extra, before any work
+    elif mujoco:
+        raise UsageError("--set mujoco.*: MuJoCo settings apply to --engine mujoco or both only")
     return print_table(
         args.steps,
         _list("--controllers", args.controllers, str, controller),
@@ -92,6 +115,8 @@ def run(args: argparse.Namespace) -> int:
         args.jobs,
         args.preset,
         args.physics_checks,
-        *walk_overrides(WALKER_PRESETS[args.preset](), args.set),
+        *walk_overrides(WALKER_PRESETS[args.preset](), pairs),
         contact_model=args.contact_model,
+        engine=args.engine,
+        mujoco=mujoco,
     )

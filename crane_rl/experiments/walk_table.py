@@ -9,7 +9,10 @@ Each row is one seeded ``crane walk`` run (:func:`crane_rl.walking.walks.simulat
 terrain layouts):
 steps walked, fell? (the termination reason), mean |foothold error| [cm], misplaced fraction, SAME [deg],
 the ground-force figures (physical?, samples pulling, min f_z [N], max |f_x|/f_z, max joint speed) and
-the contact modes' (double-support time [s], slip distance of both feet [mm]).
+the contact modes' (double-support time [s], slip distance of both feet [mm]). With ``engine="mujoco"``
+the same columns come from the walk in MuJoCo; with ``engine="both"`` crane's columns are followed by
+:data:`BOTH_HEADER`: whether the cell walks in MuJoCo (or why not), the mean speed [m/s] and mean step
+length [m] in crane and in MuJoCo, and MuJoCo's mean |foothold error| [cm].
 """
 
 from __future__ import annotations
@@ -44,14 +47,32 @@ HEADER = [
     "double support [s]",
     "slip [mm]",
 ]
+#: Columns added by ``engine="both"``.
+BOTH_HEADER = [
+    "walks in MuJoCo",
+    "speed crane [m/s]",
+    "speed MuJoCo [m/s]",
+    "step crane [m]",
+    "step MuJoCo [m]",
+    "foothold error MuJoCo [cm]",
+]
 
 
 def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:
     return "-" if value is None else format(value * scale, spec)
 
 
+def _walked(m: dict) -> str:
+    """``no``, or ``yes (why)``: whether a run fell (a run that ended before its terrain did not fall,
+    but did not walk the cell either)."""
+    if m["success"]:
+        return "no"
+    return ("no" if m["termination"] == "steps_done" else "yes") + f" ({failure_reason(m)})"
+
+
 def _row(args: tuple) -> str:
-    (name, height, length), controller, seed, steps, preset, checks, walker, sim, contact_model = args
+    (name, height, length), controller, seed, steps, preset, checks, walker, sim, contact_model = args[:9]
+    engine, mujoco = args[9:] if len(args) > 9 else ("crane", {})
     spec = WalkSpec(
         terrain=name,
         steps=steps,
@@ -64,16 +85,13 @@ def _row(args: tuple) -> str:
         contact_model=contact_model,
         walker=walker,
         sim=sim,
+        engine="mujoco" if engine == "mujoco" else "crane",
+        mujoco=mujoco if engine == "mujoco" else {},
     )
     m = simulate_walk(spec).metrics
     label = name + (f" {height} m" if height else "") + (f" {length} m" if length else "")
     label += f" (seed {seed})" if name == "random-stones" else ""
-    # "fell?": a run that ended before its terrain did not fall, but did not walk the cell either.
-    fell = (
-        "no"
-        if m["success"]
-        else ("no" if m["termination"] == "steps_done" else "yes") + f" ({failure_reason(m)})"
-    )
+    fell = _walked(m)
     cells = [
         label,
         controller,
@@ -90,6 +108,18 @@ def _row(args: tuple) -> str:
         _fmt(m["double_support_time_s"], ".3f"),
         _fmt(sum(m["slip_distance_m"]), ".1f", 1000.0),
     ]
+    if engine == "both":
+        spec.engine, spec.mujoco = "mujoco", mujoco
+        mj = simulate_walk(spec).metrics
+        walks = "yes" if mj["success"] else f"no ({mj['steps']}/{steps}: {failure_reason(mj)})"
+        cells += [
+            walks,
+            _fmt(m["mean_speed_mps"], ".3f"),
+            _fmt(mj["mean_speed_mps"], ".3f"),
+            _fmt(m["step_length_m"]["mean"], ".3f"),
+            _fmt(mj["step_length_m"]["mean"], ".3f"),
+            _fmt(mj.get("foothold_mean_abs_error_m"), ".1f", 100.0),
+        ]
     return "| " + " | ".join(cells) + " |"
 
 
@@ -103,9 +133,13 @@ def print_table(
     walker: WalkerConfig | None = None,
     sim: dict | None = None,
     contact_model: str = "frictional",
+    engine: str = "crane",
+    mujoco: dict | None = None,
 ) -> int:
     """Print the walk table (markdown) to stdout, one row per run as it finishes in order; ``walker``
-    replaces the preset's configuration and ``sim`` sets simulator fields (``crane walk-table --set``)."""
+    replaces the preset's configuration and ``sim`` sets simulator fields (``crane walk-table --set``);
+    ``engine`` is ``"crane"``, ``"mujoco"`` or ``"both"`` (module docstring), ``mujoco`` the MuJoCo
+    engine's settings (``WalkSpec.mujoco``)."""
     runs = []
     for terrain in TERRAIN_LIST:
         for controller in controllers:
@@ -121,10 +155,13 @@ def print_table(
                         walker,
                         sim or {},
                         contact_model,
+                        engine,
+                        mujoco or {},
                     )
                 )
-    print("| " + " | ".join(HEADER) + " |")
-    print("|" + "---|" * len(HEADER))
+    header = HEADER + (BOTH_HEADER if engine == "both" else [])
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         for row in pool.map(_row, runs):
             print(row, flush=True)

@@ -12,6 +12,9 @@ from __future__ import annotations
 CONTROLLERS = ("pd", "hf", "hfcddpg", "hfcddpg-cl")
 #: Controllers that are HF tracking a learned correction of the swing-leg reference.
 CORRECTED_CONTROLLERS = ("hfcddpg", "hfcddpg-cl")
+#: Physics engines a walk runs in: crane's own hybrid simulator, or MuJoCo driving the same walker
+#: (:mod:`crane_rl.walking.mujoco_engine`; needs the ``mujoco`` package).
+ENGINES = ("crane", "mujoco")
 #: ``foothold``: the paper's chain; ``timed``: the time-based baseline.
 GAITS = ("foothold", "timed")
 #: Walker presets, in the order of :data:`crane_rl.walking.walker_config.WALKER_PRESETS` (their builders):
@@ -31,4 +34,4 @@ WALK_LIMITS: dict[str, tuple[float, float]] = {
     "seed": (0, 2**32 - 1),
 }
 
-__all__ = ["CONTROLLERS", "CORRECTED_CONTROLLERS", "GAITS", "WALKER_PRESET_NAMES", "WALK_LIMITS"]
+__all__ = ["CONTROLLERS", "CORRECTED_CONTROLLERS", "ENGINES", "GAITS", "WALKER_PRESET_NAMES", "WALK_LIMITS"]

@@ -42,7 +42,7 @@ from crane_dynamics.simulator import (
     SimResult,
 )
 from crane_dynamics.terrain import TERRAINS, Terrain, make_terrain
-from crane_rl.walking.choices import CONTROLLERS, CORRECTED_CONTROLLERS, GAITS, WALK_LIMITS
+from crane_rl.walking.choices import CONTROLLERS, CORRECTED_CONTROLLERS, ENGINES, GAITS, WALK_LIMITS
 from crane_rl.walking.walk_metrics import foothold_walk_metrics
 from crane_rl.walking.walker import FootholdGait
 from crane_rl.walking.walker_config import WALKER_PRESETS, WalkerConfig, make_joint_controller
@@ -111,6 +111,10 @@ class WalkSpec:
         backend: the simulator backend, ``"fast"`` or ``"reference"`` (:class:`SimConfig`).
         sim: any other :class:`SimConfig` fields, by name (e.g. ``{"friction_mu": 0.6}``; the ones above
             have their own attributes; ``max_time_s`` defaults to ``2 s × steps + 5 s``).
+        engine: ``"crane"`` (default: crane's hybrid simulator) or ``"mujoco"`` (the same walker driven
+            in MuJoCo, :mod:`crane_rl.walking.mujoco_engine`; needs the ``mujoco`` package).
+        mujoco: :class:`~crane_dynamics.fast.mujoco_model.MujocoConfig` fields, by name (e.g.
+            ``{"timestep_s": 2.5e-4}``); engine ``"mujoco"`` only.
     """
 
     terrain: str = "flat"
@@ -130,8 +134,19 @@ class WalkSpec:
     preset: str = "default"
     backend: str = "fast"
     sim: dict = field(default_factory=dict)
+    engine: str = "crane"
+    mujoco: dict = field(default_factory=dict)
 
     def validate(self) -> None:
+        if self.engine not in ENGINES:
+            raise ValueError(f"unknown engine {self.engine!r}; valid engines: {', '.join(ENGINES)}")
+        if self.mujoco and self.engine != "mujoco":
+            raise ValueError("mujoco settings apply to engine mujoco only")
+        mujoco = self.mujoco_config()  # MujocoConfig validates the names and values
+        if self.engine == "mujoco":
+            from crane_dynamics.fast.mujoco_model import substeps
+
+            substeps(self.control_dt_s, mujoco.timestep_s)
         if self.backend not in BACKENDS:
             raise ValueError(f"unknown backend {self.backend!r}; valid backends: {', '.join(BACKENDS)}")
         if self.terrain not in TERRAINS:
@@ -209,6 +224,18 @@ class WalkSpec:
             backend=self.backend,
             **{"max_time_s": 2.0 * self.steps + 5.0, **self.sim},
         )
+
+    def mujoco_config(self):
+        """The run's :class:`~crane_dynamics.fast.mujoco_model.MujocoConfig` (engine ``"mujoco"``)."""
+        from dataclasses import fields as dataclass_fields
+
+        from crane_dynamics.fast.mujoco_model import MujocoConfig
+
+        valid = [f.name for f in dataclass_fields(MujocoConfig)]
+        for key in self.mujoco:
+            if key not in valid:
+                raise ValueError(f"mujoco.{key}: no such MuJoCo setting; valid: {', '.join(valid)}")
+        return MujocoConfig(**self.mujoco)
 
     def as_dict(self) -> dict:
         """JSON-able description (the walker config expanded)."""
@@ -302,7 +329,13 @@ class WalkInProgress:
 def simulate_walk(
     spec: WalkSpec, crane: CraneModel | None = None, progress: bool = False, correction=None
 ) -> WalkRun:
-    """Simulate one run and compute all its metrics (``correction``: see :func:`build_controller`)."""
+    """Simulate one run and compute all its metrics (``correction``: see :func:`build_controller`), in
+    ``spec.engine``."""
+    if spec.engine == "mujoco":
+        spec.validate()
+        from crane_rl.walking.mujoco_engine import simulate_mujoco_walk
+
+        return simulate_mujoco_walk(spec, crane, progress, correction)
     walk = start_walk(spec, crane, progress, correction)
     walk.rollout.advance()
     return finish_walk(walk)
@@ -314,9 +347,23 @@ def start_walk(
     """Validate ``spec``, build its terrain, simulator, start pose and controller, and start the
     rollout (not yet advanced)."""
     spec.validate()
+    if spec.engine != "crane":
+        raise ValueError(
+            f"start_walk steps crane's own rollout; a walk in engine {spec.engine!r} runs whole "
+            "(simulate_walk)"
+        )
     crane = crane or default_crane()
     terrain = build_terrain(spec)
     sim = HybridSimulator(crane, terrain, spec.sim_config())
+    initial = start_state(spec, sim)
+    controller = build_controller(spec, crane, terrain, correction)
+    rollout = sim.start(controller, initial, spec.steps, progress)
+    return WalkInProgress(spec, sim, terrain, controller, rollout)
+
+
+def start_state(spec: WalkSpec, sim: HybridSimulator):
+    """The run's standing start (:func:`crane_dynamics.gait.standing_start` in the gait's pose, perturbed
+    by ``init_noise_rad``), a :class:`~crane_dynamics.simulator.HybridState` at rest."""
     import inspect
 
     pose = {k: p.default for k, p in inspect.signature(standing_start).parameters.items() if k != "sim"}
@@ -338,15 +385,16 @@ def start_walk(
     initial = standing_start(sim, **pose)
     if not np.all(np.isfinite(initial.qp)):
         raise StateError("initial state is not finite")
-    controller = build_controller(spec, crane, terrain, correction)
-    rollout = sim.start(controller, initial, spec.steps, progress)
-    return WalkInProgress(spec, sim, terrain, controller, rollout)
+    return initial
 
 
 def finish_walk(walk: WalkInProgress) -> WalkRun:
     """End ``walk``'s rollout where it stands and compute all its metrics."""
-    spec, terrain, controller = walk.spec, walk.terrain, walk.controller
-    result = walk.rollout.finish()
+    return walk_run(walk.spec, walk.rollout.finish(), walk.terrain, walk.controller)
+
+
+def walk_run(spec: WalkSpec, result: SimResult, terrain: Terrain, controller) -> WalkRun:
+    """A finished run with all its metrics, from any engine's :class:`SimResult` (one metric code)."""
     if isinstance(controller, FootholdGait):
         metrics = foothold_walk_metrics(
             result,
@@ -506,6 +554,7 @@ def write_walk(
 __all__ = [
     "CONTROLLERS",
     "CORRECTED_CONTROLLERS",
+    "ENGINES",
     "GAITS",
     "STAIRS_START_X_M",
     "STONES_FIRST_X_M",
@@ -521,6 +570,8 @@ __all__ = [
     "reference_on_samples",
     "run_walk",
     "simulate_walk",
+    "start_state",
     "start_walk",
+    "walk_run",
     "write_walk",
 ]
