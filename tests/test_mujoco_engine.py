@@ -7,7 +7,7 @@ Stated bounds (measured on this machine in brackets):
 * model: mass matrix, bias forces and foot positions equal Pinocchio's to 1e-12 at random states
   [2e-15, 4e-14, 4e-16];
 * standing double support: each foot's normal force within 0.1 N of
-  :func:`crane_dynamics.contact.standing_foot_forces` [0.01-0.06 N];
+  :func:`crane_dynamics.contact.standing_foot_forces` [0.0007 N];
 * a 12-step HF walk on flat ground: mean speed within 5 % of crane's [0.3 %], mean |foothold error|
   within 1 cm of crane's [0.05 cm];
 * contact convergence: halving MuJoCo's step (0.5 ms -> 0.25 ms, the same 1 ms contact) moves that
