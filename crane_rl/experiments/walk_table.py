@@ -111,7 +111,8 @@ def _row(args: tuple) -> str:
     if engine == "both":
         spec.engine, spec.mujoco = "mujoco", mujoco
         mj = simulate_walk(spec).metrics
-        walks = "yes" if mj["success"] else f"no ({mj['steps']}/{steps}: {failure_reason(mj)})"
+        why = failure_reason(mj).replace("|", "\\|")  # a slip's detail quotes |f_x|
+        walks = "yes" if mj["success"] else f"no ({mj['steps']}/{steps}: {why})"
         cells += [
             walks,
             _fmt(m["mean_speed_mps"], ".3f"),
