@@ -50,3 +50,17 @@ def test_a_slipping_walk_says_why_in_words_with_its_code() -> None:
     assert failure_reason(m) == m["termination_text"]
     # Metrics written before the text existed still get one.
     assert failure_reason({k: v for k, v in m.items() if k != "termination_text"}) == reason_text("slip")
+
+
+def test_the_walk_table_cell_says_why_without_breaking_its_row() -> None:
+    from crane_rl.experiments.walk_table import _walked
+
+    m = {
+        "success": False,
+        "termination": "slip",
+        "reached_terrain": True,
+        "termination_text": "the stance foot would slip: |f_x| = 3.00 N > mu f_z = 2.00 N (slip)",
+    }
+    cell = _walked(m)
+    assert cell.startswith("yes (the stance foot would slip") and cell.endswith("(slip))")
+    assert "|" not in cell.replace("\\|", "")  # every pipe escaped: the markdown row keeps its columns

@@ -268,3 +268,17 @@ def test_c3_says_what_converged_means_beside_the_plateau() -> None:
     }
     claim = judge_c3({"training": {"aggregate": {"1": row}}})
     assert "0.9 of the optimal" in claim["reading"] and "DDPG is the faster one in 1 of 1" in claim["reading"]
+
+
+def test_a_pipe_in_a_cell_does_not_split_its_row() -> None:
+    import re
+
+    from crane_rl.report.claims import claims_markdown, judge_claims
+
+    claims = judge_claims({})
+    claims[4] = {**claims[4], "summary": "over the foothold steps alone its mean |e| is lower in 6/7 cells"}
+    rows = [line for line in claims_markdown(claims, quick=False).splitlines() if line.startswith("| **C")]
+    table = sections.md_table(["Σ mean |e| [deg]", "why"], [[1.0, "|f_x| = 3 N > mu f_z"]])
+    for row in [*rows, *table.splitlines()]:
+        cells = re.split(r"(?<!\\)\|", row)[1:-1]
+        assert len(cells) in (2, 4), row

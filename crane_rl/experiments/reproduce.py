@@ -549,7 +549,8 @@ def foothold_figures(
                     f", one panel per riser height. Top: target footholds (blue circles, numbered), "
                     f"touchdowns (green; red if more than {tolerance * 100:.0f} cm off or on another tread). "
                     f"Bottom: each step's error achieved − target x [cm], the ±{tolerance * 100:.0f} cm "
-                    f"band shaded. {outcomes}.",
+                    "band shaded, a hollow triangle for a target never landed on. "
+                    f"{outcomes}.",
                 }
             )
     else:
@@ -582,7 +583,8 @@ def foothold_figures(
                     "caption": f"{paper} — foot placement on {kind} stepping stones, "
                     f"{_parameter_text(terrain, key, value)}, seed {seed}: target footholds (blue circles), "
                     "HF (green ×), HFCDDPG (red +), HFCDDPG-CL (purple, ours) on the stones (grey boxes); "
-                    f"below, each step's error [cm] with the ±{tolerance * 100:.0f} cm band. {outcomes}.",
+                    f"below, each step's error [cm] with the ±{tolerance * 100:.0f} cm band, a hollow "
+                    f"triangle for a target never landed on. {outcomes}.",
                 }
             )
     return out if captions else [f["file"] for f in out]
@@ -668,7 +670,8 @@ def foothold_step_error_figure(ctx: Context, terrain: str, key: str, cells: dict
     )
     name = {"stairs": "stairs", "stones": "uniform stones", "random-stones": "non-uniform stones"}[terrain]
     paper = {"stairs": "Fig. 11–12", "stones": "Fig. 14", "random-stones": "Fig. 16"}.get(terrain, "")
-    fig.suptitle(f"Per-step foothold error on {name}, every seed (the error behind C6 and {paper})")
+    behind = f"C6 and {paper}" if terrain != "stairs" else paper  # C6 is about stepping stones
+    fig.suptitle(f"Per-step foothold error on {name}, every seed (the error behind {behind})")
     fig.tight_layout()
     path = ctx.save_figure(fig, f"foothold_errors_{terrain}")
     seeds = sorted({r["seed"] for row in grid.values() for runs in row.values() for r in runs})
@@ -679,9 +682,10 @@ def foothold_step_error_figure(ctx: Context, terrain: str, key: str, cells: dict
         f"{_parameter_name(terrain, key)} (rows) and controller (columns), one "
         f"line per seed ({', '.join(map(str, seeds))}"
         + ("; each seed its own stone layout" if terrain == "random-stones" else "")
-        + f"). A step outside the ±{tolerance * 100:.0f} cm band (or on another support) is misplaced: the "
-        "share C6 compares; a hollow triangle at the bottom is a target the robot never landed on (it fell "
-        "or stopped first).",
+        + f"). A step outside the ±{tolerance * 100:.0f} cm band (or on another support) is misplaced"
+        + (": the share C6 compares" if terrain != "stairs" else "")
+        + "; a hollow triangle at the bottom is a target the robot never landed on (it fell or stopped "
+        "first); the target a walk was still swinging to when its steps ran out is left out.",
     }
 
 

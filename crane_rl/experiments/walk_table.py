@@ -64,10 +64,11 @@ def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:
 
 def _walked(m: dict) -> str:
     """``no``, or ``yes (why)``: whether a run fell (a run that ended before its terrain did not fall,
-    but did not walk the cell either)."""
+    but did not walk the cell either); why in words with the code, its ``|`` escaped for the table."""
     if m["success"]:
         return "no"
-    return ("no" if m["termination"] == "steps_done" else "yes") + f" ({failure_reason(m)})"
+    why = failure_reason(m).replace("|", "\\|")  # a slip's detail quotes |f_x|
+    return ("no" if m["termination"] == "steps_done" else "yes") + f" ({why})"
 
 
 def _row(args: tuple) -> str:

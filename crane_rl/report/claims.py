@@ -364,7 +364,8 @@ def claims_markdown(claims: list[dict], quick: bool) -> str:
         "|---|---|---|---|",
     ]
     for c in claims:
-        lines.append(f"| **{c['id']}** {c['claim']} | {c['source']} | **{c['verdict']}** | {c['summary']} |")
+        summary = c["summary"].replace("|", "\\|")  # "mean |e|" would split the row's cell
+        lines.append(f"| **{c['id']}** {c['claim']} | {c['source']} | **{c['verdict']}** | {summary} |")
     if quick:
         lines += [
             "",

@@ -31,12 +31,18 @@ class Section:
 def md_table(header: list[str], rows: list[list]) -> str:
     """A markdown table."""
 
+    import re
+
+    def escape(text: str) -> str:
+        # A "|" inside a cell ("mean |e|", a slip's "|f_x|") would split it: escaped, once.
+        return re.sub(r"(?<!\\)\|", r"\\|", text)
+
     def fmt(v) -> str:
         if isinstance(v, float):
             return f"{v:.4g}"
-        return "—" if v is None else str(v)
+        return "—" if v is None else escape(str(v))
 
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines = ["| " + " | ".join(escape(h) for h in header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(fmt(v) for v in row) + " |" for row in rows]
     return "\n".join(lines)
 
@@ -175,7 +181,9 @@ def replay_text(rep: dict) -> str:
         f"{rep['paper_figure']} — {terrain}; controller {rep['controller'].upper()}, seed {rep['seed']}: "
         f"{outcome}."
     )
-    text = f"\n#### {rep['paper_figure']}: {terrain.split(',')[0].split(' (')[0]}, {rep['controller'].upper()}\n"
+    text = (
+        f"\n#### {rep['paper_figure']}: {terrain.split(',')[0].split(' (')[0]}, {rep['controller'].upper()}\n"
+    )
     if rep.get("snapshots"):
         text += figure(rep["snapshots"], f"{caption} The robot at evenly spaced instants, later ones darker.")
     text += (
