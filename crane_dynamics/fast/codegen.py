@@ -15,9 +15,13 @@ C with the model's numbers folded in:
 * ``crane_rnea(q, v, a, tau)``: inverse dynamics [N m]; ``crane_gravity(q, g)`` the gravity torques;
 * ``crane_frames(q, xz)``: the ``(x, z)`` [m] of the model's frames relative to the root.
 
+The same trace is also written as straight-line Python (:func:`generate_python_source`: ``aba``, ``rnea``,
+``gravity``, ``frames``, the same operations in the same order), which numba compiles to the C's results
+bit for bit (:mod:`crane_dynamics.fast.jit`) and which runs as plain Python too.
+
 The tests hold them to ``pin.aba`` / ``pin.rnea`` / ``pin.computeGeneralizedGravity`` / the frame
 placements to 1e-12 at random states, and check that the committed file is what this generator writes
-(``python -m crane_dynamics.fast.codegen`` rewrites it).
+(``python -m crane_dynamics.fast.codegen`` rewrites both generated files).
 """
 
 from __future__ import annotations
@@ -36,6 +40,8 @@ from crane_dynamics.fast.tracer import Scalar, Trace, cos, sin
 
 #: The generated file for the default model, committed beside this module.
 GENERATED_FILE = Path(__file__).with_name("pinned_dynamics.c")
+#: The same dynamics as straight-line Python (:func:`generate_python_source`), committed beside it.
+GENERATED_PY_FILE = Path(__file__).with_name("pinned_dynamics.py")
 
 Vec3 = list  # (w, x, z)
 Mat3 = list  # 3 rows of 3
@@ -269,19 +275,74 @@ def frame_positions(chain: PlanarChain, q) -> list[Scalar]:
     return out
 
 
-# -- C emission ---------------------------------------------------------------------------------------
-def _function(name: str, signature: str, inputs: dict[str, int], body) -> str:
+# -- emission: C and Python from one trace -------------------------------------------------------------
+def _trace(inputs: dict[str, int], body) -> tuple[Trace, list[tuple[str, int, str]]]:
+    """Run ``body`` over traced inputs; the trace and its outputs ``(array, index, value text)``."""
     trace = Trace()
     symbols = {key: [trace.input(f"{key}[{i}]") for i in range(size)] for key, size in inputs.items()}
-    outputs = body(**symbols)
-    lines = [f"static void {name}({signature})", "{"]
-    lines += ["    " + line for line in trace.lines]
-    for out_name, values in outputs.items():
+    outputs = []
+    for out_name, values in body(**symbols).items():
         for i, value in enumerate(values):
             text = value.name if not isinstance(value, float) else repr(float(value))
-            lines.append(f"    {out_name}[{i}] = {text};")
+            outputs.append((out_name, i, text))
+    return trace, outputs
+
+
+def _function(name: str, signature: str, inputs: dict[str, int], body) -> str:
+    trace, outputs = _trace(inputs, body)
+    lines = [f"static void {name}({signature})", "{"]
+    lines += ["    " + line for line in trace.lines]
+    lines += [f"    {out}[{i}] = {text};" for out, i, text in outputs]
     lines.append("}")
     return "\n".join(lines)
+
+
+def _python_function(name: str, arguments: str, doc: str, inputs: dict[str, int], body) -> str:
+    trace, outputs = _trace(inputs, body)
+    lines = [f"def {name}({arguments}):", f'    """{doc}"""']
+    lines += ["    " + line for line in trace.python_lines([text for _, _, text in outputs])]
+    lines += [f"    {out}[{i}] = {text}" for out, i, text in outputs]
+    return "\n".join(lines)
+
+
+def _kernels(chain: PlanarChain):
+    """The generated functions: ``(C name, C signature, Python name, Python doc, inputs, body)``."""
+    n = len(chain.bodies)
+    zeros = [0.0] * n
+    return [
+        (
+            "crane_aba",
+            "const double *q, const double *v, const double *tau, double *a, double *f",
+            "aba",
+            "Accelerations ``a`` (nv) [rad/s²] and the world's force on the root ``f = (f_x, f_z)`` [N].",
+            {"q": n, "v": n, "tau": n},
+            lambda q, v, tau: dict(zip(("a", "f"), aba(chain, q, v, tau), strict=True)),
+        ),
+        (
+            "crane_rnea",
+            "const double *q, const double *v, const double *a, double *tau",
+            "rnea",
+            "Inverse dynamics ``tau = M a + h`` (nv) [N m].",
+            {"q": n, "v": n, "a": n},
+            lambda q, v, a: {"tau": rnea(chain, q, v, a)},
+        ),
+        (
+            "crane_gravity",
+            "const double *q, double *g",
+            "gravity",
+            "Gravity torques ``g`` (nv) [N m].",
+            {"q": n},
+            lambda q: {"g": rnea(chain, q, zeros, zeros)},
+        ),
+        (
+            "crane_frames",
+            "const double *q, double *xz",
+            "frames",
+            "``(x, z)`` [m] of each frame of FRAME_NAMES relative to the root, flattened into ``xz``.",
+            {"q": n},
+            lambda q: {"xz": frame_positions(chain, q)},
+        ),
+    ]
 
 
 def generate_source(model: pin.Model) -> str:
@@ -289,10 +350,16 @@ def generate_source(model: pin.Model) -> str:
     return _generate(planar_chain(model))
 
 
+def generate_python_source(model: pin.Model) -> str:
+    """The same dynamics as straight-line Python (``aba``, ``rnea``, ``gravity``, ``frames``): the
+    operations of :func:`generate_source` in the same order, for numba (:mod:`crane_dynamics.fast.jit`)
+    or plain Python."""
+    return _generate_python(planar_chain(model))
+
+
 @functools.lru_cache(maxsize=8)
 def _generate(chain: PlanarChain) -> str:
     n = len(chain.bodies)
-    zeros = [0.0] * n
     frame_names = ", ".join(name for name, _, _ in chain.frames)
     header = [
         "/* Generated by `python -m crane_dynamics.fast.codegen` from the Pinocchio model of CRANE's pinned",
@@ -305,33 +372,44 @@ def _generate(chain: PlanarChain) -> str:
         f"/* frames, in order: {frame_names} */",
         "",
     ]
-    parts = [
-        _function(
-            "crane_aba",
-            "const double *q, const double *v, const double *tau, double *a, double *f",
-            {"q": n, "v": n, "tau": n},
-            lambda q, v, tau: dict(zip(("a", "f"), aba(chain, q, v, tau), strict=True)),
-        ),
-        _function(
-            "crane_rnea",
-            "const double *q, const double *v, const double *a, double *tau",
-            {"q": n, "v": n, "a": n},
-            lambda q, v, a: {"tau": rnea(chain, q, v, a)},
-        ),
-        _function(
-            "crane_gravity",
-            "const double *q, double *g",
-            {"q": n},
-            lambda q: {"g": rnea(chain, q, zeros, zeros)},
-        ),
-        _function(
-            "crane_frames",
-            "const double *q, double *xz",
-            {"q": n},
-            lambda q: {"xz": frame_positions(chain, q)},
-        ),
-    ]
+    parts = [_function(name, sig, inputs, body) for name, sig, _, _, inputs, body in _kernels(chain)]
     return "\n".join(header) + "\n\n".join(parts) + "\n"
+
+
+def _tuple_text(names: list[str]) -> str:
+    """A tuple of strings as ruff formats it: double quotes, a trailing comma only for one element."""
+    quoted = ", ".join('"' + name + '"' for name in names)
+    return f"({quoted},)" if len(names) == 1 else f"({quoted})"
+
+
+@functools.lru_cache(maxsize=8)
+def _generate_python(chain: PlanarChain) -> str:
+    arguments = {"aba": "q, v, tau, a, f", "rnea": "q, v, a, tau", "gravity": "q, g", "frames": "q, xz"}
+    header = [
+        "# Generated by `python -m crane_dynamics.fast.codegen` from the Pinocchio model of CRANE's",
+        "# pinned chain (the trace that also writes pinned_dynamics.c): do not edit.",
+        '"""CRANE\'s pinned-chain dynamics as straight-line Python: the planar articulated-body algorithm,',
+        "RNEA, gravity and frame positions with the model's numbers folded in, the operations of the",
+        "generated C in the same order (numba compiles them to the C's results bit for bit). Each function",
+        "writes its outputs into the arrays it is given. Held to pin.aba / pin.rnea to 1e-12 by",
+        "tests/test_fast_dynamics.py.",
+        '"""',
+        "",
+        "from math import {imports}",
+        "",
+        f"NV = {len(chain.bodies)}",
+        f"NFRAMES = {len(chain.frames)}",
+        f"FRAME_NAMES = {_tuple_text([name for name, _, _ in chain.frames])}",
+        "",
+        "",
+        "",
+    ]
+    parts = "\n\n\n".join(
+        _python_function(py_name, arguments[py_name], doc, inputs, body)
+        for _, _, py_name, doc, inputs, body in _kernels(chain)
+    )
+    imports = ", ".join(fn for fn in ("cos", "sin", "sqrt") if f"{fn}(" in parts)
+    return "\n".join(header).replace("{imports}", imports) + parts + "\n"
 
 
 def frame_names(model: pin.Model) -> list[str]:
@@ -340,24 +418,27 @@ def frame_names(model: pin.Model) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Write (or with ``--check``, compare) the generated file for the default model."""
+    """Write (or with ``--check``, compare) the generated files for the default model: the C
+    (``pinned_dynamics.c``) and the Python (``pinned_dynamics.py``) dynamics."""
     from crane_dynamics.model import default_crane
 
     parser = argparse.ArgumentParser(prog="python -m crane_dynamics.fast.codegen", description=main.__doc__)
-    parser.add_argument("--check", action="store_true", help="exit 1 if the committed file is out of date")
+    parser.add_argument("--check", action="store_true", help="exit 1 if a committed file is out of date")
     args = parser.parse_args(argv)
-    source = generate_source(default_crane().pinned)
+    model = default_crane().pinned
+    files = ((GENERATED_FILE, generate_source(model)), (GENERATED_PY_FILE, generate_python_source(model)))
     if args.check:
-        current = GENERATED_FILE.read_text() if GENERATED_FILE.exists() else ""
-        if current != source:
-            print(f"{GENERATED_FILE} is out of date: run python -m crane_dynamics.fast.codegen")
-            return 1
-        print(f"{GENERATED_FILE} is current")
-        return 0
+        stale = [path for path, source in files if (path.read_text() if path.exists() else "") != source]
+        for path in stale:
+            print(f"{path} is out of date: run python -m crane_dynamics.fast.codegen")
+        if not stale:
+            print(f"{GENERATED_FILE.name} and {GENERATED_PY_FILE.name} are current")
+        return 1 if stale else 0
     from crane_dynamics.io import atomic_write_bytes
 
-    atomic_write_bytes(GENERATED_FILE, source.encode())
-    print(f"wrote {GENERATED_FILE} ({len(source.splitlines())} lines)")
+    for path, source in files:
+        atomic_write_bytes(path, source.encode())
+        print(f"wrote {path} ({len(source.splitlines())} lines)")
     return 0
 
 

@@ -1,8 +1,10 @@
-"""A tracer that records scalar arithmetic as straight-line C.
+"""A tracer that records scalar arithmetic as straight-line code, written out as C or as Python.
 
 An algorithm written over plain Python numbers runs unchanged over :class:`Symbol` values: every
-operation whose operands are not both constants appends one ``const double tN = ...;`` line to the
-:class:`Trace`, and returns the new temporary. Constants fold (``0 * x = 0``, ``1 * x = x``,
+operation whose operands are not both constants appends one operation ``tN = ...`` to the
+:class:`Trace` (:attr:`Trace.lines` writes them as C, ``const double tN = ...;``, and
+:meth:`Trace.python_lines` as Python, ``tN = ...``, the same operations in the same order), and returns
+the new temporary. Constants fold (``0 * x = 0``, ``1 * x = x``,
 ``x + 0 = x``), and an operation seen before returns its earlier temporary, so a model's zero offsets
 and repeated products cost nothing in the generated code. Constants are written with ``repr``, which
 round-trips a double exactly.
@@ -17,12 +19,28 @@ Scalar = Union[float, "Symbol"]
 
 
 class Trace:
-    """The lines recorded so far and the table of operations already emitted."""
+    """The operations recorded so far and the table of operations already emitted."""
 
     def __init__(self) -> None:
-        self.lines: list[str] = []
+        #: ``(temporary, operation, operand texts)`` in order; operands are names or ``repr`` constants.
+        self.ops: list[tuple[str, str, tuple[str, ...]]] = []
         self._seen: dict[tuple, Symbol] = {}
         self._count = 0
+
+    @property
+    def lines(self) -> list[str]:
+        """The operations as C statements."""
+        return [f"const double {name} = {_body(op, texts)};" for name, op, texts in self.ops]
+
+    def python_lines(self, live: list[str]) -> list[str]:
+        """The operations that the names ``live`` depend on, as Python statements, in their order (``sin`` /
+        ``cos`` / ``sqrt`` are :mod:`math`'s, which the generated module imports by those names). The
+        temporaries nothing reads are left out (the C keeps them; its compiler drops them)."""
+        needed = set(live)
+        for name, _, texts in reversed(self.ops):
+            if name in needed:
+                needed.update(texts)
+        return [f"{name} = {_body(op, texts)}" for name, op, texts in self.ops if name in needed]
 
     def input(self, c_expression: str) -> Symbol:
         """A named input, e.g. ``Symbol('q[0]')``."""
@@ -32,19 +50,21 @@ class Trace:
         key = (op, *[a.name if isinstance(a, Symbol) else repr(float(a)) for a in args])
         if key in self._seen:
             return self._seen[key]
-        texts = key[1:]
-        if op in ("sin", "cos", "sqrt"):
-            body = f"{op}({texts[0]})"
-        elif op == "neg":
-            body = f"-{texts[0]}"
-        else:
-            body = f"{texts[0]} {op} {texts[1]}"
         name = f"t{self._count}"
         self._count += 1
-        self.lines.append(f"const double {name} = {body};")
+        self.ops.append((name, op, key[1:]))
         symbol = Symbol(self, name)
         self._seen[key] = symbol
         return symbol
+
+
+def _body(op: str, texts: tuple[str, ...]) -> str:
+    """One operation's right-hand side; the same text is valid C and Python."""
+    if op in ("sin", "cos", "sqrt"):
+        return f"{op}({texts[0]})"
+    if op == "neg":
+        return f"-{texts[0]}"
+    return f"{texts[0]} {op} {texts[1]}"
 
 
 def _const(x: Scalar) -> float | None:
