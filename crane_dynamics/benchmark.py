@@ -134,7 +134,7 @@ def measure_mujoco_pd(sim_time_s: float = 5.0) -> WalkerTiming | None:
 def measure_batch(n: int, calls: int = 200) -> dict:
     """``n`` compiled PD walkers from the timed gait's start, one control period per call, for ``calls``
     calls (the first 0.2 s of a step: no touchdown); µs per committed walker-step."""
-    from crane_dynamics.fast.kernel import BatchedTicks
+    from crane_dynamics.fast.timed import BatchedTicks
 
     sim, initial, gait = _make("rk4", 10.0, "fast")
     gait.reset(initial, sim)

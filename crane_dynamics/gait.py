@@ -26,6 +26,8 @@ from crane_dynamics.controllers.base import JointController
 from crane_dynamics.controllers.pd import PDController
 from crane_dynamics.coordinates import JOINT_FROM_PINNED_TORQUE, LEFT
 from crane_dynamics.exceptions import StateError
+from crane_dynamics.kernels import control
+from crane_dynamics.kernels.control import minimum_jerk  # noqa: F401 - part of this module's API
 from crane_dynamics.simulator import HybridSimulator, HybridState
 
 # Index of (hip, knee) of each leg in q1..q4.
@@ -90,14 +92,9 @@ def default_walking_pd() -> PDController:
     return PDController(kp=np.array([150.0, 60.0, 150.0, 60.0]), kd=np.array([8.0, 2.0, 8.0, 2.0]))
 
 
-def minimum_jerk(s: float) -> tuple[float, float]:
-    """Minimum-jerk blend ``b(s) = 10 s^3 - 15 s^4 + 6 s^5`` on [0, 1] and its derivative db/ds."""
-    if s >= 1.0:
-        return 1.0, 0.0
-    if s <= 0.0:
-        return 0.0, 0.0
-    s2 = s * s
-    return s2 * s * (10.0 - 15.0 * s + 6.0 * s2), 30.0 * s2 * (1.0 - s) ** 2
+#: The joint controller's law, the references and the gravity compensation below are the kernels of
+#: :mod:`crane_dynamics.kernels.control` run as plain Python; the fast backend compiles the same functions.
+_JOINT_FROM_PINNED = tuple(m.tolist() for m in JOINT_FROM_PINNED_TORQUE)
 
 
 @dataclass
@@ -121,57 +118,35 @@ class TimedGait:
         self._start_step(state)
 
     def _start_step(self, state: HybridState) -> None:
-        joints = state.joint_positions()
-        hip_w, knee_w = LEG_JOINTS[1 - state.stance]
-        self._swing_thigh_start = joints[0] + joints[1 + hip_w]
-        self._swing_knee_start = joints[1 + knee_w]
+        thigh, knee = control.timed_step_start(state.stance, state.joint_positions().tolist())
+        self._swing_thigh_start, self._swing_knee_start = float(thigh), float(knee)
 
     def compiled(self, sim: HybridSimulator):
         """This gait's compiled form for the fast backend
-        (:class:`~crane_dynamics.fast.kernel.CompiledTimedGait`), or None when its joint controller has
-        none (PD and HF have one) or the gait is a subclass (the C mirrors this class's code only)."""
-        from crane_dynamics.fast.kernel import CompiledTimedGait, timed_gait_params
+        (:class:`~crane_dynamics.fast.timed.CompiledTimedGait`: the same kernels compiled by numba), or None
+        when its joint controller has none (PD and HF have one) or the gait is a subclass (the compiled
+        form mirrors this class's code only)."""
+        from crane_dynamics.fast.timed import compile_timed_gait
 
-        params = timed_gait_params(self, sim)
-        return None if params is None else CompiledTimedGait(self, params)
+        return compile_timed_gait(self, sim)
 
     def reference(self, state: HybridState, sim: HybridSimulator) -> tuple[np.ndarray, np.ndarray]:
         """Joint references ``(q_ref, v_ref)`` for q1..q4 [rad, rad/s]."""
-        cfg = self.config
-        joints = state.joint_positions()
-        rates = state.joint_velocities()
-        pitch, pitch_rate = joints[0], rates[0]
-        hip_s, knee_s = LEG_JOINTS[state.stance]
-        hip_w, knee_w = LEG_JOINTS[1 - state.stance]
-        T = cfg.step_time_s
-        s = state.time_in_step_s / T
-        blend, dblend = minimum_jerk(s)
-        hip_velocity_x = sim.hip_velocity_x(state)
-        end_angle = -(
-            cfg.step_angle_rad + cfg.speed_gain_rad_per_mps * (hip_velocity_x - cfg.target_speed_mps)
+        q_ref = [0.0] * 4
+        v_ref = [0.0] * 4
+        control.timed_reference(
+            vars(self.config),
+            state.stance,
+            state.time_in_step_s,
+            self._swing_thigh_start,
+            self._swing_knee_start,
+            state.joint_positions().tolist(),
+            state.joint_velocities().tolist(),
+            sim.hip_velocity_x(state),
+            q_ref,
+            v_ref,
         )
-        thigh_ref = self._swing_thigh_start + (end_angle - self._swing_thigh_start) * blend
-        thigh_rate_ref = (end_angle - self._swing_thigh_start) * dblend / T
-        if s < 1.0:
-            bump = math.sin(math.pi * s) ** 2
-            dbump = math.pi * math.sin(2 * math.pi * s)
-        else:
-            bump, dbump = 0.0, 0.0
-        k0, k1 = self._swing_knee_start, cfg.swing_knee_end_rad
-        knee_ref = k0 + (k1 - k0) * blend + cfg.swing_knee_peak_rad * bump
-        knee_rate_ref = ((k1 - k0) * dblend + cfg.swing_knee_peak_rad * dbump) / T
-
-        q_ref = np.empty(4)
-        v_ref = np.empty(4)
-        # Stance hip: holding the torso at the lean means hip_ref = hip + (pitch - lean).
-        q_ref[hip_s] = joints[1 + hip_s] + (pitch - cfg.torso_lean_rad)
-        v_ref[hip_s] = rates[1 + hip_s] + pitch_rate
-        q_ref[knee_s] = cfg.stance_knee_rad
-        v_ref[knee_s] = 0.0
-        q_ref[hip_w] = thigh_ref - pitch
-        v_ref[hip_w] = thigh_rate_ref - pitch_rate
-        q_ref[knee_w] = knee_ref
-        v_ref[knee_w] = knee_rate_ref
+        q_ref, v_ref = np.array(q_ref), np.array(v_ref)
         self.last_reference = (q_ref, v_ref)
         return q_ref, v_ref
 
@@ -190,9 +165,10 @@ def gravity_compensation(state: HybridState, sim: HybridSimulator) -> np.ndarray
 
     The point-foot pivot is unactuated, so its row is dropped (gravity about the foot is not compensated).
     """
-    g = pin.computeGeneralizedGravity(sim.pinned, sim.pinned_data, state.qp).copy()
-    g[0] = 0.0
-    return JOINT_FROM_PINNED_TORQUE[state.stance] @ g
+    g = pin.computeGeneralizedGravity(sim.pinned, sim.pinned_data, state.qp)
+    tau = [0.0] * 4
+    control.add_gravity_compensation(g.tolist(), _JOINT_FROM_PINNED[state.stance], tau)
+    return np.array(tau)
 
 
 #: Standing pose the timed gait starts from: with the stance knee at 0.3 rad and the hip above the stance

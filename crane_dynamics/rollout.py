@@ -9,7 +9,7 @@ and ``finish``. One control period, in order (:meth:`Rollout._period`): the cont
 limits, the ground force at the period's start, integration, the swing foot's clearance (arming, toe
 scuff), then either the touchdown (:meth:`Rollout._touchdown`: located, checked, impact, relabelling) or
 the end-of-period checks (force, joint speed, falls). On the fast backend the quiet periods before it run
-in C (:meth:`Rollout._compiled_periods`), and the period where anything can happen runs here.
+compiled (:meth:`Rollout._compiled_periods`), and the period where anything can happen runs here.
 """
 
 from __future__ import annotations
@@ -270,14 +270,14 @@ class Rollout:
 
     # -- named steps ---------------------------------------------------------------------------------------
     def _compiled_periods(self, limit_t_s: float) -> None:
-        """The quiet periods in C, up to ``limit_t_s`` [s]; the first one where something can happen is
+        """The quiet periods compiled, up to ``limit_t_s`` [s]; the first one where something can happen is
         left for :meth:`_period`."""
         compiled, state = self._compiled, self.state
-        compiled.params.max_time_s = limit_t_s
+        compiled.set_time_limit(limit_t_s)
         n = compiled.run(state, self._armed, 1 << 30)
         if n:
             self.samples.extend_compiled(compiled, n, state.stance, state.stance_foot_xz)
-            self._armed = bool(compiled.state.armed)
+            self._armed = compiled.armed
             self._last_tau_p = TORQUE_MAP[state.stance] @ compiled.tau[n - 1]
 
     def _torque(self, state: HybridState) -> tuple[np.ndarray, np.ndarray]:

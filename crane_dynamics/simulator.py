@@ -41,6 +41,7 @@ from crane_dynamics.coordinates import (
 from crane_dynamics.events import SUCCESSFUL_ENDS, EventKind
 from crane_dynamics.exceptions import StateError
 from crane_dynamics.impact import ImpactResult
+from crane_dynamics.kernels.control import hip_velocity_x
 from crane_dynamics.model import CraneModel
 from crane_dynamics.terrain import Terrain
 
@@ -440,9 +441,7 @@ class HybridSimulator:
 
     def hip_velocity_x(self, state: HybridState) -> float:
         """Forward hip velocity [m/s] (scalar fast path of :meth:`hip_xz`)."""
-        qp, vp = state.qp, state.vp
-        a, da = qp[0], vp[0]
-        return self._ls * math.cos(a) * da + self._lt * math.cos(a + qp[1]) * (da + vp[1])
+        return hip_velocity_x(self._ls, self._lt, state.qp, state.vp)
 
     def knee_positions(self, qp: np.ndarray, foot_xz: np.ndarray) -> tuple[tuple, tuple, tuple]:
         """Stance knee, hip and swing knee positions ``(x, z)`` [m] (scalar fast path)."""
@@ -579,10 +578,13 @@ class HybridSimulator:
         return self._fast_dynamics
 
     def _compiled_ticks(self, controller: GaitController):
-        """A :class:`~crane_dynamics.fast.kernel.CompiledTicks` when the fast backend can run
-        ``controller`` in C (it has a ``compiled(sim)`` form), else None.
+        """The runner of ``controller``'s quiet periods on the fast backend when it has a compiled form
+        (``compiled(sim)``): its own ``ticks(sim)`` (the timed gait's numba kernels,
+        :class:`~crane_dynamics.fast.timed.TimedTicks`) or a C kernel's
+        :class:`~crane_dynamics.fast.kernel.CompiledTicks`; else None.
 
-        Without a C compiler the rollout runs the reference loop (same results, slower) and says so once.
+        Without numba or a C compiler the rollout runs the reference loop (same results, slower) and says
+        so once.
         """
         if self.config.backend != "fast":
             return None
@@ -593,8 +595,9 @@ class HybridSimulator:
         from crane_dynamics.fast.build import FastBackendError, warn_unavailable
         from crane_dynamics.fast.kernel import CompiledTicks
 
+        make = getattr(spec, "ticks", None)
         try:
-            return CompiledTicks(self, spec)
+            return make(self) if make is not None else CompiledTicks(self, spec)
         except FastBackendError as exc:
             warn_unavailable(exc)
             return None

@@ -7,8 +7,7 @@ import warnings
 import numpy as np
 import pytest
 
-from crane_dynamics.fast import build
-from crane_dynamics.fast.kernel import CompiledTicks
+from crane_dynamics.fast import build, jit
 from crane_dynamics.gait import TimedGait, timed_gait_start
 from crane_dynamics.simulator import HybridSimulator, HybridState, SimConfig
 from crane_dynamics.terrain import flat, make_terrain
@@ -45,7 +44,7 @@ def test_compiled_ticks_match_the_reference_tick_by_tick(crane, terrain, control
     (state, torque and the start force) to 1e-9; a tick it declines is one where a guard is near."""
     sim, ref = _walk(crane, TERRAINS[terrain](), "reference", controller=controller)
     gait = _gait(controller)
-    ticks = CompiledTicks(sim, gait.compiled(sim))
+    ticks = gait.compiled(sim).ticks(sim)
     impact_at = {imp.sample_index for imp in ref.impacts}
     armed, committed, declined, step_start, step_index = False, 0, 0, 0.0, 0
     gait.reset(HybridState(ref.qp[0], ref.vp[0], int(ref.stance[0]), ref.stance_foot_xz[0]), sim)
@@ -142,12 +141,29 @@ def test_fast_is_the_default_and_a_controller_without_compiled_form_runs_the_ref
     assert np.array_equal(out[0].qp, out[1].qp) and np.array_equal(out[0].t, out[1].t)
 
 
-def test_without_a_compiler_the_reference_runs_with_one_warning(crane, monkeypatch):
+def test_without_a_compiler_the_timed_gait_still_runs_compiled(crane, monkeypatch):
+    """The timed gait's fast path is numba over the generated Python dynamics: no C compiler needed."""
     monkeypatch.setenv("CC", "no-such-cc-for-crane")
     monkeypatch.setattr(build, "_loaded", {})
     monkeypatch.setattr(build, "_warned", False)
     sim = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.5, backend="fast"))
-    with pytest.warns(RuntimeWarning, match="needs a C compiler.*reference backend instead"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert sim._compiled_ticks(TimedGait()) is not None
+        fast = sim.run(TimedGait(), timed_gait_start(sim))
+    sim_ref = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.5, backend="reference"))
+    ref = sim_ref.run(TimedGait(), timed_gait_start(sim_ref))
+    np.testing.assert_allclose(fast.qp, ref.qp, rtol=0, atol=1e-9)
+
+
+def test_without_numba_the_reference_runs_with_one_warning(crane, monkeypatch):
+    """The kernels cannot be compiled (numba missing): the rollout runs the reference loop, bit for bit, and
+    says so once."""
+    monkeypatch.setattr(jit, "_built", {})
+    monkeypatch.setattr(build, "_warned", False)
+    monkeypatch.setitem(__import__("sys").modules, "numba", None)  # import numba raises ImportError
+    sim = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.5, backend="fast"))
+    with pytest.warns(RuntimeWarning, match="needs numba.*reference backend instead"):
         fast = sim.run(TimedGait(), timed_gait_start(sim))
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # said once
@@ -157,6 +173,29 @@ def test_without_a_compiler_the_reference_runs_with_one_warning(crane, monkeypat
     sim_ref = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.5, backend="reference"))
     ref = sim_ref.run(TimedGait(), timed_gait_start(sim_ref))
     assert np.array_equal(fast.qp, ref.qp)
+
+
+def test_without_a_compiler_the_foothold_walker_runs_the_reference_with_one_warning(crane, monkeypatch):
+    """The foothold walker's fast path is still the hand-written C: without a compiler it runs the reference
+    loop, bit for bit, and says so once."""
+    from crane_dynamics.gait import standing_start
+    from crane_rl.walking.walker import FootholdGait
+    from crane_rl.walking.walker_config import default_walker_config
+
+    monkeypatch.setenv("CC", "no-such-cc-for-crane")
+    monkeypatch.setattr(build, "_loaded", {})
+    monkeypatch.setattr(build, "_warned", False)
+    runs = []
+    for backend in ("fast", "reference"):
+        terrain = flat()
+        sim = HybridSimulator(crane, terrain, SimConfig(max_time_s=0.4, backend=backend))
+        gait = FootholdGait(terrain, default_walker_config({"control.controller": "hf"}))
+        if backend == "fast":
+            with pytest.warns(RuntimeWarning, match="needs a C compiler.*reference backend instead"):
+                runs.append(sim.run(gait, standing_start(sim)))
+        else:
+            runs.append(sim.run(gait, standing_start(sim)))
+    assert np.array_equal(runs[0].qp, runs[1].qp)
 
 
 def test_unknown_backend_is_refused():

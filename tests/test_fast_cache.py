@@ -20,20 +20,27 @@ from crane_dynamics.fast import build
 from crane_dynamics.fast.build import FastBackendError, load_library
 from crane_dynamics.fast.codegen import generate_source
 
-#: A child process: the fast backend on a short timed walk; prints whether it ran compiled, its warnings.
+#: A child process: the fast backend on a short walk of the foothold walker (whose fast path is the C
+#: library); prints whether it ran compiled, its warnings.
 _RUN_FAST = textwrap.dedent(
     """
     import json, warnings
-    from crane_dynamics.gait import TimedGait, timed_gait_start
+    from crane_dynamics.gait import standing_start
     from crane_dynamics.model import default_crane
     from crane_dynamics.simulator import HybridSimulator, SimConfig
     from crane_dynamics.terrain import flat
+    from crane_rl.walking.walker import FootholdGait
+    from crane_rl.walking.walker_config import default_walker_config
 
-    sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=0.3, backend="fast"))
+    terrain = flat()
+    sim = HybridSimulator(default_crane(), terrain, SimConfig(max_time_s=0.3, backend="fast"))
+    config = default_walker_config({"control.controller": "hf"})
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        compiled = sim._compiled_ticks(TimedGait()) is not None
-        result = sim.run(TimedGait(), timed_gait_start(sim))
+        rollout = sim.start(FootholdGait(terrain, config), standing_start(sim))
+        compiled = rollout._compiled is not None
+        rollout.advance()
+        result = rollout.finish()
     print(json.dumps({"compiled": compiled, "samples": len(result.t),
                       "warnings": [str(w.message) for w in caught]}))
     """

@@ -89,15 +89,16 @@ def test_c4_violations_count_every_run(runs) -> None:
 
 def test_the_state_transitions_of_a_cddpg_policy_stay_inside_the_limits(tmp_path) -> None:
     from crane_rl.learning.training import TrainConfig, train
+    from crane_rl.learning.transitions import grid_transitions, state_transitions
 
     tiny = {"hidden": [16, 16], "warmup_steps": 48, "learning_starts": 48, "batch_size": 16}
     train(TrainConfig(method="cddpg", state=3, total_steps=150, **tiny), tmp_path / "cddpg_s3_seed0")
-    tr = training_plots.state_transitions(tmp_path / "cddpg_s3_seed0" / "policy.pt", "cddpg")
+    tr = state_transitions(tmp_path / "cddpg_s3_seed0" / "policy.pt", "cddpg")
     assert not tr["violations"].any()
     assert np.all(tr["states"] >= tr["low"] - 1e-9) and np.all(tr["states"] <= tr["high"] + 1e-9)
     assert np.all(tr["states"][0] < 0)  # state 3 starts in the (−, −) corner
     run = _run("cddpg", 3, 0, True)
-    fig = training_plots.fig8_9_states([run], "cddpg", tmp_path)
+    fig = training_plots.fig8_9_states([run], "cddpg", grid_transitions([run], "cddpg", tmp_path))
     assert "Fig. 9" in fig._suptitle.get_text() and len(fig.axes[1].get_lines()) >= 2
     plt.close(fig)
 

@@ -154,11 +154,15 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from crane_dynamics.controllers.base import JointController
+from crane_dynamics.kernels.control import hf_torque
 
 N_JOINTS = 4
 #: Peaks of the five triangular sets NB, NS, ZE, PS, PB, in units of the universe half-width.
 LEVELS: np.ndarray = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])
 LEVEL_NAMES: tuple[str, ...] = ("NB", "NS", "ZE", "PS", "PB")
+#: :meth:`HFController.kernel_table`'s entries, in the order of
+#: :func:`~crane_dynamics.kernels.control.hf_torque`'s arguments.
+_KERNEL_TABLE = ("scale_e", "scale_de", "slope_e", "slope_de", "limit_nm", "coef")
 
 
 def _per_joint(value: float | np.ndarray, name: str, *, positive: bool = False) -> np.ndarray:
@@ -321,6 +325,24 @@ class HFController(JointController):
             )
             for j in range(N_JOINTS)
         ]
+        # The tables of the kernel (crane_dynamics.kernels.control.hf_torque) as lists: plain Python indexes
+        # them faster than arrays, the compiled backend packs the same numbers (kernel_table()).
+        table = self.kernel_table()
+        self._kernel_args = tuple(table[name] for name in _KERNEL_TABLE)
+
+    def kernel_table(self) -> dict[str, list]:
+        """The law's tables in the form of :func:`crane_dynamics.kernels.control.hf_torque`'s arguments:
+        ``scale_e``, ``scale_de`` [grid units per rad, per rad/s], ``slope_e``, ``slope_de`` [N m per grid
+        unit], ``limit_nm`` (4 each) and ``coef`` (4 joints x 16 cells x 4 coefficients)."""
+        n = LEVELS.size
+        return {
+            "scale_e": self._scale[:N_JOINTS].tolist(),
+            "scale_de": self._scale[N_JOINTS:].tolist(),
+            "slope_e": self._slope[:N_JOINTS].tolist(),
+            "slope_de": self._slope[N_JOINTS:].tolist(),
+            "limit_nm": np.asarray(self.torque_limits_nm, dtype=float).tolist(),
+            "coef": self._coef.reshape(N_JOINTS, (n - 1) * (n - 1), 4).tolist(),
+        }
 
     @classmethod
     def default_config(cls, **overrides: float | np.ndarray) -> HFController:
@@ -370,27 +392,12 @@ class HFController(JointController):
             )
         if not all(isinstance(c, list) and len(c) == N_JOINTS for c in columns):
             raise ValueError(f"joint arrays must have length 4, got shapes {[np.shape(c) for c in columns]}")
-        coef = self._coef_rows
-        out = []
-        for (se, sd, ke, kd, tmax, base), q, v, qr, vr in zip(self._joint_params, *columns, strict=True):
-            u = (qr - q) * se + 2.0  # grid coordinate of e, in [0, 4] inside the universe
-            w = (vr - v) * sd + 2.0  # grid coordinate of de
-            if u - u != 0.0 or w - w != 0.0:  # NaN or inf (x - x is 0 only for finite x)
-                raise ValueError(f"non-finite joint state or reference: q={q}, v={v}, q_ref={qr}, v_ref={vr}")
-            uc = 0.0 if u < 0.0 else (4.0 if u > 4.0 else u)
-            wc = 0.0 if w < 0.0 else (4.0 if w > 4.0 else w)
-            i = int(uc)
-            k = int(wc)
-            if i > 3:
-                i = 3
-            if k > 3:
-                k = 3
-            fu = uc - i
-            fw = wc - k
-            c0, c1, c2, c3 = coef[base + 4 * i + k]
-            t = c0 + c1 * fu + fw * (c2 + c3 * fu) + ke * (u - uc) + kd * (w - wc)
-            out.append(tmax if t > tmax else (-tmax if t < -tmax else t))
-        return np.array(out)
+        tau = [0.0] * N_JOINTS
+        bad = hf_torque(*self._kernel_args, *columns, tau)
+        if bad:
+            q, v, qr, vr = (column[bad - 1] for column in columns)
+            raise ValueError(f"non-finite joint state or reference: q={q}, v={v}, q_ref={qr}, v_ref={vr}")
+        return np.array(tau)
 
     def evaluate(self, e_rad: np.ndarray, de_radps: np.ndarray, *, saturate: bool = True) -> np.ndarray:
         """The same law on arrays of errors (vectorised, allocating; for analysis, plots and tests).

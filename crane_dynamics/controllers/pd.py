@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from crane_dynamics.controllers.base import JointController
+from crane_dynamics.kernels.control import pd_torque
 
 
 def _as4(value: float | np.ndarray, name: str) -> np.ndarray:
@@ -36,5 +37,17 @@ class PDController(JointController):
         self.torque_limits_nm = _as4(self.torque_limits_nm, "torque_limits_nm")
 
     def torque(self, q_rad, v_radps, q_ref_rad, v_ref_radps):  # type: ignore[override]
-        tau = self.kp * (q_ref_rad - q_rad) + self.kd * (v_ref_radps - v_radps)
-        return np.clip(tau, -self.torque_limits_nm, self.torque_limits_nm)
+        """Joint torques [N m], shape (4,) (:func:`crane_dynamics.kernels.control.pd_torque`, the law the
+        fast backend compiles); arrays of several states (..., 4) get the same law broadcast."""
+        q, v, q_ref, v_ref = (np.asarray(x, dtype=float) for x in (q_rad, v_radps, q_ref_rad, v_ref_radps))
+        gains = [
+            np.broadcast_to(np.asarray(x, dtype=float), (4,))
+            for x in (self.kp, self.kd, self.torque_limits_nm)
+        ]
+        if q.shape == v.shape == q_ref.shape == v_ref.shape == (4,):
+            tau = [0.0] * 4
+            # Lists: plain Python indexes them faster than arrays (the values are the same doubles).
+            pd_torque(*(x.tolist() for x in (*gains, q, v, q_ref, v_ref)), tau)
+            return np.array(tau)
+        kp, kd, limits = gains
+        return np.clip(kp * (q_ref - q) + kd * (v_ref - v), -limits, limits)

@@ -1,10 +1,13 @@
-"""ctypes view of the compiled fast backend: the dynamics, the integrator and the compiled ticks.
+"""ctypes view of the compiled C of the fast backend: the dynamics, the integrator and the foothold
+walker's compiled ticks.
 
 :class:`FastDynamics` wraps the generated ``crane_aba`` / ``crane_rnea`` / ``crane_gravity`` /
 ``crane_frames`` and ``crane_integrate`` for one model. :class:`CompiledTicks` runs the quiet ticks of a
-compiled controller (the timed gait, :class:`CompiledTimedGait`; the foothold walker,
-:class:`crane_rl.walking.walker_compiled.CompiledFootholdGait`) for a
-:class:`~crane_dynamics.simulator.HybridSimulator`; the structures mirror those of ``tick.c``.
+C controller (the foothold walker, :class:`crane_rl.walking.walker_compiled.CompiledFootholdGait`, whose
+start-up steps are the timed gait: :func:`timed_gait_params`) for a
+:class:`~crane_dynamics.simulator.HybridSimulator`; the structures mirror those of ``tick.c``. The timed
+gait's own fast path is not here: it runs the numba-compiled kernels (:mod:`crane_dynamics.fast.timed`).
+:func:`mirrors` decides for both which objects have a compiled form.
 """
 
 from __future__ import annotations
@@ -409,8 +412,8 @@ def mirrors(obj, cls: type) -> bool:
     if kind not in _said_reference_loop:
         _said_reference_loop.add(kind)
         warnings.warn(
-            f"{why} runs on the reference loop: the fast backend compiles only the exact classes its C "
-            "mirrors",
+            f"{why} runs on the reference loop: the fast backend compiles only the exact classes its "
+            "compiled code mirrors",
             ReferenceLoopWarning,
             stacklevel=2,
         )
@@ -433,7 +436,6 @@ class FastDynamics:
         self.lib = load_library(source, validate=check_layouts)
         self.frame_names = frame_names(crane.pinned)
         lib = self.lib
-        lib.crane_timed_ticks_batch.restype = ctypes.c_int
         lib.crane_integrate.argtypes = [
             _c_double_p,
             _c_double_p,
@@ -567,8 +569,9 @@ def joint_ctrl(controller) -> JointCtrl | None:
     return None
 
 
-#: The timed gait's settings ``tick.c`` reads: ``TimedGaitParams`` field -> field of
-#: :class:`~crane_dynamics.gait.GaitConfig` (:func:`timed_gait_params` packs from this table; the joint
+#: The timed gait's settings the compiled code reads: ``TimedGaitParams`` (``tick.c``) and ``TIMED_GAIT``
+#: (:mod:`crane_dynamics.kernels.records`) field -> field of :class:`~crane_dynamics.gait.GaitConfig`
+#: (:func:`timed_gait_params` and :func:`crane_dynamics.fast.timed.timed_gait_record` pack from it; the joint
 #: controller is packed by :func:`joint_ctrl`, the leg lengths from the model).
 TIMED_GAIT_SETTINGS: dict[str, str] = {
     "step_time_s": "step_time_s",
@@ -605,35 +608,16 @@ def timed_gait_params(gait, sim: HybridSimulator) -> TimedGaitParams | None:
     return g
 
 
-class CompiledTimedGait:
-    """The compiled form of a :class:`~crane_dynamics.gait.TimedGait` (``crane_timed_ticks``)."""
-
-    kernel = "crane_timed_ticks"
-    logs = False
-
-    def __init__(self, gait, params: TimedGaitParams) -> None:
-        self.gait = gait
-        self.params = params
-        self.cstate = None
-
-    def pack(self, state: HybridState, walker: WalkerState) -> None:
-        walker.swing_thigh_start_rad = self.gait._swing_thigh_start
-        walker.swing_knee_start_rad = self.gait._swing_knee_start
-
-    def unpack(self, ticks: CompiledTicks, n: int, start: HybridState) -> None:
-        """Nothing changes in the timed gait within a step."""
-
-
 class CompiledTicks:
-    """Quiet ticks of a compiled controller, run in chunks into reusable record buffers.
+    """Quiet ticks of a C controller, run in chunks into reusable record buffers.
 
     ``state.stop`` after :meth:`run`: ``STOP_MAX_TICKS`` (the chunk was full), ``STOP_GUARD`` (the next
     period is for the reference code) or ``STOP_TIME`` (the time limit is near).
 
     Args:
         sim: the simulator (its model, terrain and config are read once).
-        compiled: the controller's compiled form (:class:`CompiledTimedGait`,
-            :class:`crane_rl.walking.walker_compiled.CompiledFootholdGait`): its kernel name, ``tick.c``
+        compiled: the controller's compiled form
+            (:class:`crane_rl.walking.walker_compiled.CompiledFootholdGait`): its kernel name, ``tick.c``
             parameters, per-call state and how it syncs the Python controller after a chunk.
         chunk: ticks per call at most.
     """
@@ -665,11 +649,20 @@ class CompiledTicks:
         self._locate = self.fast.lib.crane_locate_touchdown
         self._locate.restype = ctypes.c_double
 
+    def set_time_limit(self, t_s: float) -> None:
+        """The compiled loop stops before a period that would start at or past ``t_s`` [s]."""
+        self.params.max_time_s = t_s
+
+    @property
+    def armed(self) -> bool:
+        """The touchdown arming flag after the last :meth:`run`."""
+        return bool(self.state.armed)
+
     def run(self, state: HybridState, armed: bool, max_ticks: int) -> int:
         """Commit up to ``max_ticks`` quiet ticks from ``state`` (updated in place); returns how many.
 
-        The records of the committed ticks are ``self.t[:n]`` etc.; ``self.state.armed`` is the arming
-        flag after them; the Python controller is synced with what the compiled one changed.
+        The records of the committed ticks are ``self.t[:n]`` etc.; :attr:`armed` is the arming flag
+        after them; the Python controller is synced with what the compiled one changed.
         """
         st = self.state
         st.qp[:] = state.qp.tolist()
@@ -709,57 +702,8 @@ class CompiledTicks:
         return float(h), q, v
 
 
-class BatchedTicks:
-    """``n`` walkers of one compiled controller stepped together, one call per control period.
-
-    The kernel a batched environment steps: each call commits at most ``ticks`` quiet periods per
-    walker; a walker whose next period needs the reference code (a touchdown, a guard) commits none
-    and says so in ``states[i].stop``.
-
-    Args:
-        sim: the simulator (model, terrain, config).
-        compiled: the timed gait's compiled form (``TimedGait.compiled(sim)``).
-        initial: the start state of every walker.
-        n: number of walkers.
-    """
-
-    def __init__(self, sim, compiled: CompiledTimedGait, initial, n: int, ticks: int = 1):
-        self.fast = sim.fast_dynamics
-        self.params, self.terrain, self._tables = simulator_tables(sim, self.fast.frame_names)
-        self.controller = compiled.params
-        self.n, self.ticks = n, ticks
-        self.states = (WalkerState * n)()
-        for st in self.states:
-            st.qp[:] = initial.qp.tolist()
-            st.vp[:] = initial.vp.tolist()
-            st.t_s, st.step_start_s = initial.t_s, initial.step_start_s
-            st.stance_foot_xz[:] = [float(x) for x in initial.stance_foot_xz]
-            st.stance, st.armed = initial.stance, 0
-            compiled.pack(initial, st)
-        self.t = np.empty((n, ticks))
-        self.qp = np.empty((n, ticks, 5))
-        self.vp = np.empty((n, ticks, 5))
-        self.tau = np.empty((n, ticks, 4))
-        self.force = np.empty((n, ticks, 2))
-        self._args = (
-            ctypes.byref(self.params),
-            ctypes.byref(self.terrain),
-            ctypes.byref(self.controller),
-            self.states,
-            ticks,
-            *(_ptr(x) for x in (self.t, self.qp, self.vp, self.tau, self.force)),
-        )
-        self._fn = self.fast.lib.crane_timed_ticks_batch
-
-    def step(self) -> int:
-        """One call: every walker advances up to ``ticks`` periods; returns the periods committed."""
-        return self._fn(self.n, *self._args)
-
-
 __all__ = [
-    "BatchedTicks",
     "CompiledTicks",
-    "CompiledTimedGait",
     "Correction",
     "FootholdParams",
     "Mlp",

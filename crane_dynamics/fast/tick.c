@@ -1,5 +1,8 @@
-/* The fast backend's compiled single-support ticks (hand-written; the dynamics come from the generated
- * pinned_dynamics.c, included below so the compiler sees one unit).
+/* The foothold walker's compiled single-support ticks (hand-written; the dynamics come from the generated
+ * pinned_dynamics.c, included below so the compiler sees one unit). The timed gait's own fast path is the
+ * numba-compiled kernels of crane_dynamics/kernels (one source with the reference backend); the timed
+ * gait's reference and joint controllers here (timed_torque, joint_torque) remain because foothold.c runs
+ * them: its start-up steps are the timed gait, its stance legs PD or HF.
  *
  * A tick is one control period of the reference simulator (crane_dynamics/simulator.py): controller
  * torque, torque limits, pinned torques, ground force at the start of the period, RK4 (or semi-implicit
@@ -381,37 +384,6 @@ static int run_ticks(const SimParams *p, const TerrainTable *terrain, controller
         memcpy(rec_tau + 4 * k, tau, sizeof tau);
     }
     return k;
-}
-
-static int timed_controller(const SimParams *p, const void *params, const WalkerState *st, void *cstate,
-                            double *tau, double *q_ref, double *phase)
-{
-    (void)cstate;
-    timed_torque(p, (const TimedGaitParams *)params, st, tau, q_ref);
-    *phase = NAN;
-    return 0;
-}
-
-int crane_timed_ticks(const SimParams *p, const TerrainTable *terrain, const TimedGaitParams *g, WalkerState *st,
-                      int max_ticks, double *rec_t, double *rec_qp, double *rec_vp, double *rec_tau,
-                      double *rec_force)
-{
-    return run_ticks(p, terrain, timed_controller, g, 0, 0, st, max_ticks, rec_t, rec_qp, rec_vp, rec_tau, rec_force,
-                     0, 0);
-}
-
-/* The same for n walkers side by side (one call steps each for up to max_ticks quiet ticks). */
-int crane_timed_ticks_batch(int n, const SimParams *p, const TerrainTable *terrain, const TimedGaitParams *g,
-                            WalkerState *states, int max_ticks, double *rec_t, double *rec_qp, double *rec_vp,
-                            double *rec_tau, double *rec_force)
-{
-    int total = 0;
-    for (int w = 0; w < n; ++w) {
-        total += crane_timed_ticks(p, terrain, g, states + w, max_ticks, rec_t + (long)w * max_ticks,
-                                   rec_qp + (long)w * max_ticks * NQ, rec_vp + (long)w * max_ticks * NQ,
-                                   rec_tau + (long)w * max_ticks * 4, rec_force + (long)w * max_ticks * 2);
-    }
-    return total;
 }
 
 #include "foothold.c"

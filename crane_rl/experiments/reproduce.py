@@ -264,6 +264,7 @@ def walk_title(spec) -> str:
 
 def run_training(ctx: Context) -> dict:
     from crane_rl.experiments.training_experiment import run_grid
+    from crane_rl.learning.transitions import grid_transitions
     from crane_rl.report import training_plots
     from crane_rl.report.paper import PAPER_RATIOS
 
@@ -282,10 +283,16 @@ def run_training(ctx: Context) -> dict:
             training_plots.fig7_convergence(grid.runs, grid.aggregate, PAPER_RATIOS), "fig7_convergence"
         ),
         "fig8_ddpg": ctx.save_figure(
-            training_plots.fig8_9_states(grid.runs, "ddpg", ctx.training_dir), "fig8_ddpg_training"
+            training_plots.fig8_9_states(
+                grid.runs, "ddpg", grid_transitions(grid.runs, "ddpg", ctx.training_dir)
+            ),
+            "fig8_ddpg_training",
         ),
         "fig9_cddpg": ctx.save_figure(
-            training_plots.fig8_9_states(grid.runs, "cddpg", ctx.training_dir), "fig9_cddpg_training"
+            training_plots.fig8_9_states(
+                grid.runs, "cddpg", grid_transitions(grid.runs, "cddpg", ctx.training_dir)
+            ),
+            "fig9_cddpg_training",
         ),
         "c4_violations": ctx.save_figure(training_plots.c4_violations(grid.runs), "c4_violations"),
     }

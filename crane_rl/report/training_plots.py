@@ -15,8 +15,7 @@ runs in well under a second per figure (no training, no simulation).
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
-from pathlib import Path
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -237,37 +236,9 @@ def _seed(run: dict) -> int:
     return int(run["summary"]["seed"])
 
 
-def state_transitions(policy_path: Path, method: str, steps: int | None = None) -> dict:
-    """The (hip, knee) deviation a trained policy drives from its training state's corner (the largest
-    initial deviation, ``sign · e_max``) over one episode [rad], as in training: CDDPG's increment passes
-    its constraint layer; DDPG's actor output is only saturated (eq. 16), and a step that would leave the
-    deviation box is a violation (the environment clips the state to the box).
-
-    Returns:
-        ``{"states": (steps + 1, 2) [rad], "violations": (steps,) bool, "low", "high": (2,) [rad]}``.
-    """
-    from crane_rl.learning.corrector import load_corrector
-    from crane_rl.learning.deviation_env import QUADRANT_SIGNS, DeviationEnvConfig
-
-    corrector = load_corrector(policy_path)
-    cfg = DeviationEnvConfig.from_dict(corrector.metadata["env_config"])
-    low, high = cfg.bounds()
-    sign = np.array(QUADRANT_SIGNS[int(corrector.metadata["state"] or 1)])
-    s = np.clip(sign * np.asarray(cfg.e_max_rad, dtype=float), low, high)
-    out, violations = [s.copy()], []
-    for _ in range(steps or cfg.max_steps):
-        if method == "cddpg":
-            increment = corrector(s)
-        else:
-            increment = np.clip(corrector.raw(s), -corrector.dq_max, corrector.dq_max)
-        proposed = s + increment
-        violations.append(bool(np.any((proposed < low - 1e-6) | (proposed > high + 1e-6))))
-        s = np.clip(proposed, low, high)
-        out.append(s.copy())
-    return {"states": np.asarray(out), "violations": np.asarray(violations), "low": low, "high": high}
-
-
-def fig8_9_states(runs: Sequence[dict], method: str, training_dir: Path, window: int = 10):
+def fig8_9_states(
+    runs: Sequence[dict], method: str, transitions: Mapping[tuple[int, int], dict], window: int = 10
+):
     """The paper's Fig. 8 (``method="ddpg"``) or Fig. 9 (``"cddpg"``): per training state, each seed's
     training curve (top: normalised return, ``window``-episode moving average) and the state transitions
     of that seed's trained policy from the state's corner (bottom: hip solid, knee dashed [deg], the
@@ -276,8 +247,9 @@ def fig8_9_states(runs: Sequence[dict], method: str, training_dir: Path, window:
     Args:
         runs: the grid's runs.
         method: ``"ddpg"`` or ``"cddpg"``.
-        training_dir: the folder holding ``{method}_s{state}_seed{seed}/policy.pt``; a run without its
-            policy file gets no state panel line.
+        transitions: per ``(state, seed)`` of ``method``, the trained policy's state transitions
+            (:func:`crane_rl.learning.transitions.state_transitions`); a run without an entry gets no
+            state panel line.
 
     Returns:
         The figure.
@@ -300,10 +272,9 @@ def fig8_9_states(runs: Sequence[dict], method: str, training_dir: Path, window:
             if len(c):
                 ma = _moving_average(c[:, NORMALIZED], window)
                 top.plot(c[len(c) - len(ma) :, STEP], ma, color=tone, lw=1.0, label=f"seed {_seed(r)}")
-            policy = Path(training_dir) / f"{method}_s{state}_seed{_seed(r)}" / "policy.pt"
-            if not policy.is_file():
+            tr = transitions.get((state, _seed(r)))
+            if tr is None:
                 continue
-            tr = state_transitions(policy, method)
             deg = np.rad2deg(tr["states"])
             box = (np.rad2deg(tr["low"]), np.rad2deg(tr["high"]))
             k = np.arange(len(deg))
@@ -391,5 +362,4 @@ __all__ = [
     "fig7_convergence",
     "fig7_rewards",
     "fig8_9_states",
-    "state_transitions",
 ]

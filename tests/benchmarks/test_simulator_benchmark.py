@@ -42,7 +42,7 @@ def test_closed_loop_one_second(benchmark, integrator, backend):
 @pytest.mark.parametrize("n", [1, 64])
 def test_batched_compiled_walkers(benchmark, n):
     """n compiled PD walkers, one control period per call (``crane sim-bench`` prints the ratio)."""
-    from crane_dynamics.fast.kernel import BatchedTicks
+    from crane_dynamics.fast.timed import BatchedTicks
 
     benchmark.group = "batched walkers, one period"
     sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=10.0))
