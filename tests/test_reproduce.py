@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import errno
+import importlib.util
 import json
 import os
 
@@ -277,3 +278,156 @@ def test_a_cached_table_is_recomputed_when_the_policy_file_changes(tmp_path, mon
     shipped.write_bytes(shipped.read_bytes() + b"\0")  # another policy file at the same path
     assert rep.policy_identity(None)["path"] is None and rep.policy_identity(None) != before
     assert rep._load(result, True, rep.policy_identity(None)) is None
+
+
+# --------------------------------------------------------------------------------------------------
+# crane against MuJoCo
+
+
+def _record(success: bool, steps: int, touchdowns: list[float], floors: list[float], air: dict) -> dict:
+    """An engine's record of one walk (as :func:`cross_engine.engine_record` writes it), by hand."""
+    stances = [
+        {
+            "after_touchdown": k,
+            "t0_s": 0.4 * k,
+            "t1_s": 0.4 * k + 0.39,
+            "min_normal_force_n": floor,
+            "max_friction_ratio": 0.5 + 0.01 * k,
+            "ratio_force_n": 40.0 + k,
+            "slid_mm": 2.0 * air.get(k, 0.0),
+            "air_ms": air.get(k, 0.0),
+        }
+        for k, floor in enumerate(floors)
+    ]
+    return {
+        "success": success,
+        "steps": steps,
+        "termination": "steps_done" if success else "fall",
+        "reason": None if success else "the robot fell: hip 0.349 m above the stance foot (fall)",
+        "physical": success,
+        "mean_speed_mps": 0.6 if success else 0.5,
+        "step_length_m": 0.30 if success else 0.29,
+        "foothold_mean_abs_error_m": 0.007,
+        "misplaced_fraction": 0.0,
+        "min_normal_force_n": min(floors),
+        "max_friction_ratio": 0.7,
+        "torque_reversal_share": 0.001,
+        "touchdown_x_m": touchdowns,
+        "stances": stances,
+    }
+
+
+def _cross_engine_results(pairs: list[tuple[dict, dict]]) -> dict:
+    from crane_rl.experiments.cross_engine import DIVERGENCE_M, compare_runs
+
+    runs = [
+        {
+            "terrain": "stairs",
+            "parameter": "height_m",
+            "value": 0.03,
+            "controller": "hf",
+            "seed": seed,
+            "crane": crane,
+            "mujoco": mujoco,
+            "comparison": compare_runs(crane, mujoco),
+        }
+        for seed, (crane, mujoco) in enumerate(pairs)
+    ]
+    return {
+        "quick": True,
+        "steps": [12],
+        "controllers": ["hf"],
+        "init_noise_rad": 0.01,
+        "friction_mu": 0.8,
+        "contact_model": "frictional",
+        "mujoco": {
+            "timestep_s": 5e-4,
+            "integrator": "implicitfast",
+            "cone": "elliptic",
+            "solref_timeconst_s": 0.001,
+            "solref_dampratio": 2.0,
+        },
+        "divergence_m": DIVERGENCE_M,
+        "summary": rep.cross_engine_summary(runs),
+        "cells": rep.cross_engine_cells(runs),
+        "runs": runs,
+    }
+
+
+def test_the_cross_engine_section_explains_a_disagreement_from_the_runs_data():
+    """crane walks, MuJoCo falls after touchdown 4: the section says so, with the touchdown where the
+    footholds part and the stance figures of both runs, every one computed from the records."""
+    walked = [1.0, 1.3, 1.6, 1.9, 2.2, 2.5]
+    crane = _record(True, 6, walked, [60.0, 9.0, 5.0, 23.2, 14.0, 5.0, 48.0], {})
+    mujoco = _record(False, 4, [1.0, 1.3, 1.6, 1.93], [3.0, 11.0, 0.0, 0.0, 0.0], {2: 4.0, 3: 53.0, 4: 241.0})
+    twin = _record(True, 6, [x + 0.004 for x in walked], [60.0] * 7, {})
+    r = _cross_engine_results([(crane, mujoco), (crane, twin)])
+    text = sections.report_cross_engine(r)
+    assert "Of 2 runs, both engines walk all the steps in 1, only crane in 1" in text
+    assert "| stairs, riser 0.03 m | HF | 2 | yes | **1/2** |" in text
+    head = "**stairs, riser 0.03 m, HF, seed 0** — crane walked all 6 steps; MuJoCo stopped after 4 of"
+    assert head in text
+    # 1.9 against 1.93: the footholds part at touchdown 4, MuJoCo's 3 cm ahead.
+    assert "up to touchdown 3; at touchdown 4 MuJoCo's foot lands 3.0 cm ahead of crane's" in text
+    # The stance MuJoCo stopped in (after touchdown 4), as both runs saw it.
+    assert "(after touchdown 4), crane / MuJoCo: stance foot's smallest normal force 14.0 / 0.0 N" in text
+    assert "in the air 0 / 241 ms" in text
+    assert "MuJoCo's stance foot first left the ground in the stance after touchdown 2 (4 ms" in text
+    assert "where crane's smallest normal force was 5.0 N" in text
+    assert "crane 5.0–23.2 N, MuJoCo 0.0–11.0 N" in text
+    # The run both walk: within 1 cm throughout, and not listed as a disagreement.
+    assert "seed 1**" not in text and "within 1 cm of each other at every step in 1 of 1 runs" in text
+    assert "### Where neither engine walks" not in text
+
+
+def test_the_footholds_part_where_one_run_did_not_land():
+    from crane_rl.experiments.cross_engine import divergence
+
+    a = {"touchdown_x_m": [1.0, 1.3, 1.6]}
+    assert divergence(a, {"touchdown_x_m": [1.0, 1.305]})["touchdown"] == 3
+    same = divergence(a, {"touchdown_x_m": [1.0, 1.3, 1.6]})
+    assert same["touchdown"] is None and same["compared"] == 3 and same["largest_m"] == 0.0
+
+
+def test_the_cross_engine_check_is_one_line_without_mujoco(tmp_path, monkeypatch):
+    import crane_rl.experiments.cross_engine as cross_engine
+
+    why = 'engine mujoco needs the mujoco package, which is not installed: pip install -e ".[test]"'
+    monkeypatch.setattr(cross_engine, "mujoco_missing", lambda: why)
+    out = tmp_path / "report"
+    rep.reproduce(out, quick=True, executor=SerialExecutor(), only=["cross_engine"], progress=False)
+    report = (out / "REPORT.md").read_text()
+    section = report.split("## Crane against MuJoCo: the walking runs in a second engine\n\n")[1]
+    assert section.split("\n")[0] == f"Skipped: {why}." and section.split("\n")[1] == ""
+    # Once mujoco is there, the skipped result is run again; a finished one is kept.
+    (exp,) = [e for e in rep.EXPERIMENTS if e.name == "cross_engine"]
+    payload = json.loads((out / "results" / "cross_engine.json").read_text())
+    assert rep._skipped_but_runnable(exp, payload) is (importlib.util.find_spec("mujoco") is not None)
+    assert not rep._skipped_but_runnable(rep.Experiment("x", exp.run, needs="no_such_module_here"), payload)
+    assert not rep._skipped_but_runnable(exp, {"results": {"runs": []}})
+
+
+def test_the_cross_engine_check_walks_in_both_engines(tmp_path, monkeypatch):
+    """One very short walk (flat, HF, 4 steps) in crane and MuJoCo: the same walk, kept on a rerun."""
+    pytest.importorskip("mujoco")
+    import crane_rl.experiments.cross_engine as cross_engine
+
+    monkeypatch.setattr(rep, "CROSS_ENGINE_QUICK_CELLS", (("flat", {}),))
+    monkeypatch.setattr(rep, "CROSS_ENGINE_QUICK_STEPS", 4)
+    out = tmp_path / "report"
+    rep.reproduce(out, quick=True, executor=SerialExecutor(), only=["cross_engine"], progress=False)
+    r = json.loads((out / "results.json").read_text())["cross_engine"]
+    (run,) = r["runs"]
+    assert run["comparison"]["outcome"] == "both walk", run["comparison"]
+    assert run["comparison"]["divergence"]["touchdown"] is None  # 4 touchdowns within 1 cm
+    for engine in ("crane", "mujoco"):
+        assert len(run[engine]["touchdown_x_m"]) == 4 and len(run[engine]["stances"]) == 5
+        assert all(p["min_normal_force_n"] > 0 for p in run[engine]["stances"][:4])
+    assert r["summary"]["outcomes"]["both walk"] == 1
+    assert "| flat ground | HF | 1 | yes | yes |" in (out / "REPORT.md").read_text()
+
+    def must_not_run(spec):
+        raise AssertionError("a finished cross-engine check was run again")
+
+    monkeypatch.setattr(cross_engine, "cross_engine_task", must_not_run)
+    rep.reproduce(out, quick=True, executor=SerialExecutor(), only=["cross_engine"], progress=False)

@@ -72,6 +72,10 @@ class Experiment:
 
     name: str
     run: Callable[[Context], dict]
+    #: A module the experiment needs (None: none beyond crane's own): without it, ``run`` returns
+    #: ``{"skipped": why}`` and the report says so in one line; a skipped result is run again once the
+    #: module is there.
+    needs: str | None = None
 
     @property
     def title(self) -> str:
@@ -715,6 +719,155 @@ def run_random_stones(ctx: Context) -> dict:
     )
 
 
+# -- crane against MuJoCo --------------------------------------------------------------------------------
+#: The quick mode's cross-engine walks, HF on seed 0 for :data:`CROSS_ENGINE_QUICK_STEPS` steps: the
+#: highest stairs (where the engines' stance contacts part) and the paper's middle stone spacing; two
+#: walks, one per core of a small machine. The full mode walks every run of the walking tables.
+CROSS_ENGINE_QUICK_CELLS = (
+    ("stairs", {"height_m": 0.03}),
+    ("stones", {"step_length_m": 0.3}),
+)
+CROSS_ENGINE_QUICK_STEPS = 12
+
+
+def cross_engine_specs(ctx: Context) -> list:
+    """The walks the cross-engine check runs in both engines: in the full mode every run of the walking
+    tables (their cells, controllers, seeds, steps and start perturbation, the same HFCDDPG-CL policy);
+    in the quick mode :data:`CROSS_ENGINE_QUICK_CELLS` with HF."""
+    from crane_rl.experiments.sweeps import walk_grid_specs
+    from crane_rl.walking.walks import RANDOM_STONE_HEIGHT_M, WalkSpec
+
+    if ctx.quick:
+        base = WalkSpec(steps=CROSS_ENGINE_QUICK_STEPS, init_noise_rad=WALK_INIT_NOISE_RAD)
+        return walk_grid_specs(base, list(CROSS_ENGINE_QUICK_CELLS), ["hf"], [0])
+    base = WalkSpec(steps=20, init_noise_rad=WALK_INIT_NOISE_RAD)
+    tables = [
+        ([("stairs", {"height_m": h}) for h in STAIR_HEIGHTS_M], ctx.seeds),
+        ([("stones", {"step_length_m": s}) for s in STONE_SPACINGS_M], ctx.seeds),
+        ([("random-stones", {"height_m": RANDOM_STONE_HEIGHT_M})], list(RANDOM_STONE_SEEDS)),
+    ]
+    return [
+        replace(spec, policy=ctx.residual_policy) if spec.controller == "hfcddpg-cl" else spec
+        for cells, seeds in tables
+        for spec in walk_grid_specs(base, cells, list(TABLE_CONTROLLERS), list(seeds))
+    ]
+
+
+def _cell_parameter(spec) -> tuple[str | None, float | None]:
+    """A walk's terrain parameter: ``("height_m", 0.02)``, ``("step_length_m", 0.3)`` or no parameter."""
+    for key in ("height_m", "step_length_m"):
+        if getattr(spec, key) is not None:
+            return key, getattr(spec, key)
+    return None, None
+
+
+def cross_engine_summary(runs: list[dict]) -> dict:
+    """How the runs' outcomes split between the engines, and how close the runs both engines walked are:
+    the median and largest |relative speed difference| [-], the largest |step length difference| and
+    |mean foothold error difference| [m], and how many of them kept their touchdowns within
+    :data:`~crane_rl.experiments.cross_engine.DIVERGENCE_M` of each other at every step."""
+    outcomes = Counter(r["comparison"]["outcome"] for r in runs)
+    both = [r["comparison"] for r in runs if r["comparison"]["outcome"] == "both walk"]
+
+    def spread(key: str) -> list[float]:
+        return [abs(c[key]) for c in both if c[key] is not None]
+
+    speed = spread("speed_difference")
+    return {
+        "runs": len(runs),
+        "outcomes": {k: outcomes.get(k, 0) for k in ("both walk", "crane only", "MuJoCo only", "neither")},
+        "both_walk": {
+            "runs": len(both),
+            "speed_difference_median": float(np.median(speed)) if speed else None,
+            "speed_difference_max": max(speed, default=None),
+            "step_difference_max_m": max(spread("step_difference_m"), default=None),
+            "foothold_error_difference_max_m": max(spread("foothold_error_difference_m"), default=None),
+            "footholds_within": sum(c["divergence"]["touchdown"] is None for c in both),
+        },
+    }
+
+
+def cross_engine_cells(runs: list[dict]) -> list[dict]:
+    """Per terrain cell and controller (in run order): runs, how many walked all the steps in each engine,
+    how many kept their touchdowns together, and each engine's mean speed [m/s], step length [m] and
+    mean foothold error [m] over the cell's runs (a run that stopped counts up to its stop)."""
+
+    def mean(values: list) -> float | None:
+        present = [v for v in values if v is not None]
+        return float(np.mean(present)) if present else None
+
+    cells: dict[tuple, list[dict]] = {}
+    for r in runs:
+        cells.setdefault((r["terrain"], r["parameter"], r["value"], r["controller"]), []).append(r)
+    out = []
+    for (terrain, parameter, value, controller), group in cells.items():
+        row = {
+            "terrain": terrain,
+            "parameter": parameter,
+            "value": value,
+            "controller": controller,
+            "runs": len(group),
+            "seeds": [r["seed"] for r in group],
+            "footholds_within": sum(r["comparison"]["divergence"]["touchdown"] is None for r in group),
+        }
+        for engine in ("crane", "mujoco"):
+            records = [r[engine] for r in group]
+            row[engine] = {
+                "walked": sum(rec["success"] for rec in records),
+                "mean_speed_mps": mean([rec["mean_speed_mps"] for rec in records]),
+                "step_length_m": mean([rec["step_length_m"] for rec in records]),
+                "foothold_mean_abs_error_m": mean([rec["foothold_mean_abs_error_m"] for rec in records]),
+            }
+        out.append(row)
+    return out
+
+
+def run_cross_engine(ctx: Context) -> dict:
+    """The walking runs in crane and in MuJoCo (:mod:`crane_rl.experiments.cross_engine`); skipped, with
+    the reason, when the ``mujoco`` package is not installed."""
+    from crane_rl.experiments.cross_engine import (
+        DIVERGENCE_M,
+        cross_engine_task,
+        mujoco_missing,
+        mujoco_settings,
+    )
+    from crane_rl.experiments.sweeps import walk_label
+
+    missing = mujoco_missing()
+    if missing is not None:
+        return {"skipped": missing}
+    specs = cross_engine_specs(ctx)
+    for spec in specs:
+        spec.validate()
+    pairs = ctx.executor.map(cross_engine_task, specs, desc="cross_engine", label=walk_label)
+    runs = []
+    for spec, pair in zip(specs, pairs, strict=True):
+        parameter, value = _cell_parameter(spec)
+        runs.append(
+            {
+                "terrain": spec.terrain,
+                "parameter": parameter,
+                "value": value,
+                "controller": spec.controller,
+                "seed": spec.seed,
+                **pair,
+            }
+        )
+    return {
+        "quick": ctx.quick,
+        "steps": sorted({spec.steps for spec in specs}),
+        "controllers": list(dict.fromkeys(spec.controller for spec in specs)),
+        "init_noise_rad": WALK_INIT_NOISE_RAD,
+        "friction_mu": specs[0].sim_config().friction_mu,
+        "contact_model": specs[0].contact_model,
+        "mujoco": mujoco_settings(specs[0]),
+        "divergence_m": DIVERGENCE_M,
+        "summary": cross_engine_summary(runs),
+        "cells": cross_engine_cells(runs),
+        "runs": runs,
+    }
+
+
 #: The experiments, in the order they run and appear in the report.
 EXPERIMENTS: list[Experiment] = [
     Experiment("walk_flat", run_walk_flat),
@@ -725,11 +878,12 @@ EXPERIMENTS: list[Experiment] = [
     Experiment("stairs", run_stairs),
     Experiment("stones", run_stones),
     Experiment("random_stones", run_random_stones),
+    Experiment("cross_engine", run_cross_engine, needs="mujoco"),
 ]
 
 
 #: Experiments whose results depend on the HFCDDPG-CL policy (recomputed when it changes).
-POLICY_EXPERIMENTS = ("stairs", "stones", "random_stones")
+POLICY_EXPERIMENTS = ("stairs", "stones", "random_stones", "cross_engine")
 
 
 def policy_identity(residual_policy: str | None) -> dict:
@@ -763,6 +917,15 @@ def _load(path: Path, quick: bool, residual_policy: dict | None | object = None)
     if residual_policy is not ANY_POLICY and payload.get("residual_policy") != residual_policy:
         return None
     return payload
+
+
+def _skipped_but_runnable(exp: Experiment, payload: dict) -> bool:
+    """A result that says it was skipped for want of ``exp.needs``, which is installed now."""
+    import importlib.util
+
+    if not (isinstance(payload.get("results"), dict) and payload["results"].get("skipped")):
+        return False
+    return exp.needs is None or importlib.util.find_spec(exp.needs) is not None
 
 
 def _read_any(path: Path):
@@ -825,6 +988,8 @@ def reproduce(
         path = results_dir / f"{exp.name}.json"
         policy = policy_identity(residual_policy) if exp.name in POLICY_EXPERIMENTS else None
         payload = _load(path, quick, policy)
+        if payload is not None and _skipped_but_runnable(exp, payload):
+            payload = None
         if payload is None:
             t0 = time.perf_counter()
             if log:

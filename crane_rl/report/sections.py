@@ -567,6 +567,216 @@ def paper_joint_table(r: dict) -> str:
     )
 
 
+# -- crane against MuJoCo ----------------------------------------------------------------------------------
+def _cell_text(terrain: str, parameter: str | None, value) -> str:
+    """``stairs, riser 0.03 m`` / ``uniform stones, spacing 0.3 m`` / ``flat ground``."""
+    name = {"stairs": "stairs", "stones": "uniform stones", "random-stones": "non-uniform stones"}.get(
+        terrain, "flat ground" if terrain == "flat" else terrain
+    )
+    if parameter is None:
+        return name
+    what = {"stairs": "riser", "stones": "spacing", "random-stones": "height amplitude"}.get(
+        terrain, parameter.removesuffix("_m").replace("_", " ")
+    )
+    return f"{name}, {what} {value:g} m"
+
+
+def _engine_outcome(record: dict, steps: int) -> str:
+    """``walked all 20 steps`` / ``stopped after 7 of 20 steps: <reason>``."""
+    if record["success"]:
+        return f"walked all {record['steps']} steps"
+    return f"stopped after {record['steps']} of {steps} steps: {record['reason']}"
+
+
+def _n(value, fmt: str, scale: float = 1.0, unit: str = "") -> str:
+    return "—" if value is None else f"{value * scale:{fmt}}{unit}"
+
+
+def _stance_pair(a: dict | None, b: dict | None, key: str, fmt: str, unit: str) -> str:
+    """crane's and MuJoCo's value of one stance-phase figure, ``x / y unit``."""
+    return f"{_n(a and a[key], fmt)} / {_n(b and b[key], fmt)} {unit}"
+
+
+def cross_engine_run_text(run: dict, r: dict) -> str:
+    """One run both engines do not walk alike, in words, with the figures that explain it (all from the
+    two runs' data, :func:`crane_rl.experiments.cross_engine.compare_runs`)."""
+    cmp, crane, mujoco = run["comparison"], run["crane"], run["mujoco"]
+    steps = max(r["steps"])
+    tolerance_cm = 100 * r["divergence_m"]
+    head = (
+        f"- **{_cell_text(run['terrain'], run['parameter'], run['value'])}, {run['controller'].upper()}, "
+        f"seed {run['seed']}** — crane {_engine_outcome(crane, steps)}; MuJoCo "
+        f"{_engine_outcome(mujoco, steps)}."
+    )
+    lines = [head]
+    div = cmp["divergence"]
+    if div["touchdown"] is None:
+        lines.append(
+            f"  - Footholds: every one of the {div['compared']} touchdowns both runs made within "
+            f"{tolerance_cm:g} cm of each other (largest gap {100 * div['largest_m']:.1f} cm)."
+        )
+    else:
+        k = div["touchdown"]
+        before = f"within {tolerance_cm:g} cm of each other up to touchdown {k - 1}; " if k > 1 else ""
+        if div["difference_m"] is None:
+            lands = "crane" if len(crane["touchdown_x_m"]) >= k else "MuJoCo"
+            there = f"at touchdown {k} only {lands} lands"
+        else:
+            gap = div["difference_m"]  # crane − MuJoCo
+            there = (
+                f"at touchdown {k} MuJoCo's foot lands {100 * abs(gap):.1f} cm "
+                f"{'behind' if gap > 0 else 'ahead of'} crane's"
+            )
+        lines.append(f"  - Footholds: {before}{there}.")
+    mu = r["friction_mu"]
+    for engine, stop in cmp["stops"].items():
+        a, b = stop["crane"], stop["mujoco"]
+        who = "crane" if engine == "crane" else "MuJoCo"
+        lines.append(
+            f"  - The stance {who} stopped in (after touchdown {stop['after_touchdown']}), crane / MuJoCo: "
+            f"stance foot's smallest normal force {_stance_pair(a, b, 'min_normal_force_n', '.1f', 'N')}; "
+            f"largest friction ratio {_stance_pair(a, b, 'max_friction_ratio', '.2f', '')}(μ = {mu:g}) at "
+            f"a normal force of {_stance_pair(a, b, 'ratio_force_n', '.1f', 'N')}; slid "
+            f"{_stance_pair(a, b, 'slid_mm', '.1f', 'mm')} along the ground; in the air "
+            f"{_stance_pair(a, b, 'air_ms', '.0f', 'ms')}."
+        )
+    for engine, sep in cmp.get("separations", {}).items():
+        who, other = ("crane", "MuJoCo") if engine == "crane" else ("MuJoCo", "crane")
+        lines.append(
+            f"  - {who}'s stance foot first left the ground in the stance after touchdown "
+            f"{sep['after_touchdown']} ({sep['air_ms']:.0f} ms in the air; {sep['phases']} stance"
+            f"{'s' if sep['phases'] != 1 else ''} with a lift in all), where {other}'s smallest normal "
+            f"force was {_n(sep['other_min_normal_force_n'], '.1f', unit=' N')}."
+        )
+    floor = cmp["floor_n"]
+    if floor.get("crane") and floor.get("mujoco"):
+        lines.append(
+            "  - Each stance's smallest normal force over the stances both ran (the first, from standing, "
+            f"left out): crane {floor['crane'][0]:.1f}–{floor['crane'][1]:.1f} N, MuJoCo "
+            f"{floor['mujoco'][0]:.1f}–{floor['mujoco'][1]:.1f} N."
+        )
+    lines.append(
+        f"  - Over each whole run, crane / MuJoCo: physical {'yes' if crane['physical'] else 'no'} / "
+        f"{'yes' if mujoco['physical'] else 'no'}; smallest normal force "
+        f"{_n(crane['min_normal_force_n'], '.1f')} / {_n(mujoco['min_normal_force_n'], '.1f')} N; largest "
+        f"friction ratio {_n(crane['max_friction_ratio'], '.2f')} / {_n(mujoco['max_friction_ratio'], '.2f')}"
+        f"; torque reversals in {_n(crane['torque_reversal_share'], '.2f', 100, '%')} / "
+        f"{_n(mujoco['torque_reversal_share'], '.2f', 100, '%')} of the control periods."
+    )
+    return "\n".join(lines)
+
+
+def _walked_of(walked: int, runs: int) -> str:
+    """``yes`` (every run walked), ``**no**`` (none) or ``**k/n**``."""
+    return "yes" if walked == runs else ("**no**" if walked == 0 else f"**{walked}/{runs}**")
+
+
+def report_cross_engine(r: dict) -> str:
+    """The cross-engine check: outcome counts, how close the runs both engines walk are, a row per cell
+    and controller, and every run the engines do not walk alike with the figures that explain it."""
+    if r.get("skipped"):
+        return f"Skipped: {r['skipped']}."
+    mj = r["mujoco"]
+    steps = ", ".join(str(n) for n in r["steps"])
+    settings = (
+        f"{1e3 * mj['timestep_s']:g} ms steps, `{mj['integrator']}`, {mj['cone']} friction cone, contact "
+        f"time constant {1e3 * mj['solref_timeconst_s']:g} ms with damping ratio {mj['solref_dampratio']:g}"
+    )
+    if r["quick"]:
+        cells = sorted({_cell_text(run["terrain"], run["parameter"], run["value"]) for run in r["runs"]})
+        scope = (
+            f"Quick mode: {', '.join(r['controllers']).upper()} on {'; '.join(cells)}, seed "
+            f"{', '.join(sorted({str(run['seed']) for run in r['runs']}))}, {steps} steps (the full mode "
+            "walks every run of the walking tables)."
+        )
+    else:
+        scope = (
+            "Every run of the walking tables: their cells, controllers "
+            f"({', '.join(c.upper() for c in r['controllers'])}) and seeds, {steps} steps."
+        )
+    s, both = r["summary"], r["summary"]["both_walk"]
+    o = s["outcomes"]
+    text = (
+        "Not in the paper: the walking runs driven by a second physics engine too, MuJoCo "
+        "(`crane walk --engine mujoco`: the same walker, terrain and standing start; its robot has "
+        f"sphere feet on terrain boxes eroded by their radius; {settings}; friction μ = {r['friction_mu']:g} "
+        f"in both; crane's contact model `{r['contact_model']}`). {scope} Of {s['runs']} runs, both engines "
+        f"walk all the steps in {o['both walk']}, only crane in {o['crane only']}, only MuJoCo in "
+        f"{o['MuJoCo only']} and neither in {o['neither']}."
+    )
+    if both["runs"]:
+        text += (
+            f" Where both walk, MuJoCo's mean speed is within {100 * both['speed_difference_max']:.1f}% of "
+            f"crane's (median {100 * both['speed_difference_median']:.1f}%), the mean step length within "
+            f"{1e3 * both['step_difference_max_m']:.1f} mm, the mean foothold error within "
+            f"{_n(both['foothold_error_difference_max_m'], '.2f', 100)} cm, and the touchdowns stay within "
+            f"{100 * r['divergence_m']:g} cm of each other at every step in {both['footholds_within']} of "
+            f"{both['runs']} runs."
+        )
+    rows = []
+    for c in r["cells"]:
+        n = c["runs"]
+        rows.append(
+            [
+                _cell_text(c["terrain"], c["parameter"], c["value"]),
+                c["controller"].upper(),
+                n,
+                _walked_of(c["crane"]["walked"], n),
+                _walked_of(c["mujoco"]["walked"], n),
+                _n(c["crane"]["mean_speed_mps"], ".3f"),
+                _n(c["mujoco"]["mean_speed_mps"], ".3f"),
+                _n(c["crane"]["step_length_m"], ".3f"),
+                _n(c["mujoco"]["step_length_m"], ".3f"),
+                _n(c["crane"]["foothold_mean_abs_error_m"], ".2f", 100),
+                _n(c["mujoco"]["foothold_mean_abs_error_m"], ".2f", 100),
+                f"{c['footholds_within']}/{n}",
+            ]
+        )
+    table = md_table(
+        [
+            "cell",
+            "controller",
+            "runs",
+            "walks in crane",
+            "walks in MuJoCo",
+            "speed crane [m/s]",
+            "speed MuJoCo [m/s]",
+            "step crane [m]",
+            "step MuJoCo [m]",
+            "foothold error crane [cm]",
+            "foothold error MuJoCo [cm]",
+            f"touchdowns within {100 * r['divergence_m']:g} cm",
+        ],
+        rows,
+    )
+    apart = [run for run in r["runs"] if run["comparison"]["outcome"] in ("crane only", "MuJoCo only")]
+    neither = [run for run in r["runs"] if run["comparison"]["outcome"] == "neither"]
+    parts = [
+        text,
+        "Per cell and controller: runs that walked all their steps in each engine; mean speed, step "
+        "length and foothold error over the cell's runs (a run that stopped counted up to its stop); runs "
+        "whose touchdowns stayed within "
+        f"{100 * r['divergence_m']:g} cm of each other at every step.\n\n" + table,
+        "### Where the engines disagree\n\n"
+        "A run one engine walks and the other does not, and what the two runs' data show: the touchdown "
+        "at which their footholds part, the stance the stopped run ended in as both engines saw it (the "
+        "stance foot's smallest normal force, its largest friction ratio |f_x|/f_z and the normal force "
+        "there, how far it slid, how long it was in the air), the first stance in which a stance foot "
+        "left the ground, and each stance's smallest normal force.\n\n"
+        + (
+            "\n".join(cross_engine_run_text(run, r) for run in apart)
+            if apart
+            else "None: every run that walks all its steps in one engine walks them in the other."
+        ),
+    ]
+    if neither:
+        parts.append(
+            "### Where neither engine walks all the steps\n\n"
+            + "\n".join(cross_engine_run_text(run, r) for run in neither)
+        )
+    return "\n\n".join(parts) + "\n"
+
+
 SECTIONS: dict[str, Section] = {
     "ik_singularity": Section(
         "§4.1 (1) IK near the singularity (Fig. 3–4)",
@@ -597,6 +807,7 @@ SECTIONS: dict[str, Section] = {
             + report_walk_table(r, {}, "stone height amplitude [m]")
         ),
     ),
+    "cross_engine": Section("Crane against MuJoCo: the walking runs in a second engine", report_cross_engine),
 }
 
 
@@ -711,4 +922,12 @@ def write_report(out: Path, quick: bool, collected: dict[str, dict]) -> None:
     )
 
 
-__all__ = ["SECTIONS", "Section", "md_table", "report_walk_table", "walked_text", "write_report"]
+__all__ = [
+    "SECTIONS",
+    "Section",
+    "md_table",
+    "report_cross_engine",
+    "report_walk_table",
+    "walked_text",
+    "write_report",
+]
