@@ -1,7 +1,7 @@
 """Joint limits, and the one place where the paper's angle convention is mapped into the code's.
 
-Code convention (README, "Conventions and joint limits"): every joint rotates about +y; a positive hip
-angle swings the thigh backwards relative to the torso; the knee angle is 0 for a straight leg and
+Code convention (``docs/simulator.md``, "Conventions"): every joint rotates about +y; a positive hip angle
+swings the thigh backwards relative to the torso; the knee angle is 0 for a straight leg and
 positive in flexion.
 
 The paper states ranges as *interior* angles: "90°–180°", where 180° is a straight (aligned) joint.

@@ -71,8 +71,8 @@ FORCE_TOLERANCE_N = 1e-6
 
 
 def physics_metrics(result: SimResult) -> dict:
-    """Ground-force, joint-limit, joint-speed and torque-smoothness figures of a rollout (README, "Ground
-    force").
+    """Ground-force, joint-limit, joint-speed and torque-smoothness figures of a rollout
+    (``docs/simulator.md``: "Contact models" and "metrics.json").
 
     A sample's forces are its ``grf`` (under the torque of the period it starts) and, where recorded, its
     ``grf_end`` (under the torque of the period it ends), so a force that leaves the cone within a held

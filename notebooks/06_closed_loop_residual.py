@@ -130,7 +130,7 @@ plt.show()
 # %% [markdown]
 # ## Reading the results
 # In the reproduction with the default walker (`crane reproduce`, 5 seeds × 20 steps per cell, runs
-# stopped at the first pull or slip; numbers in the README) HF already puts every foot within 2 cm of its
+# stopped at the first pull or slip; numbers of a full run) HF already puts every foot within 2 cm of its
 # target; the shipped closed-loop residual walks every cell HF walks and lowers whole-run SAME below HF's
 # on the 0.3 and 0.4 m stones (0.219 / 0.215° against 0.229 / 0.278°) — by sign cancellation: over the
 # foothold steps alone its mean |e| is above HF's in every cell, while the paper's offline corrector's is

@@ -17,7 +17,7 @@ derivatives of ``u`` (no finite differences):
 * Christoffel symbols of the first kind ``Gamma_ijk = (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) / 2``,
   Coriolis matrix ``C_ij = sum_k Gamma_ijk v_k``.
 
-Two coordinate sets (see the README's conventions and crane_dynamics.model):
+Two coordinate sets (see docs/simulator.md, "Conventions", and crane_dynamics.model):
 
 * pinned, ``qp = (a, b, c, d, e)``: stance shank absolute angle ``a`` pointing up from the foot (at the
   origin), stance thigh ``a+b`` up, torso ``a+b+c`` up, swing thigh ``a+b+c+d`` down from the hip,

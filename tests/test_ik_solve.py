@@ -262,9 +262,10 @@ def test_reachable_targets_on_the_boundary_get_the_reachable_verdict(name, q_tar
 
 
 def test_verdicts_never_contradict_the_oracle_on_seeded_targets():
-    # 1,000 seeded targets within 1.2 m of the hip from random starts (the README's audit ran 10,000):
+    # 1,000 seeded targets within 1.2 m of the hip from random starts (an audit of 10,000 ran the same check):
     # a reachable verdict only for reachable targets and vice versa, never closer than the true closest
-    # feasible point, always inside the limits. An unreachable answer may be a local corner (README).
+    # feasible point, always inside the limits. An unreachable answer may be a local corner
+    # (docs/ik.md, "Statuses").
     rng = np.random.default_rng(0)
     method = make_method("qp-daqp", limits=LIMITS)
     undecided = local = 0
@@ -281,4 +282,4 @@ def test_verdicts_never_contradict_the_oracle_on_seeded_targets():
             continue
         assert result.reachable is oracle.reachable, (target, q0, result, oracle)
         local += (not oracle.reachable) and result.error_m > oracle.distance_m + 1e-3
-    assert undecided <= 50 and local <= 200  # measured: 2.1 % undecided, 13.6 % local corners (README)
+    assert undecided <= 50 and local <= 200  # measured: 2.1 % undecided, 13.6 % local corners

@@ -1,6 +1,7 @@
 """Closed-loop residual training: determinism, files, resume, bad checkpoints, the command line.
 
-Tiny budgets (a few short walks); what the full run measures is in the README and the closing note.
+Tiny budgets (a few short walks); what the full run measures is in the reproduction (docs/learning.md,
+"What the results say").
 """
 
 from __future__ import annotations

@@ -51,7 +51,7 @@ TERRAIN_CASES = [
     ("random-stones", None, None, 2, 10),
 ]
 CONTROLLERS = ("pd", "hf")
-#: Cells the walker cannot walk physically (README, "Ground force on the stance foot"): after a touchdown
+#: Cells the walker cannot walk physically: after a touchdown
 #: the trailing foot would move forward along the ground and slightly into it (post-impact vertical
 #: velocity <= 0), a scuff, so the run ends with an invalid impact.
 NO_LIFTOFF_CASES = [
@@ -303,7 +303,8 @@ def test_swing_path_derivatives_match_finite_differences(smooth: bool) -> None:
 
 def test_smooth_swing_starts_from_rest_and_has_no_velocity_step() -> None:
     """The smooth path leaves the ground with zero velocity and its vertical velocity is continuous into
-    the descent past s = 1; the legacy path has a step there (the touchdown kick of the README)."""
+    the descent past s = 1; the legacy path has a step there (the touchdown kick of docs/walker.md,
+    "Presets")."""
     plan = SwingPlan(np.array([-0.1, 0.0]), np.array([0.3, 0.03]), 0.09, 0.0, 0.3)
     smooth, sharp = (
         WalkerConfig(swing=SwingConfig(smooth=True)),

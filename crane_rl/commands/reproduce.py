@@ -28,7 +28,8 @@ def add_parser(subparsers) -> None:
     parser.add_argument(
         "--quick",
         action="store_true",
-        help="small budgets, about a third of the full run's time (the README gives measured times)",
+        help="small budgets: fewer seeds, shorter walks and trainings (REPORT.md gives each experiment's "
+        "wall time)",
     )
     parser.add_argument(
         "--executor", choices=list(EXECUTORS), default="local", help="where the runs go (default local)"

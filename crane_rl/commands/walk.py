@@ -58,7 +58,7 @@ def add_parser(subparsers) -> None:
         "--terrain",
         choices=list(TERRAIN_NAMES),
         default="flat",
-        help="the ground to walk on (layouts in the README; default flat)",
+        help="the ground to walk on (layouts: docs/walker.md, Terrains; default flat)",
     )
     parser.add_argument(
         "--height",
@@ -128,7 +128,8 @@ def add_parser(subparsers) -> None:
         choices=list(WALKER_PRESET_NAMES),
         default="default",
         help="walker configuration: default (the stance foot only pushes) or legacy (the walker of the "
-        "tables measured before the ground force was checked; its foot pulls, see the README) "
+        "tables measured before the ground force was checked; its foot pulls, see docs/walker.md, "
+        "Presets) "
         "(default: default)",
     )
     parser.add_argument(

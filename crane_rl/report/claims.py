@@ -10,8 +10,8 @@ seen, what we measured (with the seed spread where there are seeds) and one verd
 * ``refuted``: the measurement contradicts the claim beyond its spread (the method does the opposite);
 * ``not run``: the experiment the claim needs is not in this report (``crane reproduce --only``).
 
-A quick-mode report carries quick-mode verdicts (small budgets, fewer seeds); the full run's are in the
-README.
+A quick-mode report carries quick-mode verdicts (small budgets, fewer seeds); ``crane reproduce --out DIR``
+(without ``--quick``) gives the full budgets' verdicts.
 """
 
 from __future__ import annotations
@@ -369,8 +369,9 @@ def claims_markdown(claims: list[dict], quick: bool) -> str:
     if quick:
         lines += [
             "",
-            "*Quick mode: verdicts from small budgets (fewer seeds, shorter walks and trainings); the full "
-            "run's verdicts are in the README.*",
+            "*Quick mode: verdicts from small budgets (fewer seeds, shorter walks and trainings); "
+            "`crane reproduce --out DIR` without `--quick` runs the full budgets for the reproduction's "
+            "verdicts.*",
         ]
     lines.append("")
     for c in claims:

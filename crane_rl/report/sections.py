@@ -434,8 +434,8 @@ def report_walk_table(r: dict, paper: dict, unit: str) -> str:
                 else ". The simulator ended each run at its first pull, slip or over-speed (a fall)."
                 if stopped
                 else (
-                    ': these walks are measured on a stance foot that pulls on the ground (README, "Ground '
-                    'force on the stance foot").'
+                    ": these walks are measured on a stance foot that pulls on the ground (the "
+                    'documentation\'s simulator page, docs/simulator.md, "Contact models").'
                     if physical < total
                     else "."
                 )

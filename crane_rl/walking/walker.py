@@ -45,7 +45,8 @@
    swing leg gains; one controller instance per stance leg). A post-impact transition starts each step's
    reference at the measured joints, and the contact-consistent torque filter
    (:mod:`crane_dynamics.controllers.contact_filter`) keeps the stance foot pushing inside its friction
-   cone (README, "Ground force on the stance foot").
+   cone (``docs/walker.md``, step 5 of the chain; the ground force itself: ``docs/simulator.md``,
+   "Contact models").
 
 Speed regulation: the stance ankle of a point foot is unactuated, so speed is set by the torso lean (the
 reaction of the torque that holds a forward-leaning torso pushes the stance leg forward). At each

@@ -450,8 +450,8 @@ class IKConfig:
             walker's damping is also past the zero-order hold's limit (``dt kd`` times the joint's
             mobility, up to 600 rad/s² per N m at the light swing knee, must stay below 1; kd 30 / 2.5 at
             the hips / swing knee gives 2.3 / 1.5). 20 ms with kd (8, 5) stance and (8, 0.8) swing
-            lowers the ticks with a > 20 N m torque reversal from 34 % to 0.3 % (README, "Ground
-            force"). Default 0.02; 0 (off) in :func:`legacy_walker_config`.
+            lowers the ticks with a > 20 N m torque reversal from 34 % to 0.3 % (``metrics.json``
+            ``torque_reversal_share``). Default 0.02; 0 (off) in :func:`legacy_walker_config`.
     """
 
     method: str = "qp-daqp"
@@ -484,7 +484,7 @@ class ContactConfig:
     Attributes:
         filter: pass the torque through the filter. Default on; off in :func:`legacy_walker_config`.
             With the legacy references it must change the command in ≈ 25 % of the ticks and the walks
-            then fail; with the default ones in 0.04–2.5 % (``metrics.json`` ``contact_filter``; README).
+            then fail; with the default ones in 0.04–2.5 % (``metrics.json`` ``contact_filter``).
         min_normal_force_n: the filter's normal-force floor [N].
         friction_mu: the filter's friction coefficient [-] (below the simulator's 0.8).
         speed_fraction: fraction of the URDF velocity limits the filter allows [-].
@@ -681,8 +681,8 @@ def default_walker_config(overrides: Mapping[str, Any] | None = None, **keywords
 
 
 def legacy_walker_config(overrides: Mapping[str, Any] | None = None, **keywords: Any) -> WalkerConfig:
-    """The walker every table was measured with before the ground force was checked (README, "Ground
-    force on the stance foot"), kept to reproduce those numbers: its stance foot pulls on the ground
+    """The walker every table was measured with before the ground force was checked (``docs/walker.md``,
+    "Presets"), kept to reproduce those numbers: its stance foot pulls on the ground
     in every foothold walk (631–1840 samples with f_z < 0 per 20-step walk, down to −1010 N).
 
     What the defaults changed against it, each for a measured reason: damping inside the 1 kHz

@@ -7,7 +7,7 @@ trajectory → IK → joint reference → PD or HF), started from standing by ti
 time-based baseline (:class:`crane_dynamics.gait.TimedGait`) stays available as ``gait="timed"``.
 
 Terrain layouts of a run (:func:`build_terrain`; chosen so the start-up and the step-length ramp happen on
-level ground before the terrain feature, and documented in the README):
+level ground before the terrain feature, and documented in ``docs/walker.md``, "Terrains"):
 
 * ``flat``: z = 0 everywhere; free footholds every ``--step-length`` (default the walker's
   ``footholds.flat_step_length_m``, 0.34 m).

@@ -75,7 +75,7 @@ SWING_PATH = np.stack([-0.15 + 0.3 * SWING_S, -0.62 + 0.05 * np.sin(np.pi * SWIN
 @pytest.mark.parametrize("compiled", [False, True], ids=["python", "compiled"])
 def test_iksolver_swing(benchmark, compiled):
     """``IKSolver.solve`` along a swing, Python iteration against the compiled one (mean / 350 = µs per
-    solve; the README's 117 → 29 µs)."""
+    solve)."""
     from crane_ik.solve import IKSolver
 
     benchmark.group = "IKSolver, 350-tick warm-started swing"

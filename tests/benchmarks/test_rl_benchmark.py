@@ -75,7 +75,7 @@ def test_gradient_updates_per_second(benchmark, hidden: tuple[int, int], loss_cl
 def test_plain_pytorch_gradient_updates_per_second(benchmark, hidden: tuple[int, int]) -> None:
     """The same update written in plain PyTorch on the same networks (TD(0) target from target copies,
     the actor's loss through a frozen critic, Adam, soft update): the anchor of the TorchRL row above
-    (TorchRL within 1.1x; see the README)."""
+    (TorchRL within 1.1x)."""
     import copy
 
     benchmark.group = "rl-gradient-updates"
@@ -128,7 +128,7 @@ def test_plain_pytorch_gradient_updates_per_second(benchmark, hidden: tuple[int,
 
 
 def test_training_run_1k_steps(benchmark) -> None:
-    """A whole short training run, default settings (collector + buffer + updates); 20k steps: see README."""
+    """A whole short training run, default settings (collector + buffer + updates)."""
     from crane_rl.learning.training import TrainConfig, train
 
     benchmark.group = "rl-training-run"
