@@ -84,11 +84,12 @@ class SimConfig:
             is split into ``round(control_dt_s / free_step_s)`` equal steps).
         backend: ``"reference"`` runs every control period in Python on ``pin.aba``; ``"fast"`` runs
             the quiet periods of a controller that has a compiled form (``controller.compiled(sim)``: the
-            timed gait, the foothold walker with PD / HF, HFCDDPG and HFCDDPG-CL) in C, on dynamics
-            generated from the same Pinocchio model (:mod:`crane_dynamics.fast`), and hands every period
-            where a guard could fire (touchdown, force, speed, fall, time limit, an IK probe, an active
-            contact filter) to the Python loop, which decides (the same results to 1e-9). A controller
-            without a compiled form runs the Python loop on either backend.
+            timed gait, the foothold walker with PD / HF, HFCDDPG and HFCDDPG-CL) compiled (the timed
+            gait's as numba-compiled copies of the kernels its Python classes run, the foothold walker's in C)
+            on dynamics generated from the same Pinocchio model (:mod:`crane_dynamics.fast`), and hands
+            every period where a guard could fire (touchdown, force, speed, fall, time limit, an IK probe,
+            an active contact filter) to the Python loop, which decides (the same results to 1e-9). A
+            controller without a compiled form runs the Python loop on either backend.
     """
 
     control_dt_s: float = 1e-3

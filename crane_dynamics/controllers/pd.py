@@ -39,15 +39,21 @@ class PDController(JointController):
     def torque(self, q_rad, v_radps, q_ref_rad, v_ref_radps):  # type: ignore[override]
         """Joint torques [N m], shape (4,) (:func:`crane_dynamics.kernels.control.pd_torque`, the law the
         fast backend compiles); arrays of several states (..., 4) get the same law broadcast."""
-        q, v, q_ref, v_ref = (np.asarray(x, dtype=float) for x in (q_rad, v_radps, q_ref_rad, v_ref_radps))
-        gains = [
-            np.broadcast_to(np.asarray(x, dtype=float), (4,))
-            for x in (self.kp, self.kd, self.torque_limits_nm)
+        rows = [
+            _row(x) for x in (self.kp, self.kd, self.torque_limits_nm, q_rad, v_radps, q_ref_rad, v_ref_radps)
         ]
-        if q.shape == v.shape == q_ref.shape == v_ref.shape == (4,):
+        if None not in rows:
             tau = [0.0] * 4
-            # Lists: plain Python indexes them faster than arrays (the values are the same doubles).
-            pd_torque(*(x.tolist() for x in (*gains, q, v, q_ref, v_ref)), tau)
+            pd_torque(*rows, tau)
             return np.array(tau)
-        kp, kd, limits = gains
+        q, v, q_ref, v_ref = (np.asarray(x, dtype=float) for x in (q_rad, v_radps, q_ref_rad, v_ref_radps))
+        kp, kd, limits = (np.asarray(x, dtype=float) for x in (self.kp, self.kd, self.torque_limits_nm))
         return np.clip(kp * (q_ref - q) + kd * (v_ref - v), -limits, limits)
+
+
+def _row(x) -> list[float] | None:
+    """A float (4,) array as a list (plain Python indexes lists faster than arrays; the values are the same
+    doubles); None for anything else."""
+    if isinstance(x, np.ndarray) and x.shape == (4,) and x.dtype == np.float64:
+        return x.tolist()
+    return None
