@@ -72,6 +72,7 @@ nav:
   - Getting started: getting-started.md
   - The simulator: simulator.md
   - The walker: walker.md
+  - The MuJoCo engine: mujoco.md
   - Configuration: configuration.md
   - Inverse kinematics: ik.md
   - CDDPG and the correctors: learning.md

@@ -5,11 +5,13 @@ A page asks for a generated block with an HTML comment on a line of its own:
 * ``<!-- crane:config MODULE:CLASS PREFIX -->`` — a table of every setting of the configuration
   dataclass ``CLASS`` (its groups' settings included, by dotted path): default, unit, valid range (the
   class's ``RANGES`` table) and the description from its docstring's ``Attributes:`` section. ``PREFIX``
-  (optional) is prepended to each path, e.g. ``sim.`` for the simulator's settings of ``crane walk --set``.
+  (optional) is prepended to each path, e.g. ``sim.`` for the simulator's settings of ``crane walk --set``
+  and ``mujoco.`` for the MuJoCo engine's.
 * ``<!-- crane:model -->`` — the robot's parameters and joint limits, read from ``urdf/crane.urdf``.
 * ``<!-- crane:results KIND -->`` — tables of the committed reproduction results
   (``docs/results/results.json``, written by ``crane reproduce --quick``): ``verdicts``, ``about``,
-  ``ik``, ``training``, ``walking``.
+  ``flat``, ``ik``, ``training``, ``stairs``, ``stones``, ``random_stones``, ``cross_engine`` (the
+  report's own section, :func:`crane_rl.report.sections.report_cross_engine`).
 
 The notebooks (``notebooks/*.py``, jupytext percent files) are added to the site from the repository's
 ``notebooks/`` folder; mkdocs-jupyter renders them without executing them.
@@ -653,6 +655,16 @@ def walking(results: dict, name: str) -> str:
     return md_table(header, rows)
 
 
+def cross_engine(results: dict) -> str:
+    """The cross-engine check as ``REPORT.md`` has it (the same renderer, on the summary's runs)."""
+    from crane_rl.report.sections import report_cross_engine
+
+    r = results.get("cross_engine")
+    if r is None:
+        return "*(not in the results file)*\n"
+    return report_cross_engine(r)
+
+
 RESULT_BLOCKS = {
     "about": about,
     "verdicts": verdicts,
@@ -662,6 +674,7 @@ RESULT_BLOCKS = {
     "stairs": lambda r: walking(r, "stairs"),
     "stones": lambda r: walking(r, "stones"),
     "random_stones": lambda r: walking(r, "random_stones"),
+    "cross_engine": cross_engine,
 }
 
 

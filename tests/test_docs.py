@@ -212,6 +212,7 @@ def test_results_page_renders_from_the_committed_results() -> None:
 CONFIGS = [
     ("crane_rl.walking.walker_config", "WalkerConfig"),
     ("crane_dynamics.simulator", "SimConfig"),
+    ("crane_dynamics.fast.mujoco_model", "MujocoConfig"),
     ("crane_rl.learning.training", "TrainConfig"),
     ("crane_rl.closed_loop.residual_training", "ResidualTrainConfig"),
 ]

@@ -1,7 +1,7 @@
 """``crane walk-table``: every terrain of the tables × the chosen controllers at N steps, one markdown row per
 run (walked, foothold error, misplaced share, SAME, and the contact figures: pulls, smallest normal force,
-largest friction ratio, fastest joint); ``docs/walker.md`` ("Settings from the command line", "Crane
-against MuJoCo") describes it.
+largest friction ratio, fastest joint); ``docs/walker.md`` ("Settings from the command line") and
+``docs/mujoco.md`` (its ``--engine``) describe it.
 
 ``--engine mujoco`` runs every cell in MuJoCo instead; ``--engine both`` runs it in both and adds, beside
 crane's columns, whether it walks in MuJoCo and MuJoCo's speed, step length and foothold error next to

@@ -708,7 +708,7 @@ def report_cross_engine(r: dict) -> str:
         text += (
             f" Where both walk, MuJoCo's mean speed is within {100 * both['speed_difference_max']:.1f}% of "
             f"crane's (median {100 * both['speed_difference_median']:.1f}%), the mean step length within "
-            f"{1e3 * both['step_difference_max_m']:.1f} mm, the mean foothold error within "
+            f"{1e3 * both['step_difference_max_m']:.2f} mm, the mean foothold error within "
             f"{_n(both['foothold_error_difference_max_m'], '.2f', 100)} cm, and the touchdowns stay within "
             f"{100 * r['divergence_m']:g} cm of each other at every step in {both['footholds_within']} of "
             f"{both['runs']} runs."

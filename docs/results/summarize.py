@@ -6,7 +6,8 @@ reproduction's folder.
 
 The file keeps the verdicts and every experiment's aggregate results of ``report/results.json`` and
 leaves out what is per run or per machine: the runs of each walking cell, figure paths, run folders and
-the IK benchmark (timings of the machine that ran it). Nothing in it is typed by hand.
+the IK benchmark (timings of the machine that ran it); of the cross-engine check it keeps every run's
+outcome and comparison, not its per-stance figures. Nothing in it is typed by hand.
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ def summarize(report: Path) -> dict:
         out["training"] = {
             k: t[k] for k in ("seeds", "env_steps_per_run", "convergence_definition", "aggregate")
         }
+    if "cross_engine" in full:
+        out["cross_engine"] = cross_engine(full["cross_engine"])
     for name in WALKING:
         if name in full:
             r = full[name]
@@ -60,6 +63,23 @@ def summarize(report: Path) -> dict:
             policy = r.get("residual_policy") or {}
             out[name]["residual_policy_seed"] = policy.get("seed")
     return out
+
+
+def cross_engine(r: dict) -> dict:
+    """The cross-engine check without the per-stance figures of each run (its report section renders
+    from what is kept: the summary, the cells, every run's outcome and comparison, and the touchdowns of
+    the runs the engines do not both walk)."""
+    if r.get("skipped"):
+        return {"skipped": r["skipped"]}
+    runs = []
+    for run in r["runs"]:
+        apart = run["comparison"]["outcome"] != "both walk"
+        kept = {k: v for k, v in run.items() if k not in ("crane", "mujoco")}
+        for engine in ("crane", "mujoco"):
+            drop = ("stances",) if apart else ("stances", "touchdown_x_m")
+            kept[engine] = {k: v for k, v in run[engine].items() if k not in drop}
+        runs.append(kept)
+    return {**{k: v for k, v in r.items() if k != "runs"}, "runs": runs}
 
 
 def main(argv: list[str]) -> int:
