@@ -603,9 +603,6 @@ class HybridSimulator:
             warn_unavailable(exc)
             return None
 
-    def _check_failure(self, state: HybridState, swing: np.ndarray, lowest: float) -> Event | None:
-        cfg = self.config
-        qp, foot = state.qp, state.stance_foot_xz
     def check_failure(self, state: HybridState, swing_xz: np.ndarray) -> Event | None:
         """The fall ``state`` shows, if any, by the rollout's own criteria: the torso pitch past
         ``max_pitch_rad``, the hip less than ``min_hip_height_m`` above the stance foot, a knee below the
@@ -614,6 +611,9 @@ class HybridSimulator:
         another engine (:mod:`crane_rl.walking.mujoco_engine`)."""
         return self._check_failure(state, np.asarray(swing_xz, dtype=float), self.terrain.lowest_support_m)
 
+    def _check_failure(self, state: HybridState, swing: np.ndarray, lowest: float) -> Event | None:
+        cfg = self.config
+        qp, foot = state.qp, state.stance_foot_xz
         pitch = qp[0] + qp[1] + qp[2]
         stance_knee, hip, swing_knee = self.knee_positions(qp, foot)
         if abs(pitch) > cfg.max_pitch_rad:
