@@ -36,7 +36,7 @@ LEG_JOINTS = ((0, 1), (2, 3))
 
 @dataclass
 class GaitConfig:
-    """Gait parameters (angles in the code convention, README "Conventions").
+    """Gait parameters (angles in the code convention: the documentation's simulator page, "Conventions").
 
     Attributes:
         step_time_s: nominal single-support duration T [s].

@@ -124,8 +124,8 @@ effort limit). Every parameter accepts a scalar or a per-joint (4,) array; :meth
 takes any of them as keyword overrides.
 
 The defaults were tuned by a seeded random search on single-joint models built from the URDF and then
-checked in the walking simulator; what they give on the walks is measured in the README ("HF joint
-controller").
+checked in the walking simulator; what they give on the walks is in the reproduction's report (the
+stairs and stones tables, HF beside HFCDDPG).
 
 Fast evaluation
 ---------------
