@@ -23,6 +23,7 @@ import numpy as np
 
 from crane_dynamics.limits import JointLimits
 from crane_ik.exceptions import InvalidOptionError
+from crane_ik.kernels.two_link import two_link_forward, two_link_inverse, two_link_jacobian
 
 _TWO_PI = 2.0 * np.pi
 
@@ -62,20 +63,15 @@ class TwoLinkLeg:
 
     def forward(self, q_rad: np.ndarray) -> np.ndarray:
         """Foot position (x, z) [m] relative to the hip for ``q = (hip, knee)`` [rad]."""
-        h, k = float(q_rad[0]), float(q_rad[1])
-        return np.array(
-            (
-                -self.thigh_m * math.sin(h) - self.shank_m * math.sin(h + k),
-                -self.thigh_m * math.cos(h) - self.shank_m * math.cos(h + k),
-            )
-        )
+        out = [0.0, 0.0]
+        two_link_forward(float(q_rad[0]), float(q_rad[1]), self.thigh_m, self.shank_m, out)
+        return np.array(out)
 
     def jacobian(self, q_rad: np.ndarray) -> np.ndarray:
         """Analytic Jacobian ∂(x, z)/∂(h, k) (2×2) [m/rad]; ``det J = −l1 l2 sin k`` (singular at k = 0)."""
-        h, k = float(q_rad[0]), float(q_rad[1])
-        c1, s1, c12, s12 = math.cos(h), math.sin(h), math.cos(h + k), math.sin(h + k)
-        l1, l2 = self.thigh_m, self.shank_m
-        return np.array(((-l1 * c1 - l2 * c12, -l2 * c12), (l1 * s1 + l2 * s12, l2 * s12)))
+        j = [0.0, 0.0, 0.0, 0.0]
+        two_link_jacobian(float(q_rad[0]), float(q_rad[1]), self.thigh_m, self.shank_m, j)
+        return np.array(((j[0], j[1]), (j[2], j[3])))
 
     def inverse(self, target_xz_m: np.ndarray, knee_sign: float = 1.0) -> TwoLinkSolution:
         """Closed-form IK without joint limits on the branch ``sign(k) = knee_sign``.
@@ -84,16 +80,12 @@ class TwoLinkLeg:
         straight or folded, pointing at the target.
         """
         x, z = float(target_xz_m[0]), float(target_xz_m[1])
-        l1, l2 = self.thigh_m, self.shank_m
-        r = math.hypot(x, z)
-        cos_k = (r * r - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-        k = (-1.0 if knee_sign < 0 else 1.0) * math.acos(min(max(cos_k, -1.0), 1.0))
-        phi = math.atan2(-x, -z)
-        h = phi - math.atan2(l2 * math.sin(k), l1 + l2 * math.cos(k))
-        q = np.array((_wrap(h), k))
+        out = [0.0, 0.0]
+        reachable = two_link_inverse(x, z, self.thigh_m, self.shank_m, knee_sign, out)
+        q = np.array(out)
         foot = self.forward(q)
         distance = math.hypot(foot[0] - x, foot[1] - z)
-        return TwoLinkSolution(q, foot, distance, reachable=bool(-1.0 <= cos_k <= 1.0))
+        return TwoLinkSolution(q, foot, distance, reachable=bool(reachable))
 
     def closest_feasible(self, target_xz_m: np.ndarray, limits: JointLimits) -> TwoLinkSolution:
         """Exact minimiser of ``‖p(q) − p_target‖`` over the box ``limits`` (hip, knee) [rad].
@@ -140,14 +132,6 @@ class TwoLinkLeg:
         return TwoLinkSolution(
             best, foot, distance, reachable=bool(distance <= 1e-12 * (1.0 + np.hypot(*target)))
         )
-
-
-def _wrap(angle: float) -> float:
-    """Angle wrapped into (−π, π] [rad] (``π − ((π − a) mod 2π)``, floor-mod; ``foothold.c`` repeats it)."""
-    w = math.fmod(math.pi - angle, _TWO_PI)
-    if w < 0.0:
-        w += _TWO_PI
-    return math.pi - w
 
 
 def _unwrap_into(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

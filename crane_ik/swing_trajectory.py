@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crane_ik.exceptions import InvalidOptionError
+from crane_ik.kernels.swing import swing_point_kernel
 
 
 def flat_ground_foothold_offset_m(step_duration_s: float, speed_mps: float) -> float:
@@ -104,48 +105,26 @@ def swing_point(
         shape: its shape in phase.
         s: horizontal phase (the walker: hip travel fraction) [-].
         s_z: vertical phase (the walker: ``max(s, timed lift)``) [-].
+
+    The maths is :func:`crane_ik.kernels.swing.swing_point_kernel` (one source with the compiled form).
     """
-    x0, z0 = float(plan.start_xz[0]), float(plan.start_xz[1])
-    xt, zt = float(plan.target_xz[0]), float(plan.target_xz[1])
-    xf = shape.xfrac
-    u = min(max(s / xf, 0.0), 1.0)
-    smooth = shape.smooth
-    if smooth:  # minimum jerk: zero velocity and acceleration at both ends
-        x = x0 + (xt - x0) * u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
-        dx = (xt - x0) * 30.0 * u * u * (1.0 - u) ** 2 / xf if 0.0 < s < xf else 0.0
-    else:
-        x = x0 + (xt - x0) * u * u * (3.0 - 2.0 * u)
-        dx = (xt - x0) * 6.0 * u * (1.0 - u) / xf if 0.0 < s < xf else 0.0
-    sa = shape.apex_phase
-    top = plan.apex_z_m
-    if s_z < sa and smooth:  # a rise from rest: zero velocity at lift-off and at the apex
-        w = max(s_z, 0.0) / sa
-        z = z0 + (top - z0) * 0.5 * (1.0 - math.cos(math.pi * w))
-        dz = (top - z0) * 0.5 * math.pi * math.sin(math.pi * w) / sa
-    elif s_z < sa and shape.rise == "cubic":
-        w = max(s_z, 0.0) / sa
-        z = z0 + (top - z0) * w * w * (3.0 - 2.0 * w)
-        dz = (top - z0) * 6.0 * w * (1.0 - w) / sa
-    elif s_z < sa:
-        w = max(s_z, 0.0) / sa
-        z = z0 + (top - z0) * math.sin(0.5 * math.pi * w)
-        dz = (top - z0) * 0.5 * math.pi * math.cos(0.5 * math.pi * w) / sa
-    elif s_z <= 1.0 and smooth:
-        # Hermite from the apex (slope 0) to the foothold with the descent's slope: the reference velocity
-        # stays continuous into the descent past s = 1.
-        w = (s_z - sa) / (1.0 - sa)
-        end_slope = -shape.descent_m_per_phase * (1.0 - sa)
-        w2, w3 = w * w, w * w * w
-        z = top + (zt - top) * (3.0 * w2 - 2.0 * w3) + end_slope * (w3 - w2)
-        dz = ((zt - top) * (6.0 * w - 6.0 * w2) + end_slope * (3.0 * w2 - 2.0 * w)) / (1.0 - sa)
-    elif s_z <= 1.0:
-        w = (s_z - sa) / (1.0 - sa)
-        z = top + (zt - top) * w * w * (3.0 - 2.0 * w)
-        dz = (zt - top) * 6.0 * w * (1.0 - w) / (1.0 - sa)
-    else:
-        z = zt - shape.descent_m_per_phase * (s_z - 1.0)
-        dz = -shape.descent_m_per_phase
-    return x, z, dx, dz
+    out = [0.0, 0.0, 0.0, 0.0]
+    swing_point_kernel(
+        float(plan.start_xz[0]),
+        float(plan.start_xz[1]),
+        float(plan.target_xz[0]),
+        float(plan.target_xz[1]),
+        plan.apex_z_m,
+        shape.xfrac,
+        shape.apex_phase,
+        shape.descent_m_per_phase,
+        shape.smooth,
+        shape.rise == "cubic",
+        s,
+        s_z,
+        out,
+    )
+    return out[0], out[1], out[2], out[3]
 
 
 @dataclass(frozen=True)
