@@ -1,6 +1,7 @@
 """The IK layer's per-tick maths written once for both backends (the restricted style of
-:mod:`crane_dynamics.kernels`): the swing point (:mod:`crane_ik.kernels.swing`) and the closed-form
-two-link leg (:mod:`crane_ik.kernels.two_link`).
+:mod:`crane_dynamics.kernels`): the swing point (:mod:`crane_ik.kernels.swing`), the closed-form
+two-link leg (:mod:`crane_ik.kernels.two_link`) and the swing leg's box-QP IK iteration
+(:mod:`crane_ik.kernels.leg_ik`, the form :mod:`crane_ik.compiled` still runs in C).
 
 The Python functions (:func:`crane_ik.swing_trajectory.swing_point`,
 :class:`crane_ik.analytic.TwoLinkLeg`) call these modules' functions as plain Python, so the reference
@@ -14,7 +15,7 @@ from __future__ import annotations
 import types
 
 #: The IK kernel modules, in binding order (no two may define the same name).
-KERNEL_MODULES = ("crane_ik.kernels.swing", "crane_ik.kernels.two_link")
+KERNEL_MODULES = ("crane_ik.kernels.swing", "crane_ik.kernels.two_link", "crane_ik.kernels.leg_ik")
 
 _built: dict[bool, types.SimpleNamespace] = {}
 
