@@ -80,7 +80,8 @@ from crane_dynamics.simulator import HybridSimulator, HybridState
 from crane_dynamics.terrain import Terrain
 from crane_ik.analytic import TwoLinkLeg
 from crane_ik.footholds import FootholdPlanner, touchdown_hip_x
-from crane_ik.swing_trajectory import SwingPlan, swing_point
+from crane_ik.swing_trajectory import SwingPlan
+from crane_rl.walking.kernels.reference import joint_references, swing_target
 from crane_rl.walking.leg_ik import make_leg_ik
 from crane_rl.walking.walker_config import WalkerConfig, make_joint_controller, stance_gains
 
@@ -372,66 +373,35 @@ class FootholdGait:
         plan = self._plan
         joints = state.joint_positions()
         rates = state.joint_velocities()
-        pitch, pitch_rate = float(joints[0]), float(rates[0])
-        hip_s, knee_s = LEG_JOINTS[state.stance]
-        hip_w, knee_w = LEG_JOINTS[1 - state.stance]
+        pitch = float(joints[0])
         (hx, hz), (vx_measured, vz_measured) = sim.hip_xz(state)
         vx, vz = self._filtered_hip_velocity(float(vx_measured), float(vz_measured), sim)
-        s = (hx - plan.hip_x0_m) / plan.hip_travel_m
-        s_dot = vx / plan.hip_travel_m
-        t_in = state.time_in_step_s
-        timed = cfg.swing.lift_phase * min(t_in / cfg.swing.lift_time_s, 1.0)
-        s_z = max(s, timed)
-        x, z, dx, dz = swing_point(plan, self.swing_shape, s, s_z)
-        foot_vx = dx * s_dot
-        if s_z > s:
-            foot_vz = dz * (
-                cfg.swing.lift_phase / cfg.swing.lift_time_s if t_in < cfg.swing.lift_time_s else 0.0
-            )
-        else:
-            foot_vz = dz * s_dot
-        rx, rz = x - hx, z - hz
-        reach = cfg.swing.max_reach_fraction * (sim.thigh_length_m + sim.shank_length_m)
-        dist = math.hypot(rx, rz)
-        if dist > reach:
-            rx, rz = rx * reach / dist, rz * reach / dist
-        rel = (rx, rz)
-        hip_rel, knee = self._ik.solve(1 - state.stance, rel, pitch)
-        # Velocity feedforward: foot velocity relative to the hip through the damped leg-Jacobian inverse
-        # (the leg's Jacobian at the thigh's world angle).
-        (j11, j12), (j21, j22) = self._leg.jacobian((hip_rel + pitch, knee)).tolist()
-        ex, ez = foot_vx - vx, foot_vz - vz
-        lam = cfg.ik.jacobian_damping
-        a11 = j11 * j11 + j21 * j21 + lam
-        a12 = j11 * j12 + j21 * j22
-        a22 = j12 * j12 + j22 * j22 + lam
-        b1 = j11 * ex + j21 * ez
-        b2 = j12 * ex + j22 * ez
-        det = a11 * a22 - a12 * a12
-        dphi = (a22 * b1 - a12 * b2) / det
-        dknee = (a11 * b2 - a12 * b1) / det
+        shape = self.swing_shape
+        leg = self._leg
+        w = [{
+            "x0": float(plan.start_xz[0]), "z0": float(plan.start_xz[1]),
+            "xt": float(plan.target_xz[0]), "zt": float(plan.target_xz[1]), "top": plan.apex_z_m,
+            "hip_x0": plan.hip_x0_m, "hip_travel": plan.hip_travel_m,
+            "xfrac": shape.xfrac, "apex_phase": shape.apex_phase, "descent": shape.descent_m_per_phase,
+            "smooth": shape.smooth, "cubic": shape.rise == "cubic",
+            "lift_phase": cfg.swing.lift_phase, "lift_time": cfg.swing.lift_time_s,
+            "reach": cfg.swing.max_reach_fraction * (sim.thigh_length_m + sim.shank_length_m),
+            "thigh": leg.thigh_m, "shank": leg.shank_m, "jacobian_damping": cfg.ik.jacobian_damping,
+            "lean": self.lean_rad, "knee_rad": cfg.stance.knee_rad, "knee_extra": self._knee_extra,
+            "knee_end": cfg.stance.step_down_knee_end_phase,
+            "knee_release": cfg.stance.step_down_knee_release,
+        }]  # fmt: skip
+        # The maths on each side of the IK call: crane_rl.walking.kernels.reference (one source with the
+        # compiled form).
+        out = [0.0] * 6
+        swing_target(w, hx, hz, vx, vz, state.time_in_step_s, out)
+        s, s_dot, rx, rz, ex, ez = out
+        hip_rel, knee = self._ik.solve(1 - state.stance, (rx, rz), pitch)
         q_ref = np.empty(4)
         v_ref = np.empty(4)
-        q_ref[hip_s] = joints[1 + hip_s] + (pitch - self.lean_rad)
-        v_ref[hip_s] = rates[1 + hip_s] + pitch_rate
-        end = cfg.stance.step_down_knee_end_phase
-        extra = self._knee_extra
-        if s < end or cfg.stance.step_down_knee_release == 0.0:
-            blend = min(max(s / end, 0.0), 1.0)
-            knee_bend = extra * blend * blend * (3.0 - 2.0 * blend)
-            knee_rate = extra * 6.0 * blend * (1.0 - blend) * s_dot / end if 0.0 < s < end else 0.0
-        else:
-            span = max(1.0 - end, 1e-9)
-            blend = min((s - end) / span, 1.0)
-            drop = extra * cfg.stance.step_down_knee_release
-            knee_bend = extra - drop * blend * blend * (3.0 - 2.0 * blend)
-            knee_rate = -drop * 6.0 * blend * (1.0 - blend) * s_dot / span if s < 1.0 else 0.0
-        q_ref[knee_s] = cfg.stance.knee_rad + knee_bend
-        v_ref[knee_s] = knee_rate
-        q_ref[hip_w] = hip_rel
-        v_ref[hip_w] = dphi - pitch_rate
-        q_ref[knee_w] = knee
-        v_ref[knee_w] = dknee
+        joint_references(
+            w, state.stance, joints, rates, hip_rel, knee, s, s_dot, ex, ez, [0.0] * 4, q_ref, v_ref
+        )
         return q_ref, v_ref, s
 
     def _transition(
