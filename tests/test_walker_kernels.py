@@ -185,3 +185,26 @@ def test_reference_compiled_uncompiled_and_before(k, py):
             )
     assert 200 < clamped < 1800
     assert hypot_differs < 60 and worst < 1e-12, (hypot_differs, worst)
+
+
+def test_transition_and_hip_filter_compiled_uncompiled_and_before(k, py):
+    rng = np.random.default_rng(4)
+    for _ in range(2000):
+        duration, u = float(rng.uniform(0.01, 0.2)), float(rng.uniform(0.0, 1.0))
+        delta, eps, q_ref, v_ref = (rng.uniform(-1.0, 1.0, 4) for _ in range(4))
+        # The numpy form FootholdGait._transition had.
+        u2, u3 = u * u, u * u * u
+        h00, h10 = 2.0 * u3 - 3.0 * u2 + 1.0, (u3 - 2.0 * u2 + u) * duration
+        d00, d10 = (6.0 * u2 - 6.0 * u) / duration, 3.0 * u2 - 4.0 * u + 1.0
+        before = (q_ref + h00 * delta + h10 * eps, v_ref + d00 * delta + d10 * eps)
+        for kern in (k, py):
+            q_out, v_out = np.empty(4), np.empty(4)
+            kern.transition_offset(u, duration, delta, eps, q_ref, v_ref, q_out, v_out)
+            assert np.array_equal(q_out, before[0]) and np.array_equal(v_out, before[1])
+        alpha, previous = float(rng.uniform(0.0, 1.0)), tuple(float(v) for v in rng.uniform(-1, 1, 2))
+        vx, vz = (float(v) for v in rng.uniform(-1, 1, 2))
+        fast, slow = np.zeros(2), [0.0, 0.0]
+        k.low_pass_hip_velocity(alpha, np.array(previous), vx, vz, fast)
+        py.low_pass_hip_velocity(alpha, previous, vx, vz, slow)
+        expected = [previous[0] + alpha * (vx - previous[0]), previous[1] + alpha * (vz - previous[1])]
+        assert fast.tolist() == slow == expected

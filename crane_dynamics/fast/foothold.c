@@ -360,7 +360,7 @@ static void ik_closed_form(const FootholdParams *c, double pitch, const double *
     const double knee = acos(cos_k);
     const double phi = atan2(-rel[0], -rel[1]);
     const double thigh = phi - atan2(ls * sin(knee), lt + ls * cos(knee));
-    double w = fmod(M_PI - thigh, 2.0 * M_PI); /* _wrap: into (-pi, pi] */
+    double w = fmod(M_PI - thigh, 2.0 * M_PI); /* crane_ik.kernels.two_link.wrap_angle: into (-pi, pi] */
     if (w < 0.0) w += 2.0 * M_PI;
     q[0] = (M_PI - w) - pitch;
     q[1] = knee;

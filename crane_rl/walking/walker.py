@@ -63,6 +63,13 @@ controller), which walks from rest; then the foothold gait takes over. Start-up 
 steps: they are not counted in the foothold errors.
 
 Everything is configured by one :class:`WalkerConfig` (groups by concern; a setting by its dotted path).
+
+The per-tick maths of steps 2-5's references (the phase, the swing point, the reach clamp, the velocity
+feedforward, the step-down knee, the hip-velocity filter, the post-impact transition) is written once, as
+kernels in :mod:`crane_rl.walking.kernels.reference` (the swing point and the leg's closed form in
+:mod:`crane_ik.kernels`), which :meth:`FootholdGait.reference` runs as plain Python and numba compiles
+(:func:`crane_rl.walking.kernels.kernels`); the simulator's fast backend still runs the foothold walker
+in C (``crane_dynamics/fast/foothold.c``) until the rest of the walker is ported.
 """
 
 from __future__ import annotations
@@ -81,7 +88,12 @@ from crane_dynamics.terrain import Terrain
 from crane_ik.analytic import TwoLinkLeg
 from crane_ik.footholds import FootholdPlanner, touchdown_hip_x
 from crane_ik.swing_trajectory import SwingPlan
-from crane_rl.walking.kernels.reference import joint_references, swing_target
+from crane_rl.walking.kernels.reference import (
+    joint_references,
+    low_pass_hip_velocity,
+    swing_target,
+    transition_offset,
+)
 from crane_rl.walking.leg_ik import make_leg_ik
 from crane_rl.walking.walker_config import WalkerConfig, make_joint_controller, stance_gains
 
@@ -417,10 +429,9 @@ class FootholdGait:
         if u >= 1.0:
             return q_ref, v_ref
         delta, eps = self._offset
-        u2, u3 = u * u, u * u * u
-        h00, h10 = 2.0 * u3 - 3.0 * u2 + 1.0, (u3 - 2.0 * u2 + u) * duration
-        d00, d10 = (6.0 * u2 - 6.0 * u) / duration, 3.0 * u2 - 4.0 * u + 1.0
-        return q_ref + h00 * delta + h10 * eps, v_ref + d00 * delta + d10 * eps
+        q_out, v_out = np.empty(4), np.empty(4)
+        transition_offset(u, duration, delta, eps, q_ref, v_ref, q_out, v_out)
+        return q_out, v_out
 
     def _filtered_hip_velocity(self, vx: float, vz: float, sim: HybridSimulator) -> tuple[float, float]:
         """The hip velocity [m/s] low-passed with ``ik.feedforward_filter_s`` (reset at each step start)."""
@@ -430,8 +441,9 @@ class FootholdGait:
             self._hip_velocity_lp = (vx, vz)
             return vx, vz
         alpha = min(sim.config.control_dt_s / tau_s, 1.0)
-        fx = previous[0] + alpha * (vx - previous[0])
-        fz = previous[1] + alpha * (vz - previous[1])
+        out = [0.0, 0.0]
+        low_pass_hip_velocity(alpha, previous, vx, vz, out)
+        fx, fz = out
         self._hip_velocity_lp = (fx, fz)
         return fx, fz
 

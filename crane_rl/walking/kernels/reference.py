@@ -5,7 +5,9 @@ which stays in Python until the IK back-ends are kernels too.
 * :func:`swing_target`: the hip-travel phase and its rate, the vertical phase with the timed lift, the
   swing point (:func:`crane_ik.kernels.swing.swing_point_kernel`), the foot velocity, the reach clamp;
 * :func:`joint_references`: the damped leg-Jacobian velocity feedforward, the stance leg's hip and knee
-  (the step-down knee blend) and the swing leg's joints.
+  (the step-down knee blend) and the swing leg's joints;
+* :func:`low_pass_hip_velocity`: the hip velocity's first-order filter (``ik.feedforward_filter_s``);
+* :func:`transition_offset`: the post-impact offset's cubic Hermite fade (``control.transition_time_s``).
 
 Both read the walker's settings and the current swing by name from ``ws[0]`` (:data:`REFERENCE_STATE`: a
 one-element numpy record array when compiled; a list of one mapping with those keys in plain Python).
@@ -141,4 +143,39 @@ def joint_references(ws, stance, joints, rates, hip_rel, knee, s, s_dot, ex, ez,
     v_ref[hip_w] = dphi - pitch_rate
     q_ref[knee_w] = knee
     v_ref[knee_w] = dknee
+    return 0
+
+
+def low_pass_hip_velocity(alpha, previous, vx, vz, out):
+    """The hip velocity low-passed: ``previous + alpha (v − previous)`` into ``out[0..1]`` [m/s]; returns 0.
+
+    Args:
+        alpha: ``min(dt / τ, 1)`` [-].
+        previous: the filter's last output (2) [m/s].
+        vx, vz: the measured hip velocity [m/s].
+    """
+    out[0] = previous[0] + alpha * (vx - previous[0])
+    out[1] = previous[1] + alpha * (vz - previous[1])
+    return 0
+
+
+def transition_offset(u, duration, delta, eps, q_ref, v_ref, q_out, v_out):
+    """The reference plus the post-impact offset at ``u = t / T`` (< 1) of the transition time ``T`` [s]:
+    ``q_ref + h00(u) δ + h10(u) T ε`` and its rate, for the four joints into ``q_out``, ``v_out``; returns 0.
+
+    Args:
+        u: phase of the transition [-].
+        duration: ``T`` [s].
+        delta, eps: the offset at the step start ``q − q_ref`` [rad], ``v − v_ref`` [rad/s] (4 each).
+        q_ref, v_ref: the planned reference (4 each).
+    """
+    u2 = u * u
+    u3 = u * u * u
+    h00 = 2.0 * u3 - 3.0 * u2 + 1.0
+    h10 = (u3 - 2.0 * u2 + u) * duration
+    d00 = (6.0 * u2 - 6.0 * u) / duration
+    d10 = 3.0 * u2 - 4.0 * u + 1.0
+    for j in range(4):
+        q_out[j] = q_ref[j] + h00 * delta[j] + h10 * eps[j]
+        v_out[j] = v_ref[j] + d00 * delta[j] + d10 * eps[j]
     return 0
