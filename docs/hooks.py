@@ -555,14 +555,18 @@ def ik(results: dict) -> str:
         )
     c = results.get("ik_constraints")
     if c is not None:
+        peak = c.get("peak_knee_deg")  # results written before it was recorded have none
         rows = [
-            [f"`{m}`", _num(c["final_knee_deg"][m], 4), _num(c["max_violation_rad"][m])]
+            [f"`{m}`"]
+            + ([_num(peak[m], 4)] if peak else [])
+            + [_num(c["final_knee_deg"][m], 4), _num(c["max_violation_rad"][m])]
             for m in c["final_knee_deg"]
         ]
+        header = ["method"] + (["peak knee [deg]"] if peak else [])
         out += (
             f"\n**At the joint limit** (a target that needs the knee at {_num(c['required_knee_deg'])}°, "
             f"limit {_num(c['limit_deg'])}°; Fig. 5–6):\n\n"
-            + md_table(["method", "final knee [deg]", "largest limit violation [rad]"], rows)
+            + md_table(header + ["final knee [deg]", "largest limit violation [rad]"], rows)
         )
     return out or "*(not in the results file)*\n"
 
