@@ -207,6 +207,25 @@ def compile_modules(
     return namespace
 
 
+_named: dict[tuple[tuple[str, ...], bool], types.SimpleNamespace] = {}
+
+
+def compile_named_modules(module_names: tuple[str, ...], compiled: bool = True) -> types.SimpleNamespace:
+    """:func:`compile_modules` of the modules named ``module_names`` (imported here), built once per
+    process for each ``(module_names, compiled)``: the kernels of a layer above the dynamics
+    (:mod:`crane_ik.kernels`, :mod:`crane_rl.walking.kernels`).
+
+    Raises:
+        FastBackendError: numba is not installed, two modules define one name, or a compile fails.
+    """
+    key = (tuple(module_names), bool(compiled))
+    known = _named.get(key)
+    if known is None:
+        modules = [importlib.import_module(name) for name in module_names]
+        known = _named[key] = compile_modules(modules, compiled=compiled)
+    return known
+
+
 def _copy(fn: types.FunctionType, scope: dict) -> types.FunctionType:
     clone = types.FunctionType(fn.__code__, scope, fn.__name__, fn.__defaults__, fn.__closure__)
     clone.__qualname__ = fn.__qualname__
@@ -276,6 +295,7 @@ def _call_entry_points(k: types.SimpleNamespace) -> None:
 
 
 __all__ = [
+    "compile_named_modules",
     "COMPILE_ESTIMATE_S",
     "KERNEL_MODULES",
     "compile_modules",

@@ -17,8 +17,6 @@ import types
 #: The IK kernel modules, in binding order (no two may define the same name).
 KERNEL_MODULES = ("crane_ik.kernels.swing", "crane_ik.kernels.two_link", "crane_ik.kernels.leg_ik")
 
-_built: dict[bool, types.SimpleNamespace] = {}
-
 
 def kernels(compiled: bool = True) -> types.SimpleNamespace:
     """The IK kernel functions by name, compiled by numba (default) or as uncompiled copies.
@@ -26,17 +24,9 @@ def kernels(compiled: bool = True) -> types.SimpleNamespace:
     Raises:
         FastBackendError: numba is not installed.
     """
-    known = _built.get(compiled)
-    if known is not None:
-        return known
-    import importlib
+    from crane_dynamics.fast.jit import compile_named_modules
 
-    from crane_dynamics.fast.jit import compile_modules
-
-    modules = [importlib.import_module(name) for name in KERNEL_MODULES]
-    namespace = compile_modules(modules, compiled=compiled)
-    _built[compiled] = namespace
-    return namespace
+    return compile_named_modules(KERNEL_MODULES, compiled)
 
 
 __all__ = ["KERNEL_MODULES", "kernels"]

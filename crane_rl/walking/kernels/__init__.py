@@ -12,8 +12,6 @@ KERNEL_MODULES = (
     "crane_rl.walking.kernels.reference",
 )
 
-_built: dict[bool, types.SimpleNamespace] = {}
-
 
 def kernels(compiled: bool = True) -> types.SimpleNamespace:
     """The walker's kernel functions (and the IK kernels they call) by name, compiled by numba
@@ -22,17 +20,9 @@ def kernels(compiled: bool = True) -> types.SimpleNamespace:
     Raises:
         FastBackendError: numba is not installed.
     """
-    known = _built.get(compiled)
-    if known is not None:
-        return known
-    import importlib
+    from crane_dynamics.fast.jit import compile_named_modules
 
-    from crane_dynamics.fast.jit import compile_modules
-
-    modules = [importlib.import_module(name) for name in KERNEL_MODULES]
-    namespace = compile_modules(modules, compiled=compiled)
-    _built[compiled] = namespace
-    return namespace
+    return compile_named_modules(KERNEL_MODULES, compiled)
 
 
 __all__ = ["KERNEL_MODULES", "kernels"]
