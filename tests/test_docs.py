@@ -5,9 +5,9 @@
 * Its Python tour runs as written, and so do the Python blocks of the site's pages.
 * Its layout table says what ``tests/test_layout.py`` enforces; its command table names every ``crane``
   sub-command.
-* No number is typed by hand: every number quoted with a unit in the prose of README.md or docs/*.md is
-  one of the committed reproduction results (``docs/results/results.json``); the site's pages quote none
-  of their own, the tables are generated (``docs/hooks.py``).
+* No number is typed by hand: the prose of README.md and docs/*.md quotes no number with a unit; the
+  results are rendered from the committed reproduction summary (``docs/results/results.json``) and the
+  tables are generated (``docs/hooks.py``).
 * No tracked file refers to the team's private design notes or to the tracker's issue numbers.
 * ``mkdocs build --strict`` passes (when the ``docs`` extra is installed; CI installs it after the tests
   and builds the site itself, so the site is built once there).
@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import math
 import re
 import shutil
 import subprocess
@@ -148,36 +147,6 @@ def quoted_numbers(text: str) -> list[str]:
     return [m.group(1).replace("−", "-") for m in QUOTED.finditer(prose(text))]
 
 
-def result_numbers() -> set[str]:
-    """Every number of the results file, as it could be quoted: its JSON values printed with 1–6
-    significant digits or 0–4 decimals (and as percentages), and every number written in its texts."""
-    found: set[str] = set()
-
-    def add(x: float) -> None:
-        if not math.isfinite(x):
-            return
-        for v in (x, 100 * x):
-            found.update(f"{v:.{d}g}" for d in range(1, 7))
-            found.update(f"{v:.{d}f}" for d in range(5))
-
-    def walk(node) -> None:
-        if isinstance(node, dict):
-            for value in node.values():
-                walk(value)
-        elif isinstance(node, list):
-            for value in node:
-                walk(value)
-        elif isinstance(node, bool):
-            pass
-        elif isinstance(node, int | float):
-            add(float(node))
-        elif isinstance(node, str):
-            found.update(re.findall(r"\d+(?:\.\d+)?", node))
-
-    walk(json.loads(RESULTS.read_text()))
-    return found
-
-
 def test_the_number_scan_finds_quoted_numbers() -> None:
     """The scan is not vacuous: it sees units in prose and leaves code and figure numbers alone."""
     text = "walks at 0.7 m/s, 18.5° past it, 40 % of steps, 2.5× faster; `--height 0.03` and Fig. 3–4, 5×5"
@@ -185,10 +154,14 @@ def test_the_number_scan_finds_quoted_numbers() -> None:
 
 
 @pytest.mark.parametrize("path", [README, *_pages()], ids=lambda p: str(p.relative_to(ROOT)))
-def test_every_quoted_number_is_a_result(path: Path) -> None:
-    known = result_numbers()
-    stray = [n for n in quoted_numbers(path.read_text()) if n.lstrip("-") not in known]
-    assert not stray, f"{path.relative_to(ROOT)} quotes numbers that are not in {RESULTS.name}: {stray}"
+def test_no_page_quotes_a_number_of_its_own(path: Path) -> None:
+    """The README and the docs' prose quote no measured number: every result on the site is rendered
+    from the committed results file when it is built (a pool match against that file would accept
+    about one in five hand-typed values)."""
+    quoted = quoted_numbers(path.read_text())
+    assert not quoted, (
+        f"{path.relative_to(ROOT)} quotes numbers in its prose: {quoted} (render them from {RESULTS.name})"
+    )
 
 
 # --------------------------------------------------------------------------------------------------
