@@ -34,9 +34,10 @@ def state_transitions(policy_path: str | Path, method: str, steps: int | None = 
         if method == "cddpg":
             increment = corrector(s)
         else:
-            increment = np.clip(corrector.raw(s), -corrector.dq_max, corrector.dq_max)
+            increment = corrector.raw(s)  # the actor's output, dq_max tanh(.): saturated, not constrained
         proposed = s + increment
-        violations.append(bool(np.any((proposed < low - 1e-6) | (proposed > high + 1e-6))))
+        tol = cfg.violation_tol_rad
+        violations.append(bool(np.any((proposed < low - tol) | (proposed > high + tol))))
         s = np.clip(proposed, low, high)
         out.append(s.copy())
     return {"states": np.asarray(out), "violations": np.asarray(violations), "low": low, "high": high}
