@@ -186,11 +186,17 @@ def test_a_mujoco_walk_writes_the_same_files(flat_walks, tmp_path) -> None:
     stance = arrays["stance"].astype(int)
     fz = arrays["foot_force"][np.arange(n), stance, 1]
     assert 60.0 < fz.mean() < 110.0
-    air = arrays["contact_mode"] == 0
-    assert np.all(arrays["foot_force"][air] == 0.0)
-    # The recorded floating state is MuJoCo's own (crane's relabelling is exact).
-    q, _ = run.result.floating()
-    assert q[0, 1] == pytest.approx(0.6933, abs=1e-3)
+    # What a sceptic computes from the file alone: every recorded contact force pushes and lies in the
+    # friction cone (1e-9 N of rounding), torques and joint speeds stay within the URDF's limits.
+    force, mode = arrays["foot_force"], arrays["contact_mode"]
+    touching = mode != 0
+    mu = run.result.friction_mu
+    assert np.all(force[touching][:, 1] >= 0.0)
+    assert np.all(np.abs(force[touching][:, 0]) <= mu * force[touching][:, 1] + 1e-9)
+    params = run.result.crane.params
+    assert np.all(np.abs(arrays["tau"]) <= np.asarray(params.effort_limits_nm) + 1e-12)
+    _, v = run.result.floating()  # (x, z, pitch, q1..q4) rates
+    assert np.all(np.abs(v[:, 3:]) <= np.asarray(params.velocity_limits_radps))
 
 
 class _Limp:

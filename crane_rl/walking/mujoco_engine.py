@@ -403,7 +403,7 @@ class MujocoHost:
             return event
         terrain, foot = self.sim.terrain, state.stance_foot_xz
         if not terrain.is_support(float(foot[0])) and foot[1] < self._lowest - self.sim.config.miss_depth_m:
-            return Event(EventKind.MISSED_STONE, state.t_s, float(foot[0]), "stance foot fell into a gap")
+            return Event(EventKind.FALL, state.t_s, float(foot[0]), "the stance foot fell into a gap")
         if contacts.links:
             words = " and ".join(_LINK_WORDS[name] for name in contacts.links)
             x = float(self.sim.hip_xz(state)[0][0])
