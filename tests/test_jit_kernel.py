@@ -374,3 +374,42 @@ def test_an_edit_to_a_called_function_in_another_module_recompiles(tmp_path):
     assert value == 4.0 and second != first
     assert err.count("compiling the fast backend (numba), once: ~") == 1
     assert sorted(p.name for p in (tmp_path / "cache").iterdir()) == sorted([first, second])
+
+
+def _timed_walk(crane, backend: str, gait: TimedGait, pause_s: float | None = None, change=None):
+    sim = HybridSimulator(crane, flat(), SimConfig(backend=backend, max_time_s=1.5))
+    rollout = sim.start(gait, timed_gait_start(sim), None, False)
+    if pause_s is not None:
+        rollout.advance(until_t_s=pause_s)
+        change(gait)
+    rollout.advance()
+    return rollout.finish()
+
+
+@pytest.mark.parametrize(
+    "case",
+    ["hf limits reassigned", "gait setting changed mid-run", "controller gain changed mid-run"],
+)
+def test_the_fast_timed_walk_runs_the_settings_the_python_runs(crane, case) -> None:
+    """What the Python reads (a controller's captured tables, the gait's config every tick) is what the
+    compiled ticks run: before, a reassigned HF limit and a setting changed between two advance calls
+    were silently ignored by the compiled path (0.53 and 0.59 rad from the reference walk)."""
+
+    def build() -> TimedGait:
+        controller = HFController()
+        if case == "hf limits reassigned":
+            controller.torque_limits_nm = np.full(4, 8.0)  # documented read-only: neither backend uses it
+        return TimedGait(joint_controller=controller)
+
+    def change(gait: TimedGait) -> None:
+        if case == "gait setting changed mid-run":
+            gait.config.target_speed_mps = 0.7
+            gait.config.swing_knee_peak_rad = 0.5
+        elif case == "controller gain changed mid-run":
+            gait.joint_controller = HFController.default_config(kp=np.full(4, 90.0))
+
+    pause = None if case == "hf limits reassigned" else 0.5
+    fast = _timed_walk(crane, "fast", build(), pause, change)
+    ref = _timed_walk(crane, "reference", build(), pause, change)
+    assert fast.qp.shape == ref.qp.shape
+    assert np.max(np.abs(fast.qp - ref.qp)) < 1e-9

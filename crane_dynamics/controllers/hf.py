@@ -327,13 +327,17 @@ class HFController(JointController):
         ]
         # The tables of the kernel (crane_dynamics.kernels.control.hf_torque) as lists: plain Python indexes
         # them faster than arrays, the compiled backend packs the same numbers (kernel_table()).
-        table = self.kernel_table()
+        table = self._tables()
         self._kernel_args = tuple(table[name] for name in _KERNEL_TABLE)
 
     def kernel_table(self) -> dict[str, list]:
         """The law's tables in the form of :func:`crane_dynamics.kernels.control.hf_torque`'s arguments:
         ``scale_e``, ``scale_de`` [grid units per rad, per rad/s], ``slope_e``, ``slope_de`` [N m per grid
-        unit], ``limit_nm`` (4 each) and ``coef`` (4 joints x 16 cells x 4 coefficients)."""
+        unit], ``limit_nm`` (4 each) and ``coef`` (4 joints x 16 cells x 4 coefficients) — the very numbers
+        :meth:`torque` runs, fixed when the controller is built (so both backends run the same law)."""
+        return dict(zip(_KERNEL_TABLE, self._kernel_args, strict=True))
+
+    def _tables(self) -> dict[str, list]:
         n = LEVELS.size
         return {
             "scale_e": self._scale[:N_JOINTS].tolist(),

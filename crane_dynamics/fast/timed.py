@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from crane_dynamics.coordinates import JOINT_FROM_PINNED_TORQUE, RELABEL_INV, TORQUE_MAP
+from crane_dynamics.fast.build import FastBackendError
 from crane_dynamics.fast.kernel import (
     ANGLE_MARGIN_RAD,
     FORCE_MARGIN_N,
@@ -137,6 +138,9 @@ class CompiledTimedGait:
         self.gait = gait
         self.gait_record = gait_record
         self.ctrl_record = ctrl_record
+        # The joint controller ctrl_record holds (an HF controller's tables are fixed when it is built).
+        self._packed = gait.joint_controller
+        self._gait_values = tuple(getattr(gait.config, setting) for setting in TIMED_GAIT_SETTINGS.values())
 
     def ticks(self, sim: HybridSimulator, chunk: int = 4096) -> TimedTicks:
         """The chunked runner of this gait in ``sim`` (compiles the kernels on first use).
@@ -147,7 +151,32 @@ class CompiledTimedGait:
         return TimedTicks(sim, self, chunk)
 
     def pack(self, walkers: _Walkers, i: int = 0) -> None:
-        """The gait's per-step state into walker ``i``'s record."""
+        """The gait's settings (read again: one changed between two ``advance`` calls is honoured, as the
+        Python reads them every tick) and its per-step state into walker ``i``'s record."""
+        config = self.gait.config
+        values = tuple(getattr(config, setting) for setting in TIMED_GAIT_SETTINGS.values())
+        if values != self._gait_values:  # a record field costs about a microsecond to set
+            g = self.gait_record[0]
+            for name, value in zip(TIMED_GAIT_SETTINGS, values, strict=True):
+                g[name] = value
+            self._gait_values = values
+        controller = self.gait.joint_controller
+        if controller is not self._packed:  # replaced between two advance calls
+            ctrl = joint_ctrl_record(controller)
+            if ctrl is None:
+                raise FastBackendError(
+                    "the timed gait's joint controller was replaced during the rollout by one without a "
+                    "compiled form; start a new rollout (or use backend='reference')"
+                )
+            self.ctrl_record[...] = ctrl
+            self._packed = controller
+        elif self.ctrl_record[0]["kind"] == PD_KIND:  # PD gains are attributes the Python reads each tick
+            c = self.ctrl_record[0]
+            c["kp"], c["kd"] = controller.kp, controller.kd
+            c["limit_nm"] = controller.torque_limits_nm
+        self._pack_state(walkers, i)
+
+    def _pack_state(self, walkers: _Walkers, i: int) -> None:
         walkers.f[i, walkers.thigh] = self.gait._swing_thigh_start
         walkers.f[i, walkers.knee] = self.gait._swing_knee_start
 
