@@ -689,25 +689,5 @@ RESULT_BLOCKS = {
 def events_table() -> str:
     from crane_dynamics import events
 
-    comments = _member_comments(inspect.getsource(events.EventKind))
-    words = getattr(events, "REASON_TEXT", {})
-    rows = []
-    for kind in events.EventKind:
-        text = words.get(kind) or comments.get(kind.name, "")
-        rows.append([f"`{kind.value}`", _rst_to_md(text)])
+    rows = [[f"`{kind.value}`", _rst_to_md(events.REASON_TEXT[kind])] for kind in events.EventKind]
     return md_table(["kind", "what happened"], rows)
-
-
-def _member_comments(source: str) -> dict[str, str]:
-    """``{NAME: text}`` of ``#: text`` comments above ``NAME = ...`` lines."""
-    out, pending = {}, []
-    for line in source.splitlines():
-        stripped = line.strip()
-        if stripped.startswith("#:"):
-            pending.append(stripped[2:].strip())
-            continue
-        match = re.match(r"^([A-Z_]+)\s*=", stripped)
-        if match and pending:
-            out[match.group(1)] = " ".join(pending)
-        pending = []
-    return out

@@ -408,18 +408,10 @@ def walker_mjcf(crane, terrain, friction_mu: float, config: MujocoConfig | None 
 """
 
 
-def foot_geom_names() -> tuple[str, str]:
-    """Names of the foot spheres (and sites) in :func:`walker_mjcf`, left then right."""
-    from crane_dynamics.model import FOOT_FRAMES
-
-    return tuple(FOOT_FRAMES)  # type: ignore[return-value]
-
-
 __all__ = [
     "MUJOCO_CONES",
     "MUJOCO_INTEGRATORS",
     "MujocoConfig",
-    "foot_geom_names",
     "mjcf",
     "substeps",
     "terrain_boxes",

@@ -24,8 +24,6 @@ from crane_rl.walking.walks import WalkRun, WalkSpec, failure_reason, simulate_w
 #: Two runs' footholds have diverged at the first touchdown where their foot x differ by more than this
 #: [m] (or where one run landed and the other did not).
 DIVERGENCE_M = 0.01
-#: Engine names as the report says them.
-ENGINE_WORDS = {"crane": "crane", "mujoco": "MuJoCo"}
 
 
 def _finite(value) -> float | None:
@@ -237,7 +235,6 @@ def mujoco_settings(spec: WalkSpec) -> dict:
 
 __all__ = [
     "DIVERGENCE_M",
-    "ENGINE_WORDS",
     "compare_runs",
     "cross_engine_task",
     "divergence",
