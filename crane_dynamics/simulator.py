@@ -84,9 +84,9 @@ class SimConfig:
             is split into ``round(control_dt_s / free_step_s)`` equal steps).
         backend: ``"reference"`` runs every control period in Python on ``pin.aba``; ``"fast"`` runs
             the quiet periods of a controller that has a compiled form (``controller.compiled(sim)``: the
-            timed gait, the foothold walker with PD / HF, HFCDDPG and HFCDDPG-CL) compiled (the timed
-            gait's as numba-compiled copies of the kernels its Python classes run, the foothold walker's in C)
-            on dynamics generated from the same Pinocchio model (:mod:`crane_dynamics.fast`), and hands
+            timed gait, the foothold walker with PD / HF, HFCDDPG and HFCDDPG-CL) compiled (numba-compiled
+            copies of the kernels their Python runs) on dynamics generated from the same Pinocchio model
+            (:mod:`crane_dynamics.fast`), and hands
             every period where a guard could fire (touchdown, force, speed, fall, time limit, an IK probe,
             an active contact filter) to the Python loop, which decides (the same results to 1e-9). A
             controller without a compiled form runs the Python loop on either backend.
@@ -352,7 +352,6 @@ class HybridSimulator:
         self._speed_limits = np.asarray(self.params.velocity_limits_radps, dtype=float)
         self._mass_kg = float(self.params.total_mass_kg)
         self.contact_data = crane.pinned.createData()
-        self._fast_dynamics = None
 
     @property
     def thigh_length_m(self) -> float:
@@ -564,28 +563,12 @@ class HybridSimulator:
         rollout.advance()
         return rollout.finish()
 
-    @property
-    def fast_dynamics(self):
-        """The compiled dynamics of this model (:class:`crane_dynamics.fast.FastDynamics`), built on first
-        use (generated C, compiled once per model and cached on disk).
-
-        Raises:
-            FastBackendError: no C compiler, or the compile failed.
-        """
-        if self._fast_dynamics is None:
-            from crane_dynamics.fast.kernel import FastDynamics
-
-            self._fast_dynamics = FastDynamics(self.crane)
-        return self._fast_dynamics
-
     def _compiled_ticks(self, controller: GaitController):
         """The runner of ``controller``'s quiet periods on the fast backend when it has a compiled form
-        (``compiled(sim)``): its own ``ticks(sim)`` (the timed gait's numba kernels,
-        :class:`~crane_dynamics.fast.timed.TimedTicks`) or a C kernel's
-        :class:`~crane_dynamics.fast.kernel.CompiledTicks`; else None.
+        (``compiled(sim)``, whose ``ticks(sim)`` is a :class:`~crane_dynamics.fast.timed.ChunkedTicks`: the
+        timed gait's, the foothold walker's); else None.
 
-        Without numba or a C compiler the rollout runs the reference loop (same results, slower) and says
-        so once.
+        Without numba the rollout runs the reference loop (same results, slower) and says so once.
         """
         if self.config.backend != "fast":
             return None
@@ -594,11 +577,9 @@ class HybridSimulator:
         if spec is None:
             return None
         from crane_dynamics.fast.build import FastBackendError, warn_unavailable
-        from crane_dynamics.fast.kernel import CompiledTicks
 
-        make = getattr(spec, "ticks", None)
         try:
-            return make(self) if make is not None else CompiledTicks(self, spec)
+            return spec.ticks(self)
         except FastBackendError as exc:
             warn_unavailable(exc)
             return None

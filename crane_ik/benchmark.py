@@ -294,7 +294,7 @@ def benchmark_method(robot: BenchmarkRobot, problems: Problems, name: str, repea
     )
 
 
-#: Row name of the compiled IKSolver path (``qp-daqp`` iterated in C, :mod:`crane_ik.compiled`).
+#: Row name of the compiled IKSolver path (``qp-daqp`` iterated by a numba kernel, :mod:`crane_ik.compiled`).
 COMPILED_ROW = "qp-daqp-c"
 
 

@@ -3,8 +3,9 @@
 For a planar two-link leg — the swing foot relative to the hip of a CRANE-structured model
 (:func:`~crane_ik.kinematics.crane_swing_foot_from_hip`) — and the ``qp-daqp`` method, the iteration of
 :func:`crane_ik.solve.solve_ik` (Levenberg–Marquardt ratio control, stall and stationarity checks, the
-``reached`` verdict) runs in C (``crane_dynamics/fast/foothold.c``, the same code the simulator's fast
-backend uses inside its tick), with the 2-variable box QP solved exactly (tested against DAQP). A solve
+``reached`` verdict) runs compiled by numba (:func:`crane_ik.kernels.leg_ik.leg_ik_solve`, the kernel the
+simulator's fast backend runs inside its tick too), with the 2-variable box QP solved exactly (tested
+against DAQP). A solve
 that needs the saddle probe goes back to the Python iteration, which decides. The leg's lengths are
 measured from the kinematics and the closed form is checked against Pinocchio's position and Jacobian at
 construction (to 1e-12), so a model that is not such a leg gets no compiled path.
@@ -12,7 +13,6 @@ construction (to 1e-12), so a model that is not such a leg gets no compiled path
 
 from __future__ import annotations
 
-import ctypes
 import math
 
 import numpy as np
@@ -33,42 +33,41 @@ def measured_leg_lengths(kinematics: FootKinematics) -> tuple[float, float]:
     return thigh, straight - thigh
 
 
-def leg_ik_params(solver, out, thigh_m: float, shank_m: float):
-    """Fill ``out`` (a ``LegIk``) from an :class:`~crane_ik.solve.IKSolver` with a ``qp-daqp`` method;
-    None when the method has no compiled form (another method, the paper's full steps)."""
+def leg_ik_record(solver, thigh_m: float, shank_m: float) -> np.ndarray | None:
+    """The settings of an :class:`~crane_ik.solve.IKSolver` with a ``qp-daqp`` method as a one-element
+    :data:`~crane_ik.kernels.leg_ik.LEG_IK` record array; None when the method has no compiled form
+    (another method, the paper's full steps, no joint limits)."""
+    from crane_ik.kernels.leg_ik import LEG_IK
     from crane_ik.methods.qp import DaqpBoxQP
     from crane_ik.solve import DEFAULT_REACH_TOLERANCE_M, DEFAULT_STALL_RAD
 
     method = solver.method
     if type(method) is not DaqpBoxQP or method.paper_iteration or method.limits is None:
         return None
-    out.thigh_m, out.shank_m = thigh_m, shank_m
-    out.max_iterations = solver.max_iterations
-    out.damping, out.lm_damping = method.damping, method.lm_damping
-    out.tolerance_m = solver.tolerance_m
-    out.stall_rad = DEFAULT_STALL_RAD
-    out.reach_tolerance_m = DEFAULT_REACH_TOLERANCE_M
-    out.lower[:] = method.limits.lower_rad.tolist()
-    out.upper[:] = method.limits.upper_rad.tolist()
+    out = np.zeros(1, LEG_IK)
+    k = out[0]
+    k["thigh_m"], k["shank_m"] = thigh_m, shank_m
+    k["max_iterations"] = solver.max_iterations
+    k["damping"], k["lm_damping"] = method.damping, method.lm_damping
+    k["tolerance_m"] = solver.tolerance_m
+    k["stall_rad"] = DEFAULT_STALL_RAD
+    k["reach_tolerance_m"] = DEFAULT_REACH_TOLERANCE_M
+    k["lower"] = method.limits.lower_rad
+    k["upper"] = method.limits.upper_rad
     return out
 
 
 class CompiledLegIK:
     """The compiled solve of one :class:`~crane_ik.solve.IKSolver` (built by :func:`compile_leg_ik`)."""
 
-    def __init__(self, solver, lib, params) -> None:
-        from crane_dynamics.fast.kernel import IkOutcome
-
+    def __init__(self, solver, kernels, record: np.ndarray) -> None:
         self.solver = solver
-        self.params = params
-        self._fn = lib.crane_leg_ik
-        self._fn.restype = ctypes.c_int
-        self._outcome = IkOutcome()
+        self.record = record
+        self._solve = kernels.leg_ik_solve
+        self._outcome = np.zeros(5)
+        self._scratch = np.zeros(12)
         self._q = np.zeros(2)
         self._target = np.zeros(2)
-        pointer = ctypes.POINTER(ctypes.c_double)
-        self._q_ptr = self._q.ctypes.data_as(pointer)
-        self._target_ptr = self._target.ctypes.data_as(pointer)
 
     def solve(self, target: np.ndarray, q_start: np.ndarray):
         """The :class:`~crane_ik.solve.IKResult` from ``q_start`` (validated), or None when the Python
@@ -80,22 +79,19 @@ class CompiledLegIK:
         self._target[0] = target[0] - origin_x
         self._target[1] = target[1] - origin_z
         self._q[:] = q_start
-        pitch = ctypes.c_double(float(q_full[CRANE_PITCH_INDEX]))
-        if self._fn(
-            ctypes.byref(self.params), pitch, self._target_ptr, self._q_ptr, ctypes.byref(self._outcome)
-        ):
+        pitch = float(q_full[CRANE_PITCH_INDEX])
+        if self._solve(self.record, pitch, self._target, self._q, self._outcome, self._scratch):
             return None
-        out = self._outcome
-        status = SolveStatus(IK_STATUSES[out.status])
-        foot = np.array((out.foot[0] + origin_x, out.foot[1] + origin_z))
-        return IKResult(self._q.copy(), out.status == 0, out.error_m, out.iterations, status, foot)
+        status_code, iterations, error_m, fx, fz = self._outcome.tolist()
+        status = SolveStatus(IK_STATUSES[int(status_code)])
+        foot = np.array((fx + origin_x, fz + origin_z))
+        return IKResult(self._q.copy(), status_code == 0, error_m, int(iterations), status, foot)
 
 
 def compile_leg_ik(solver) -> CompiledLegIK | None:
     """The compiled path of ``solver`` (an :class:`~crane_ik.solve.IKSolver`), or None when it has none:
-    not CRANE's two-joint swing leg relative to the hip, not ``qp-daqp``, or no C compiler."""
+    not CRANE's two-joint swing leg relative to the hip, not ``qp-daqp``, or no numba."""
     from crane_dynamics.fast.build import FastBackendError
-    from crane_dynamics.fast.kernel import LegIk
 
     kin = solver.kinematics
     model = kin.model
@@ -109,41 +105,36 @@ def compile_leg_ik(solver) -> CompiledLegIK | None:
     ):
         return None
     thigh, shank = measured_leg_lengths(kin)
-    params = leg_ik_params(solver, LegIk(), thigh, shank)
-    if params is None:
+    record = leg_ik_record(solver, thigh, shank)
+    if record is None:
         return None
     try:
-        from crane_dynamics.fast.kernel import FastDynamics
-        from crane_dynamics.model import default_crane
+        from crane_ik.kernels import kernels
 
-        lib = FastDynamics(default_crane()).lib
+        k = kernels()
     except FastBackendError:
         return None
-    if not _closed_form_matches(kin, lib, params):
+    if not _closed_form_matches(kin, k, record):
         return None
-    return CompiledLegIK(solver, lib, params)
+    compiled = CompiledLegIK(solver, k, record)
+    compiled.solve(np.zeros(2), np.clip(np.zeros(2), record[0]["lower"], record[0]["upper"]))  # load it now
+    return compiled
 
 
-def _closed_form_matches(kin: FootKinematics, lib, params) -> bool:
+def _closed_form_matches(kin: FootKinematics, k, record: np.ndarray) -> bool:
     """The compiled leg's position and Jacobian equal Pinocchio's at a few poses and pitches."""
-    pointer = ctypes.POINTER(ctypes.c_double)
     saved = kin._q_full.copy()
     rng = np.random.default_rng(0)
+    lengths = float(record[0]["thigh_m"]), float(record[0]["shank_m"])
     try:
         for _ in range(4):
             reference = np.zeros(kin.model.nq)
             reference[CRANE_PITCH_INDEX] = rng.uniform(-0.6, 0.6)
             kin.set_reference_configuration(reference)
-            q = np.ascontiguousarray(rng.uniform(-1.5, 1.5, 2))
+            q = rng.uniform(-1.5, 1.5, 2)
             foot, jac = kin.position_and_jacobian(q)
             p, j = np.empty(2), np.empty(4)
-            lib.crane_leg_fk(
-                ctypes.byref(params),
-                ctypes.c_double(reference[CRANE_PITCH_INDEX]),
-                q.ctypes.data_as(pointer),
-                p.ctypes.data_as(pointer),
-                j.ctypes.data_as(pointer),
-            )
+            k.leg_fk(*lengths, float(reference[CRANE_PITCH_INDEX]), float(q[0]), float(q[1]), p, j)
             if np.max(np.abs(p - foot)) > 1e-12 or np.max(np.abs(j.reshape(2, 2) - jac)) > 1e-12:
                 return False
     finally:
@@ -151,4 +142,4 @@ def _closed_form_matches(kin: FootKinematics, lib, params) -> bool:
     return True
 
 
-__all__ = ["IK_STATUSES", "CompiledLegIK", "compile_leg_ik", "leg_ik_params", "measured_leg_lengths"]
+__all__ = ["IK_STATUSES", "CompiledLegIK", "compile_leg_ik", "leg_ik_record", "measured_leg_lengths"]

@@ -478,7 +478,7 @@ class IKSolver:
             if compiled and self._compiled is None:
                 raise InvalidOptionError(
                     "no compiled IK for this solver: it needs CRANE's two-joint swing leg relative to the "
-                    "hip (crane_swing_foot_from_hip), the qp-daqp method and a C compiler"
+                    "hip (crane_swing_foot_from_hip), the qp-daqp method and numba"
                 )
 
     @property

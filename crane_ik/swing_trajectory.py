@@ -19,7 +19,8 @@ it at any x.
 The walker (:mod:`crane_rl.walking.walker`) runs the same function on the hip-travel phase, with its own
 shape: the foot reaches the foothold's x at ``xfrac`` < 1, rises along a quarter sine (it leaves the
 ground with a vertical velocity, clear of the toe), keeps descending past ``s = 1`` until touchdown, and
-optionally a minimum-jerk x and cosine rise (``smooth``); ``foothold.c`` repeats that form in C.
+optionally a minimum-jerk x and cosine rise (``smooth``); both run
+:func:`crane_ik.kernels.swing.swing_point_kernel`.
 
 The paper's foothold on flat ground is ``p_d = T_s / 2 · v`` (:func:`flat_ground_foothold_offset_m`).
 """

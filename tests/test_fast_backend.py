@@ -141,21 +141,6 @@ def test_fast_is_the_default_and_a_controller_without_compiled_form_runs_the_ref
     assert np.array_equal(out[0].qp, out[1].qp) and np.array_equal(out[0].t, out[1].t)
 
 
-def test_without_a_compiler_the_timed_gait_still_runs_compiled(crane, monkeypatch):
-    """The timed gait's fast path is numba over the generated Python dynamics: no C compiler needed."""
-    monkeypatch.setenv("CC", "no-such-cc-for-crane")
-    monkeypatch.setattr(build, "_loaded", {})
-    monkeypatch.setattr(build, "_warned", False)
-    sim = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.5, backend="fast"))
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        assert sim._compiled_ticks(TimedGait()) is not None
-        fast = sim.run(TimedGait(), timed_gait_start(sim))
-    sim_ref = HybridSimulator(crane, flat(), SimConfig(max_time_s=0.5, backend="reference"))
-    ref = sim_ref.run(TimedGait(), timed_gait_start(sim_ref))
-    np.testing.assert_allclose(fast.qp, ref.qp, rtol=0, atol=1e-9)
-
-
 def test_without_numba_the_reference_runs_with_one_warning(crane, monkeypatch):
     """The kernels cannot be compiled (numba missing): the rollout runs the reference loop, bit for bit, and
     says so once."""
@@ -175,23 +160,23 @@ def test_without_numba_the_reference_runs_with_one_warning(crane, monkeypatch):
     assert np.array_equal(fast.qp, ref.qp)
 
 
-def test_without_a_compiler_the_foothold_walker_runs_the_reference_with_one_warning(crane, monkeypatch):
-    """The foothold walker's fast path is still the hand-written C: without a compiler it runs the reference
-    loop, bit for bit, and says so once."""
+def test_without_numba_the_foothold_walker_runs_the_reference_with_one_warning(crane, monkeypatch):
+    """The foothold walker's kernels cannot be compiled (numba missing): it runs the reference loop, bit
+    for bit, and says so once."""
     from crane_dynamics.gait import standing_start
     from crane_rl.walking.walker import FootholdGait
     from crane_rl.walking.walker_config import default_walker_config
 
-    monkeypatch.setenv("CC", "no-such-cc-for-crane")
-    monkeypatch.setattr(build, "_loaded", {})
+    monkeypatch.setattr(jit, "_built", {})
     monkeypatch.setattr(build, "_warned", False)
+    monkeypatch.setitem(__import__("sys").modules, "numba", None)  # import numba raises ImportError
     runs = []
     for backend in ("fast", "reference"):
         terrain = flat()
         sim = HybridSimulator(crane, terrain, SimConfig(max_time_s=0.4, backend=backend))
         gait = FootholdGait(terrain, default_walker_config({"control.controller": "hf"}))
         if backend == "fast":
-            with pytest.warns(RuntimeWarning, match="needs a C compiler.*reference backend instead"):
+            with pytest.warns(RuntimeWarning, match="needs numba.*reference backend instead"):
                 runs.append(sim.run(gait, standing_start(sim)))
         else:
             runs.append(sim.run(gait, standing_start(sim)))
@@ -265,28 +250,34 @@ def _numbers(tree, prefix=""):
     return out
 
 
-def test_concurrent_builds_of_one_library_both_succeed(tmp_path):
-    """Two processes building the same library into an empty cache at once (as a process pool's workers
-    do): each builds in its own temporary folder and renames, so both load it."""
+def test_concurrent_compiles_into_one_cache_both_succeed(tmp_path):
+    """Two processes compiling the kernels into an empty cache at once (as a process pool's workers do):
+    both run, with the same numbers, and a third process loads the cache without compiling."""
     import subprocess
     import sys
 
     code = (
+        "from crane_dynamics.gait import TimedGait, timed_gait_start\n"
         "from crane_dynamics.model import default_crane\n"
-        "from crane_dynamics.fast.kernel import FastDynamics\n"
-        "import numpy as np\n"
-        "a, f = FastDynamics(default_crane()).aba(np.zeros(5), np.zeros(5), np.zeros(5))\n"
-        "print(float(f[1]))\n"
+        "from crane_dynamics.simulator import HybridSimulator, SimConfig\n"
+        "from crane_dynamics.terrain import flat\n"
+        "sim = HybridSimulator(default_crane(), flat(), SimConfig(max_time_s=0.3))\n"
+        "assert sim._compiled_ticks(TimedGait()) is not None\n"
+        "print(repr(float(sim.run(TimedGait(), timed_gait_start(sim)).qp[-1, 0])))\n"
     )
     env = {**__import__("os").environ, "CRANE_CACHE_DIR": str(tmp_path / "cache")}
-    procs = [
-        subprocess.Popen(
+
+    def start():
+        return subprocess.Popen(
             [sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
         )
-        for _ in range(2)
-    ]
-    outs = [p.communicate(timeout=120) for p in procs]
+
+    procs = [start() for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
     assert all(p.returncode == 0 for p in procs), outs
-    weights = {float(o[0]) for o in outs}
-    assert len(weights) == 1 and weights.pop() > 70.0  # the standing chain's weight on its foot [N]
-    assert len(list((tmp_path / "cache").glob("*.so"))) == 1
+    assert len({o[0] for o in outs}) == 1
+    assert any("compiling the fast backend" in o[1] for o in outs)
+    third = start()
+    out, err = third.communicate(timeout=120)
+    assert third.returncode == 0 and out == outs[0][0], (out, err)
+    assert "compiling" not in err  # loaded from the cache

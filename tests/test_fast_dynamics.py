@@ -1,4 +1,4 @@
-"""The generated C dynamics against Pinocchio: ABA, ground force, RNEA, gravity, frames and RK4."""
+"""The generated dynamics (numba) against Pinocchio: ABA, ground force, RNEA, gravity, frames and RK4."""
 
 from __future__ import annotations
 
@@ -8,25 +8,49 @@ import pytest
 
 from crane_dynamics.contact import stance_force
 from crane_dynamics.exceptions import ModelError
-from crane_dynamics.fast import build
-from crane_dynamics.fast.build import FastBackendError, load_library
-from crane_dynamics.fast.codegen import (
-    GENERATED_FILE,
-    GENERATED_PY_FILE,
-    generate_python_source,
-    generate_source,
-    planar_chain,
-)
-from crane_dynamics.fast.kernel import FastDynamics
+from crane_dynamics.fast import jit
+from crane_dynamics.fast.codegen import GENERATED_PY_FILE, generate_python_source, planar_chain
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
 
 TOL = 1e-12
 
 
+class _Dynamics:
+    """The compiled kernels' dynamics with their outputs returned."""
+
+    def __init__(self, k):
+        self.k = k
+
+    def aba(self, q, v, tau):
+        a, f = np.empty(5), np.empty(2)
+        self.k.aba(q, v, tau, a, f)
+        return a, f
+
+    def rnea(self, q, v, a):
+        tau = np.empty(5)
+        self.k.rnea(q, v, a, tau)
+        return tau
+
+    def gravity(self, q):
+        g = np.empty(5)
+        self.k.gravity(q, g)
+        return g
+
+    def frames(self, q):
+        xz = np.empty(2 * self.k.NFRAMES)
+        self.k.frames(q, xz)
+        return {name: xz[2 * i : 2 * i + 2] for i, name in enumerate(self.k.FRAME_NAMES)}
+
+    def integrate(self, q, v, tau, h, n, integrator):
+        q, v = np.array(q, dtype=float), np.array(v, dtype=float)
+        self.k.integrate(q, v, tau, h, n, integrator, np.zeros(5), False, np.zeros((self.k.SCRATCH_ROWS, 5)))
+        return q, v
+
+
 @pytest.fixture(scope="module")
 def fast(crane):
-    return FastDynamics(crane)
+    return _Dynamics(jit.kernels_for(crane.pinned))
 
 
 def _states(n: int, seed: int = 0):
@@ -70,12 +94,8 @@ def test_compiled_integrator_matches_the_reference(crane, fast, integrator):
         _close(v_got, v_ref)
 
 
-def test_committed_generated_files_are_current(crane):
-    """``python -m crane_dynamics.fast.codegen`` rewrites both (the C and the Python dynamics, from one
-    trace); CI fails here when either is stale."""
-    assert GENERATED_FILE.read_text() == generate_source(crane.pinned), (
-        "crane_dynamics/fast/pinned_dynamics.c is out of date: run python -m crane_dynamics.fast.codegen"
-    )
+def test_committed_generated_file_is_current(crane):
+    """``python -m crane_dynamics.fast.codegen`` rewrites it; CI fails here when it is stale."""
     assert GENERATED_PY_FILE.read_text() == generate_python_source(crane.pinned), (
         "crane_dynamics/fast/pinned_dynamics.py is out of date: run python -m crane_dynamics.fast.codegen"
     )
@@ -91,39 +111,20 @@ def test_generator_refuses_a_non_planar_chain():
 
 
 def test_a_generated_model_change_changes_the_dynamics(crane):
-    """The numbers are folded in from the model: a heavier torso gives another library, whose ABA is
-    the heavier model's (``pin.aba`` on it), not the shipped one's."""
-    import ctypes
-
+    """The numbers are folded in from the model: a heavier torso gives other kernels (their own cache
+    folder), whose ABA is the heavier model's (``pin.aba`` on it), not the shipped one's."""
     model = crane.pinned.copy()
     inertia = model.inertias[3]
     model.inertias[3] = pin.Inertia(inertia.mass * 1.5, inertia.lever, inertia.inertia)
-    source = generate_source(model)
-    assert source != generate_source(crane.pinned)
-    lib = load_library(source)
-    assert lib is not load_library(generate_source(crane.pinned))
-    pointer = ctypes.POINTER(ctypes.c_double)
+    source = generate_python_source(model)
+    assert source != generate_python_source(crane.pinned)
+    assert jit.kernel_folder(source) != jit.kernel_folder(generate_python_source(crane.pinned))
+    heavy = _Dynamics(jit.kernels_for(model, compiled=False))
     data, shipped = model.createData(), crane.pinned.createData()
     for q, v, tau in _states(20, seed=5):
-        a, f = np.empty(5), np.empty(2)
-        lib.crane_aba_force(*(x.ctypes.data_as(pointer) for x in (q, v, tau, a, f)))
+        a, _ = heavy.aba(q, v, tau)
         _close(a, pin.aba(model, data, q, v, tau))
         assert np.max(np.abs(a - pin.aba(crane.pinned, shipped, q, v, tau))) > 1e-3
-
-
-def test_missing_compiler_is_a_clear_error(monkeypatch, tmp_path, crane):
-    monkeypatch.setenv("CC", "no-such-cc-for-crane")
-    monkeypatch.setattr(build, "_loaded", {})
-    with pytest.raises(FastBackendError, match="needs a C compiler.*backend='reference'"):
-        load_library(generate_source(crane.pinned))
-
-
-def test_compile_error_names_the_compiler_output(monkeypatch, tmp_path):
-    monkeypatch.setenv("CRANE_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(build, "_loaded", {})
-    with pytest.raises(FastBackendError, match="compiling the fast backend failed"):
-        load_library("this is not C;")
-    assert not list(tmp_path.glob("*.so"))  # nothing half-built is left to load
 
 
 def test_mujoco_model_is_the_same_chain(crane):
@@ -148,22 +149,3 @@ def test_mujoco_model_is_the_same_chain(crane):
         tau_p = np.concatenate([[0.0], tau[1:]])
         scale = max(1.0, float(np.max(np.abs(pin.aba(crane.pinned, pdata, q, v, tau_p)))))
         assert np.max(np.abs(data.qacc - pin.aba(crane.pinned, pdata, q, v, tau_p))) <= 1e-11 * scale
-
-
-def test_a_structure_out_of_step_with_its_mirror_is_refused():
-    from crane_dynamics.fast.kernel import check_layouts
-
-    class WrongSizes:
-        def crane_struct_sizes(self, out, n):
-            for i in range(n):
-                out[i] = 1
-            return n
-
-    class WrongCount:
-        def crane_struct_sizes(self, out, n):
-            return n + 1
-
-    with pytest.raises(FastBackendError, match="SimParams is 1 bytes in C .* out of step"):
-        check_layouts(WrongSizes())
-    with pytest.raises(FastBackendError, match="shares .* structures .* out of step"):
-        check_layouts(WrongCount())

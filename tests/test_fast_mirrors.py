@@ -1,5 +1,6 @@
-"""The fast backend compiles only the exact classes its C mirrors: a user's subclass (or an instance with a
-method replaced) walks on the reference loop, the same as on the reference backend, and one line says so."""
+"""The fast backend compiles only the exact classes its compiled code mirrors: a user's subclass (or an
+instance with a method replaced) walks on the reference loop, the same as on the reference backend, and one
+line says so."""
 
 from __future__ import annotations
 
@@ -9,8 +10,8 @@ import warnings
 import numpy as np
 import pytest
 
-from crane_dynamics.fast import kernel
-from crane_dynamics.fast.kernel import ReferenceLoopWarning, mirrors
+from crane_dynamics.fast import compiled_form
+from crane_dynamics.fast.compiled_form import ReferenceLoopWarning, mirrors
 from crane_dynamics.gait import TimedGait, timed_gait_start
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_dynamics.terrain import flat
@@ -20,7 +21,8 @@ from crane_rl.walking.walker_config import default_walker_config
 
 @pytest.fixture(autouse=True)
 def _fresh_notices(monkeypatch):
-    monkeypatch.setattr(kernel, "_said_reference_loop", set())
+    monkeypatch.setattr(compiled_form, "_said_reference_loop", set())
+    monkeypatch.setattr(compiled_form, "_said_no_form", set(), raising=False)  # "... has no compiled form"
 
 
 class Offset(FootholdGait):
@@ -78,7 +80,7 @@ def test_a_walker_subclass_walks_the_same_on_both_backends(crane):
 
 
 def test_a_replaced_controller_torque_runs_on_the_reference_loop(crane):
-    """An HF controller whose ``torque`` is replaced on the instance (a scaled law): the C's HF would not
+    """An HF controller whose ``torque`` is replaced on the instance (a scaled law): the compiled HF would not
     run it, so the walk is Python's on the fast backend too."""
 
     def scaled(terrain):

@@ -1,6 +1,7 @@
 """The timed gait's fast path from one source: the kernels of :mod:`crane_dynamics.kernels` compiled by numba
 are bit for bit the same functions run as plain Python (what the reference classes call), the generated
-Python dynamics are bit for bit the generated C, and the compiled code is cached by the hash of every
+Python dynamics compiled are bit for bit the generated Python uncompiled and Pinocchio's to 1e-12, and the
+compiled code is cached by the hash of every
 source it depends on (an edit to a function another one calls recompiles both)."""
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ from crane_dynamics.coordinates import JOINT_FROM_PINNED_TORQUE, RELABEL_INV
 from crane_dynamics.fast import jit
 from crane_dynamics.fast import pinned_dynamics as generated
 from crane_dynamics.fast.codegen import GENERATED_PY_FILE, generate_python_source
-from crane_dynamics.fast.kernel import FastDynamics
 from crane_dynamics.fast.timed import joint_ctrl_record, timed_gait_record
 from crane_dynamics.gait import TimedGait, gravity_compensation, timed_gait_start
 from crane_dynamics.model import default_crane
@@ -58,27 +58,39 @@ def _same(a, b) -> bool:
 
 
 # -- the generated dynamics ---------------------------------------------------------------------------
-def test_the_python_dynamics_are_the_generated_c_bit_for_bit(crane, k):
-    """The same trace written as C and as Python: uncompiled and numba-compiled Python give the C's numbers
-    to the last bit, and Pinocchio's to 1e-12 (relative to the quantity's scale)."""
-    fast, data = FastDynamics(crane), crane.pinned.createData()
-    out = {name: np.empty(n) for name, n in (("a", 5), ("f", 2), ("tau", 5), ("g", 5), ("xz", 10))}
+def test_the_generated_dynamics_compiled_equal_uncompiled_and_pinocchio(crane, k):
+    """The generated Python dynamics numba-compiled give the uncompiled Python's numbers to the last bit,
+    and Pinocchio's to 1e-12 (relative to the quantity's scale): ABA, RNEA, gravity and the frames."""
+    model, data = crane.pinned, crane.pinned.createData()
+    frame_ids = [model.getFrameId(name) for name in k.FRAME_NAMES]
+    assert tuple(k.FRAME_NAMES) == tuple(generated.FRAME_NAMES) and len(frame_ids) == k.NFRAMES
+    sizes = (("a", 5), ("f", 2), ("tau", 5), ("g", 5), ("xz", 2 * k.NFRAMES))
+    plain = {name: np.empty(n) for name, n in sizes}
+    fast = {name: np.empty(n) for name, n in sizes}
+
+    def close(got, want) -> bool:
+        return float(np.max(np.abs(got - want))) <= 1e-12 * max(1.0, float(np.max(np.abs(want))))
+
     for q, v, tau in _states(200, seed=11):
-        a_c, f_c = fast.aba(q, v, tau)
-        for aba in (generated.aba, k.aba):
-            aba(q, v, tau, out["a"], out["f"])
-            assert _same(out["a"], a_c) and _same(out["f"], f_c)
-        scale = max(1.0, float(np.max(np.abs(a_c))))
-        assert np.max(np.abs(out["a"] - pin.aba(crane.pinned, data, q, v, tau))) <= 1e-12 * scale
-        for rnea in (generated.rnea, k.rnea):
-            rnea(q, v, tau, out["tau"])
-            assert _same(out["tau"], fast.rnea(q, v, tau))
-        for gravity in (generated.gravity, k.gravity):
-            gravity(q, out["g"])
-            assert _same(out["g"], fast.gravity(q))
-        for frames in (generated.frames, k.frames):
-            frames(q, out["xz"])
-            assert _same(out["xz"], np.concatenate(list(fast.frames(q).values())))
+        generated.aba(q, v, tau, plain["a"], plain["f"])
+        k.aba(q, v, tau, fast["a"], fast["f"])
+        assert _same(fast["a"], plain["a"]) and _same(fast["f"], plain["f"])
+        assert close(fast["a"], pin.aba(model, data, q, v, tau))
+        generated.rnea(q, v, fast["a"], plain["tau"])
+        k.rnea(q, v, fast["a"], fast["tau"])
+        assert _same(fast["tau"], plain["tau"])
+        assert close(fast["tau"], pin.rnea(model, data, q, v, fast["a"]))
+        assert close(fast["tau"], tau)  # RNEA of ABA's accelerations: the torque back
+        generated.gravity(q, plain["g"])
+        k.gravity(q, fast["g"])
+        assert _same(fast["g"], plain["g"])
+        assert close(fast["g"], pin.computeGeneralizedGravity(model, data, q))
+        generated.frames(q, plain["xz"])
+        k.frames(q, fast["xz"])
+        assert _same(fast["xz"], plain["xz"])
+        pin.framesForwardKinematics(model, data, q)
+        want = np.concatenate([data.oMf[i].translation[[0, 2]] for i in frame_ids])
+        assert close(fast["xz"], want)
 
 
 def test_another_model_gets_its_own_generated_python(crane):

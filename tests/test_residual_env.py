@@ -71,7 +71,7 @@ def test_a_walk_stepped_here_is_the_policy_walk(backend) -> None:
     here = walk.run.result
     assert here.termination == direct.result.termination
     # The reference backend runs the same Python either way; on the fast one the env's held ticks run
-    # in C (the policy walk with a Python policy in Python): the backends' agreement, 1e-9.
+    # compiled (the policy walk with a Python policy in Python): the backends' agreement, 1e-9.
     tol = 0.0 if backend == "reference" else 1e-9
     assert here.t.shape == direct.result.t.shape
     for name in ("t", "qp", "vp", "tau"):

@@ -1,42 +1,48 @@
-"""The foothold walker's compiled form (``crane_dynamics/fast/foothold.c``) against its Python: the
-pieces, every IK call of a recorded walk, every tick from the same state, and whole walks."""
+"""The foothold walker's compiled form (the numba-compiled kernels of :mod:`crane_rl.walking.kernels`,
+driven by :mod:`crane_rl.walking.walker_compiled`) against its Python and the libraries: the pieces
+(compiled, uncompiled and the Python classes, DAQP, Pinocchio, IKSolver), every IK call of a recorded walk,
+every tick from the same state, and whole walks."""
 
 from __future__ import annotations
 
-import ctypes
+import dataclasses
 
 import numpy as np
 import pytest
 
 from crane_dynamics.coordinates import TORQUE_MAP
-from crane_dynamics.fast.kernel import CompiledTicks, FootholdState, JointCtrl, joint_ctrl
+from crane_dynamics.fast.timed import joint_ctrl_record
 from crane_dynamics.simulator import HybridSimulator, SimConfig
 from crane_ik.kinematics import crane_swing_foot_from_hip
 from crane_ik.swing_trajectory import swing_point
 from crane_rl.walking.leg_ik import CraneIKLegIK
+from crane_rl.walking.walker_compiled import FootholdTicks, foothold_settings
 from crane_rl.walking.walks import WalkSpec, simulate_walk
 
-_P = ctypes.POINTER(ctypes.c_double)
 
-
-def _ptr(x: np.ndarray):
-    return x.ctypes.data_as(_P)
+def _same(a, b) -> bool:
+    """Bit for bit (NaN equal to NaN)."""
+    return np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True)
 
 
 @pytest.fixture(scope="module")
 def walked():
-    """A short reference walk (the walker after it, its simulator) and the walker's compiled form."""
+    """A short reference walk (the walker after it, its simulator), the walker's compiled form, and the
+    compiled walker's kernels compiled and as uncompiled copies."""
+    from crane_rl.walking.kernels import foothold_kernels
+
     run = simulate_walk(WalkSpec(terrain="stairs", controller="hf", steps=3, backend="reference"))
     sim = HybridSimulator(run.result.crane, run.terrain, SimConfig())
     compiled = run.controller.compiled(sim)
     assert compiled is not None
-    return run, sim, compiled, sim.fast_dynamics.lib
+    k, py = foothold_kernels(sim.crane.pinned), foothold_kernels(sim.crane.pinned, compiled=False)
+    return run, sim, compiled, k, py
 
 
 def test_box_qp_is_daqps_answer(walked):
     import daqp
 
-    lib = walked[3]
+    k, py = walked[3], walked[4]
     rng = np.random.default_rng(0)
     worst = 0.0
     for _ in range(3000):
@@ -45,8 +51,9 @@ def test_box_qp_is_daqps_answer(walked):
         linear = rng.normal(size=2) * rng.choice([1e-3, 1.0])
         lower = -rng.uniform(0.0, 1.0, 2) * rng.choice([1e-3, 1.0])
         upper = rng.uniform(0.0, 1.0, 2) * rng.choice([1e-3, 1.0])
-        x = np.empty(2)
-        lib.crane_box_qp2(_ptr(hessian), _ptr(linear), _ptr(lower), _ptr(upper), _ptr(x))
+        args = (*hessian.ravel().tolist(), *linear.tolist(), *lower.tolist(), *upper.tolist())
+        x = np.array(k.box_qp2(*args))
+        assert tuple(x.tolist()) == tuple(py.box_qp2(*args))  # compiled = uncompiled, bit for bit
         ref, _, flag, _ = daqp.solve(
             hessian, linear, np.zeros((0, 2)), upper, lower, np.zeros(2, dtype=np.int32)
         )
@@ -58,7 +65,9 @@ def test_box_qp_is_daqps_answer(walked):
 
 @pytest.mark.parametrize("leg", [0, 1])
 def test_leg_kinematics_match_pinocchio(walked, leg):
-    compiled, lib = walked[2], walked[3]
+    compiled, k, py = walked[2], walked[3], walked[4]
+    lengths = float(compiled.leg_ik[leg]["thigh_m"]), float(compiled.leg_ik[leg]["shank_m"])
+    assert min(lengths) > 0.1  # the walker's own leg lengths, not an empty record
     kin = crane_swing_foot_from_hip(("left", "right")[leg])
     rng = np.random.default_rng(leg)
     reference = np.zeros(7)
@@ -68,16 +77,20 @@ def test_leg_kinematics_match_pinocchio(walked, leg):
         kin.set_reference_configuration(reference)
         foot, jac = kin.position_and_jacobian(q)
         p, j = np.empty(2), np.empty(4)
-        lib.crane_leg_fk(
-            ctypes.byref(compiled.params.ik[leg]), ctypes.c_double(pitch), _ptr(q), _ptr(p), _ptr(j)
-        )
+        k.leg_fk(*lengths, pitch, float(q[0]), float(q[1]), p, j)
+        p_py, j_py = [0.0, 0.0], [0.0] * 4
+        py.leg_fk(*lengths, pitch, float(q[0]), float(q[1]), p_py, j_py)
+        assert _same(p, p_py) and _same(j, j_py)
         np.testing.assert_allclose(p, foot, rtol=0, atol=1e-14)
         np.testing.assert_allclose(j.reshape(2, 2), jac, rtol=0, atol=1e-14)
 
 
 def test_ik_gives_iksolvers_answer_on_every_call_of_a_walk(monkeypatch):
-    """Each IK call of a recorded stairs walk, from the same warm start: the compiled IK equals
-    ``IKSolver.solve`` (DAQP) to 1e-9 rad, or hands the call to it (a saddle probe)."""
+    """Each IK call of a recorded stairs walk, from the same warm start: the compiled IK (the walker's
+    ``leg_ik`` records, the kernel its tick calls) equals ``IKSolver.solve`` (DAQP) to 1e-9 rad, or hands
+    the call to it (a saddle probe)."""
+    from crane_rl.walking.kernels import foothold_kernels
+
     calls = []
     solve = CraneIKLegIK.solve
 
@@ -92,14 +105,12 @@ def test_ik_gives_iksolvers_answer_on_every_call_of_a_walk(monkeypatch):
     monkeypatch.undo()
     sim = HybridSimulator(run.result.crane, run.terrain, SimConfig())
     compiled = run.controller.compiled(sim)
-    lib = sim.fast_dynamics.lib
-    lib.crane_leg_ik.restype = ctypes.c_int
+    k = foothold_kernels(sim.crane.pinned)
+    outcome, scratch = np.zeros(5), np.zeros(12)
     handed, worst = 0, 0.0
     for leg, target, pitch, warm, answer in calls:
         q = warm.copy()
-        code = lib.crane_leg_ik(
-            ctypes.byref(compiled.params.ik[leg]), ctypes.c_double(pitch), _ptr(target), _ptr(q), None
-        )
+        code = k.leg_ik_solve(compiled.leg_ik[leg : leg + 1], pitch, target, q, outcome, scratch)
         if code:
             handed += 1
             continue
@@ -110,35 +121,36 @@ def test_ik_gives_iksolvers_answer_on_every_call_of_a_walk(monkeypatch):
 
 
 def test_swing_point_and_joint_controllers_match_python(walked):
-    run, _, compiled, lib = walked
+    """The swing point from the walker's own reference state (what the compiled tick reads) and each joint
+    controller from its record: compiled equal to uncompiled bit for bit, and to the Python classes."""
+    run, sim, _, k, py = walked
     gait = run.controller
     plan = gait._plan
-    w = FootholdState()
-    w.start_x, w.start_z = plan.start_xz
-    w.target_x, w.target_z = plan.target_xz
-    w.apex_z = plan.apex_z_m
+    r = gait.reference_state(sim)
+    head = (r["x0"], r["z0"], r["xt"], r["zt"], r["top"], r["xfrac"], r["apex_phase"], r["descent"])
+    head += (r["smooth"], r["cubic"])
     out = np.empty(4)
     for s in np.linspace(-0.2, 1.4, 161):
         for s_z in (s, max(s, 0.3), max(s, 0.6)):
-            lib.crane_swing_point(
-                ctypes.byref(compiled.params),
-                ctypes.byref(w),
-                ctypes.c_double(s),
-                ctypes.c_double(s_z),
-                _ptr(out),
-            )
+            k.swing_point_kernel(*head, float(s), float(s_z), out)
+            plain = [0.0] * 4
+            py.swing_point_kernel(*head, float(s), float(s_z), plain)
+            assert _same(out, plain)
             np.testing.assert_allclose(
                 out, swing_point(plan, gait.swing_shape, float(s), float(s_z)), rtol=0, atol=1e-14
             )
     rng = np.random.default_rng(1)
     for controller in (*gait.joint_controllers, gait.startup_controller):
-        c: JointCtrl = joint_ctrl(controller)
+        record = joint_ctrl_record(controller)
+        assert record is not None
         for _ in range(500):
             q, v, qr, vr = (
                 np.ascontiguousarray(rng.normal(size=4) * scale) for scale in (0.5, 5.0, 0.5, 5.0)
             )
-            tau = np.empty(4)
-            lib.crane_joint_torque(ctypes.byref(c), _ptr(q), _ptr(v), _ptr(qr), _ptr(vr), _ptr(tau))
+            tau, tau_py = np.empty(4), np.empty(4)
+            assert k.joint_torque(record[0], q, v, qr, vr, tau) == 0
+            assert py.joint_torque(record[0], q, v, qr, vr, tau_py) == 0
+            assert _same(tau, tau_py)
             np.testing.assert_allclose(tau, controller.torque(q, v, qr, vr), rtol=0, atol=1e-12)
 
 
@@ -163,7 +175,7 @@ def _restore(gait, saved) -> None:
 def test_foothold_ticks_match_the_reference_tick_by_tick(monkeypatch, terrain, controller):
     """Every compiled tick of a walk against the walker's Python law and the reference integrator from
     the same state and the same walker state: torque, next state and logged reference to 1e-9."""
-    original = CompiledTicks.run
+    original = FootholdTicks.run
     compared = []
 
     def one_tick(self, state, armed, max_ticks):
@@ -185,7 +197,7 @@ def test_foothold_ticks_match_the_reference_tick_by_tick(monkeypatch, terrain, c
             compared.append(start.step_index)
         return n
 
-    monkeypatch.setattr(CompiledTicks, "run", one_tick)
+    monkeypatch.setattr(FootholdTicks, "run", one_tick)
     run = simulate_walk(WalkSpec(terrain=terrain, controller=controller, steps=5, seed=3))
     assert len(compared) > 0.95 * len(run.result.t), (len(compared), len(run.result.t))
     assert max(compared) >= 3  # foothold steps were compared, not only the start-up
@@ -223,16 +235,15 @@ def test_whole_foothold_walks_agree(terrain, controller, ik):
     for key in ("success", "steps", "termination"):
         assert runs[1].metrics[key] == runs[0].metrics[key]
     assert runs[1].metrics["contact_filter"]["calls"] == runs[0].metrics["contact_filter"]["calls"]
-    # The IK's outcomes are counted in C too (the walker's metrics say how its solves ended).
+    # The IK's outcomes are counted in the compiled tick too (the walker's metrics say how its solves ended).
     assert runs[1].metrics.get("ik_outcomes") == runs[0].metrics.get("ik_outcomes")
     if ik == "qp-daqp":
         assert sum(runs[0].metrics["ik_outcomes"].values()) > 1000
 
 
-#: An off-default value for each setting the compiled walker packs, each its own (the defaults share values —
-#: apex and lift phase are both 0.5 — so two swapped fields would pass at the defaults). The settings come
-#: from the packer's own tables (``PACKED_SETTINGS``, ``PACKED_FILTER_SETTINGS``, ``PACKED_GAINS``): a setting
-#: added there and not here fails the test below until it is given a value.
+#: An off-default value for each setting the compiled walker reads (by name, from the walker, every chunk),
+#: each its own (the defaults share values — apex and lift phase are both 0.5 — so two swapped fields would
+#: pass at the defaults).
 OFF_DEFAULT = {
     "start.steps": 3,
     "swing.xfrac": 0.82,
@@ -270,22 +281,13 @@ STARTUP_OFF_DEFAULT = {
     "target_speed_mps": 0.78,
     "speed_gain_rad_per_mps": 0.16,
 }
-# Packed but not varied here: ``ik.method`` (``ik_closed_form``, a choice of solver: both are walked by
+# Read but not varied here: ``ik.method`` (``ik_closed_form``, a choice of solver: both are walked by
 # test_whole_foothold_walks_agree), ``control.controller`` (the joint controller's kind: PD and HF walks
 # there too), the leg lengths (the model's, not settings).
 
 
-def _packed_walker_paths() -> list[str]:
-    from crane_rl.walking.walker_compiled import PACKED_FILTER_SETTINGS, PACKED_GAINS, PACKED_SETTINGS
-
-    gains = [path for paths in PACKED_GAINS.values() for path in paths]
-    return [*PACKED_SETTINGS.values(), *PACKED_FILTER_SETTINGS.values(), *gains]
-
-
 def _with_startup(monkeypatch, startup):
     """Walks whose foothold walker starts up on the timed gait ``startup`` (its ``startup_config``)."""
-    import dataclasses
-
     from crane_rl.walking import walks
 
     build = walks.build_controller
@@ -296,25 +298,6 @@ def _with_startup(monkeypatch, startup):
     )
 
 
-def test_the_off_default_values_cover_every_packed_setting():
-    from crane_dynamics.fast.kernel import TIMED_GAIT_SETTINGS
-    from crane_rl.walking.walker_config import default_walker_config
-
-    paths = _packed_walker_paths()
-    missing = sorted(set(paths) - set(OFF_DEFAULT) - set(SWITCHES))
-    assert not missing, f"give each packed setting an off-default value in OFF_DEFAULT: {missing}"
-    assert not sorted(set(OFF_DEFAULT) - set(paths)), "OFF_DEFAULT names a setting the walker does not pack"
-    assert set(SWITCHES) <= set(paths)
-    assert set(TIMED_GAIT_SETTINGS.values()) == {*STARTUP_OFF_DEFAULT, "gravity_compensation"}
-    defaults = default_walker_config()
-    for path, value in OFF_DEFAULT.items():
-        group, name = path.split(".")
-        default = getattr(getattr(defaults, group), name)
-        assert tuple(np.atleast_1d(default)) != tuple(np.atleast_1d(value)), path
-    floats = [v for v in OFF_DEFAULT.values() if isinstance(v, float)]
-    assert len(set(floats)) == len(floats)  # no two settings share a value
-
-
 @pytest.mark.parametrize(
     "terrain, switches, startup_gravity",
     [
@@ -323,12 +306,27 @@ def test_the_off_default_values_cover_every_packed_setting():
         ("flat", True, False),  # the start-up without gravity compensation hits the stairs' first riser
     ],
 )
-def test_every_packed_setting_reaches_the_compiled_walker(monkeypatch, terrain, switches, startup_gravity):
+def test_every_off_default_setting_reaches_the_compiled_walker(
+    monkeypatch, terrain, switches, startup_gravity
+):
     """The compiled walker reads each setting from the field that holds it: the reference and fast walks
-    agree with every packed setting off its default (the switches both ways)."""
+    agree with every setting of OFF_DEFAULT and STARTUP_OFF_DEFAULT off its default at once (the switches
+    both ways), and differ from the default walk."""
+    from crane_dynamics.fast.compiled_form import TIMED_GAIT_SETTINGS
     from crane_dynamics.gait import GaitConfig
     from crane_rl.walking.walker_config import default_walker_config
 
+    defaults = default_walker_config()
+    for path, value in OFF_DEFAULT.items():
+        group, name = path.split(".")
+        default = getattr(getattr(defaults, group), name)
+        assert tuple(np.atleast_1d(default)) != tuple(np.atleast_1d(value)), path
+    floats = [v for v in OFF_DEFAULT.values() if isinstance(v, float)]
+    assert len(set(floats)) == len(floats)  # no two settings share a value
+    assert set(TIMED_GAIT_SETTINGS.values()) == {*STARTUP_OFF_DEFAULT, "gravity_compensation"}
+    startup_defaults = GaitConfig()
+    for name, value in STARTUP_OFF_DEFAULT.items():
+        assert getattr(startup_defaults, name) != value, name
     overrides = {**OFF_DEFAULT, **dict.fromkeys(SWITCHES, switches), "control.controller": "hf"}
     walker = default_walker_config(overrides)
     _with_startup(monkeypatch, GaitConfig(**STARTUP_OFF_DEFAULT, gravity_compensation=startup_gravity))
@@ -337,8 +335,13 @@ def test_every_packed_setting_reaches_the_compiled_walker(monkeypatch, terrain, 
         for b in ("reference", "fast")
     ]
     sim = HybridSimulator(runs[1].result.crane, runs[1].terrain, SimConfig())
-    compiled = runs[1].controller.compiled(sim)
-    assert compiled is not None and compiled.params.startup.step_time_s == 0.36
+    gait = runs[1].controller
+    compiled = gait.compiled(sim)
+    assert compiled is not None and compiled.gait_record[0]["step_time_s"] == 0.36
+    settings = foothold_settings(gait, sim, compiled._correction)
+    assert settings["startup_steps"] == 3 and settings["transition_time_s"] == 0.1
+    assert settings["filter_min_normal_force_n"] == 6.5 and settings["filter_mu"] == 0.66
+    assert settings["gravity_compensation"] == switches
     ref, fast = runs[0].result, runs[1].result
     assert ref.steps >= 5  # past the start-up (and on the stairs a step down included by step 7)
     assert (fast.termination, fast.steps, len(fast.t)) == (ref.termination, ref.steps, len(ref.t))
@@ -351,47 +354,112 @@ def test_every_packed_setting_reaches_the_compiled_walker(monkeypatch, terrain, 
     assert not np.array_equal(default.result.qp[: len(fast.qp)], fast.qp[: len(default.result.qp)])
 
 
-#: HFCDDPG-CL's residual settings off their defaults (``PACKED_RESIDUAL_SETTINGS``), each its own value.
+def _foothold_rollout(crane, backend: str, pause_s: float, change):
+    """A foothold walk on flat ground run by ``sim.start``/``advance``, with ``change(gait)`` between two
+    ``advance`` calls (at ``pause_s``; ``change`` None: none)."""
+    from crane_dynamics.gait import standing_start
+    from crane_dynamics.terrain import flat
+    from crane_rl.walking.walker import FootholdGait
+    from crane_rl.walking.walker_config import default_walker_config
+
+    terrain = flat()
+    sim = HybridSimulator(crane, terrain, SimConfig(backend=backend, max_time_s=6.0))
+    gait = FootholdGait(terrain, default_walker_config({"control.controller": "hf"}))
+    rollout = sim.start(gait, standing_start(sim), 8)
+    rollout.advance(until_t_s=pause_s)
+    assert rollout.state.step_index >= gait.config.start.steps + 1  # the foothold gait walks already
+    if change is not None:
+        change(gait)
+    rollout.advance()
+    return rollout.finish(), gait, sim, rollout
+
+
+@pytest.mark.parametrize(
+    "path, value",
+    [
+        ("swing.clearance_m", 0.09),  # the next steps' plans (made in Python at touchdown)
+        ("stance.knee_rad", 0.33),  # the reference state the compiled ticks read
+        ("ik.feedforward_filter_s", 0.03),  # the compiled walker's settings (FOOTHOLD_SETTINGS)
+    ],
+)
+def test_a_setting_changed_between_two_advance_calls_is_honoured(path, value):
+    """A walker setting changed halfway through a rollout (``gait.config`` replaced between two
+    ``advance`` calls): the fast backend's compiled ticks run the new value, as the reference does — the
+    walks agree to 1e-9 and differ from the walk without the change."""
+    group, name = path.split(".")
+
+    def change(gait) -> None:
+        section = getattr(gait.config, group)
+        assert getattr(section, name) != value
+        gait.config = dataclasses.replace(
+            gait.config, **{group: dataclasses.replace(section, **{name: value})}
+        )
+
+    crane = walked_crane()
+    pause = 2.0
+    fast, gait, sim, rollout = _foothold_rollout(crane, "fast", pause, change)
+    assert gait.compiled(sim) is not None and rollout._compiled is not None  # the ticks ran compiled
+    ref, _, _, _ = _foothold_rollout(crane, "reference", pause, change)
+    unchanged, _, _, _ = _foothold_rollout(crane, "fast", pause, None)
+    assert ref.steps >= 6, ref.steps
+    assert (fast.termination, fast.steps, len(fast.t)) == (ref.termination, ref.steps, len(ref.t))
+    np.testing.assert_allclose(fast.qp, ref.qp, rtol=0, atol=1e-9)
+    n = min(len(unchanged.t), len(fast.t))
+    assert np.max(np.abs(unchanged.qp[:n] - fast.qp[:n])) > 1e-3  # the change moved the walk
+
+
+#: HFCDDPG-CL's residual settings off their defaults, each its own value.
 RESIDUAL_OFF_DEFAULT = {
     "decision_period_ticks": 7,
     "dq_max_rad": (0.045, 0.055),
     "obs_scale": (0.05, 0.11, 2.8, 3.2, 0.9, 0.33, 0.18),
     # The phase clip binds at no decision tick of these walks (the phase passes 1 by < 0.01, in the last
     # ticks before a late touchdown, and max_phase may not be below 1): the walks cannot show it, so the
-    # test reads it (with the others) from the packed fields too.
+    # test reads it (with the others) from the settings the compiled walker reads too.
     "max_phase": 1.2,
+}
+#: The compiled walker's setting (``FOOTHOLD_SETTINGS`` field) -> the ``ResidualConfig`` field it holds.
+RESIDUAL_SETTINGS = {
+    "residual_period_ticks": "decision_period_ticks",
+    "residual_dq_max": "dq_max_rad",
+    "residual_obs_scale": "obs_scale",
+    "residual_max_phase": "max_phase",
 }
 
 
-def test_every_packed_residual_setting_reaches_the_compiled_walker():
+def test_every_residual_setting_reaches_the_compiled_walker():
     """The residual's interface (decision period, Δq_max, scales, phase clip) and its joint limits (here
     tighter than the joints', so that they bind) read from the fields that hold them."""
-    import dataclasses
-
+    from crane_rl.walking.kernels.foothold import FOOTHOLD_SETTINGS
     from crane_rl.walking.residual import ResidualConfig, ResidualCorrection, load_residual_policy
-    from crane_rl.walking.walker_compiled import PACKED_RESIDUAL_SETTINGS
 
-    assert set(PACKED_RESIDUAL_SETTINGS.values()) == set(RESIDUAL_OFF_DEFAULT)
+    assert set(RESIDUAL_SETTINGS.values()) == set(RESIDUAL_OFF_DEFAULT)
+    assert {n for n in FOOTHOLD_SETTINGS.names if n.startswith("residual_") and n != "residual_on"} == {
+        *RESIDUAL_SETTINGS,
+        "residual_external",
+    }
     defaults = ResidualConfig()
     for name, value in RESIDUAL_OFF_DEFAULT.items():
         assert getattr(defaults, name) != value, name
     crane = walked_crane()
     params = crane.params
+    lower, upper = params.lower_limits_rad + 0.02, params.upper_limits_rad - 0.02
     runs = []
     for backend in ("reference", "fast"):
         policy = load_residual_policy()
         config = dataclasses.replace(policy.config, **RESIDUAL_OFF_DEFAULT)
-        lower, upper = params.lower_limits_rad + 0.02, params.upper_limits_rad - 0.02
         correction = ResidualCorrection(policy, lower, upper, config)
         spec = WalkSpec(terrain="stairs", controller="hfcddpg-cl", steps=6, backend=backend)
         runs.append(simulate_walk(spec, crane, correction=correction))
     sim = HybridSimulator(crane, runs[1].terrain, SimConfig())
     compiled = runs[1].controller.compiled(sim)
-    assert compiled is not None and compiled.params.residual.on
-    packed = compiled.params.residual
-    for c_name, setting in PACKED_RESIDUAL_SETTINGS.items():
-        value = np.ravel(getattr(packed, c_name))
-        np.testing.assert_array_equal(value, RESIDUAL_OFF_DEFAULT[setting], err_msg=c_name)
+    assert compiled is not None and compiled.residual_on
+    settings = foothold_settings(runs[1].controller, sim, compiled._correction)
+    assert settings["residual_on"] and not settings["residual_external"]
+    for field, setting in RESIDUAL_SETTINGS.items():
+        np.testing.assert_array_equal(np.ravel(settings[field]), RESIDUAL_OFF_DEFAULT[setting], err_msg=field)
+    np.testing.assert_array_equal(settings["lower_rad"], lower)
+    np.testing.assert_array_equal(settings["upper_rad"], upper)
     ref, fast = runs[0].result, runs[1].result
     assert ref.steps >= 4, ref.steps
     assert (fast.termination, fast.steps, len(fast.t)) == (ref.termination, ref.steps, len(ref.t))
@@ -438,30 +506,41 @@ def walked_crane():
 
 
 def test_hfcddpg_correction_matches_python(walked):
-    """The four corrector networks, the quadrant choice and the constraint layer against
-    ``SwingLegCorrection`` on random references and deviations (every quadrant, limits binding)."""
+    """The four corrector networks (packed as the compiled walker packs them), the quadrant choice and the
+    constraint layer against ``SwingLegCorrection`` (numpy) on random references and deviations (every
+    quadrant, limits binding): compiled equal to uncompiled bit for bit, and to the numpy to 1e-12."""
+    from crane_rl.learning.kernels.mlp import MAX_WIDTH
     from crane_rl.walking.hfcddpg import SwingLegCorrection, load_quadrant_corrector
-    from crane_rl.walking.walker_compiled import _correction
+    from crane_rl.walking.walker_compiled import _correction_settings
 
-    run = walked[0]
+    run, k, py = walked[0], walked[3], walked[4]
     params = run.result.crane.params
     python = SwingLegCorrection(load_quadrant_corrector(), params.lower_limits_rad, params.upper_limits_rad)
-    correction, keep = _correction(python)
-    assert correction is not None and correction.on
-    lib = walked[3]
+    packed = _correction_settings(python)
+    assert packed is not None
+    networks, values = packed
+    assert values["correction_on"] and not values["residual_on"]
+    lower, upper = values["lower_rad"], values["upper_rad"]
     rng = np.random.default_rng(4)
+    quadrants = set()
     for _ in range(400):
         stance = int(rng.integers(2))
         q_ref = rng.uniform(params.lower_limits_rad, params.upper_limits_rad)
         joints = np.concatenate([[0.1], q_ref + rng.normal(size=4) * 0.05])
-        command, increment = np.empty(4), np.empty(2)
-        hip_w, knee_w = (2, 3) if stance == 0 else (0, 1)
-        lib.crane_correct_swing_leg(
-            ctypes.byref(correction), _ptr(joints), hip_w, knee_w, _ptr(q_ref), _ptr(command), _ptr(increment)
-        )
+        hip_w = 2 if stance == 0 else 0
+        outs = []
+        for ns in (k, py):
+            command, increment, scratch = np.empty(4), np.empty(2), np.zeros(4 + 2 * MAX_WIDTH)
+            ns.correct_swing_leg(*networks, lower, upper, joints, hip_w, q_ref, command, increment, scratch)
+            outs.append((command, increment))
+        assert _same(outs[0][0], outs[1][0]) and _same(outs[0][1], outs[1][1])
+        command, increment = outs[0]
         expected = python(q_ref, joints[1:], stance)
         np.testing.assert_allclose(command, expected, rtol=0, atol=1e-12)
         np.testing.assert_allclose(increment, python.last_increment_rad, rtol=0, atol=1e-12)
+        d = joints[1 + hip_w : 3 + hip_w] - q_ref[hip_w : hip_w + 2]
+        quadrants.add(k.quadrant_state(float(d[0]), float(d[1])))
+    assert quadrants == {1, 2, 3, 4}
 
 
 def test_a_compiled_walk_is_physical_by_an_independent_check():

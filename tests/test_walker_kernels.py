@@ -68,7 +68,7 @@ def _old_reference(w, stance, joints, rates, hx, hz, vx, vz, t_in, leg):
         np.array((w["x0"], w["z0"])), np.array((w["xt"], w["zt"])), w["top"], w["hip_x0"], w["hip_travel"]
     )
     shape = SwingShape(
-        w["xfrac"], w["apex_phase"], w["descent"], bool(w["smooth"]), ("sine", "cubic")[w["cubic"]]
+        w["xfrac"], w["apex_phase"], w["descent"], bool(w["smooth"]), ("sine", "cubic")[int(w["cubic"])]
     )
     s = (hx - plan.hip_x0_m) / plan.hip_travel_m
     s_dot = vx / plan.hip_travel_m
@@ -165,7 +165,7 @@ def test_reference_compiled_uncompiled_and_before(k, py):
                 w["apex_phase"].item(),
                 w["descent"].item(),
                 bool(w["smooth"]),
-                ("sine", "cubic")[w["cubic"]],
+                ("sine", "cubic")[int(w["cubic"])],
             ),
             (hx - w["hip_x0"].item()) / w["hip_travel"].item(),
             max(

@@ -2,18 +2,15 @@
 controllers with a compiled form run compiled, on dynamics generated from the same Pinocchio model.
 
 * :mod:`~crane_dynamics.fast.tracer` records scalar arithmetic as straight-line code;
-  :mod:`~crane_dynamics.fast.codegen` writes the planar ABA / RNEA / frame positions of a model from it, as
-  C and as Python (``python -m crane_dynamics.fast.codegen`` rewrites the committed ``pinned_dynamics.c``
-  and ``pinned_dynamics.py``);
-* the timed gait (PD or HF joint control) runs the kernels of :mod:`crane_dynamics.kernels` — the same
-  functions its Python classes run on the reference backend — compiled by numba
-  (:mod:`~crane_dynamics.fast.jit`, once per source, cached) and driven by :mod:`~crane_dynamics.fast.timed`;
-* the foothold walker runs the hand-written ``tick.c`` / ``foothold.c`` over the generated C, compiled by
-  :mod:`~crane_dynamics.fast.build` once per source (cached); :mod:`~crane_dynamics.fast.kernel` is the
-  ctypes view.
+  :mod:`~crane_dynamics.fast.codegen` writes the planar ABA / RNEA / frame positions of a model from it as
+  Python (``python -m crane_dynamics.fast.codegen`` rewrites the committed ``pinned_dynamics.py``);
+* the kernels — :mod:`crane_dynamics.kernels` (the simulator's period, the timed gait, PD and HF), and
+  above it the walker's (:mod:`crane_rl.walking.kernels`) — are the same functions the Python classes run
+  on the reference backend, compiled by numba (:mod:`~crane_dynamics.fast.jit`, once per source, cached on
+  disk) and driven in chunks by :mod:`~crane_dynamics.fast.timed`;
+* :mod:`~crane_dynamics.fast.compiled_form` decides which objects have a compiled form.
 """
 
 from crane_dynamics.fast.build import FastBackendError
-from crane_dynamics.fast.kernel import CompiledTicks, FastDynamics
 
-__all__ = ["CompiledTicks", "FastBackendError", "FastDynamics"]
+__all__ = ["FastBackendError"]

@@ -1,4 +1,4 @@
-r"""Generate the C dynamics of CRANE's pinned chain from its Pinocchio model.
+r"""Generate the dynamics of CRANE's pinned chain from its Pinocchio model, as straight-line Python.
 
 The pinned (stance-rooted) chain is a serial chain of revolute joints about the world's y axis, so every
 body moves in the sagittal plane and Pinocchio's 6-D spatial algebra reduces exactly to 3-D planar
@@ -7,21 +7,19 @@ vectors ``(w, x, z)``: the angular rate about y [rad/s] and the velocity of the 
 ``pin.Model`` — parents, joint placements, masses, centres of mass and the inertia ``I_yy`` about the
 COM — and refuses a model that is not such a chain. The algorithms below are Featherstone's, written
 over plain scalars; run over :class:`~crane_dynamics.fast.tracer.Symbol` values they become straight-line
-C with the model's numbers folded in:
+code with the model's numbers folded in (:func:`generate_python_source`):
 
-* ``crane_aba(q, v, tau, a, f)``: the articulated-body algorithm, ``a = M^{-1}(tau - h)`` [rad/s²], and the
+* ``aba(q, v, tau, a, f)``: the articulated-body algorithm, ``a = M^{-1}(tau - h)`` [rad/s²], and the
   force of the world on the root body, ``f = (f_x, f_z)`` [N] (the stance foot's ground force: the
   body forces ``I a + v x* I v`` summed to the root, gravity entering as the base acceleration ``-g``);
-* ``crane_rnea(q, v, a, tau)``: inverse dynamics [N m]; ``crane_gravity(q, g)`` the gravity torques;
-* ``crane_frames(q, xz)``: the ``(x, z)`` [m] of the model's frames relative to the root.
+* ``rnea(q, v, a, tau)``: inverse dynamics [N m]; ``gravity(q, g)`` the gravity torques;
+* ``frames(q, xz)``: the ``(x, z)`` [m] of the model's frames relative to the root.
 
-The same trace is also written as straight-line Python (:func:`generate_python_source`: ``aba``, ``rnea``,
-``gravity``, ``frames``, the same operations in the same order), which numba compiles to the C's results
-bit for bit (:mod:`crane_dynamics.fast.jit`) and which runs as plain Python too.
+numba compiles them for the fast backend (:mod:`crane_dynamics.fast.jit`); they run as plain Python too.
 
 The tests hold them to ``pin.aba`` / ``pin.rnea`` / ``pin.computeGeneralizedGravity`` / the frame
 placements to 1e-12 at random states, and check that the committed file is what this generator writes
-(``python -m crane_dynamics.fast.codegen`` rewrites both generated files).
+(``python -m crane_dynamics.fast.codegen`` rewrites it).
 """
 
 from __future__ import annotations
@@ -38,9 +36,7 @@ import pinocchio as pin
 from crane_dynamics.exceptions import ModelError
 from crane_dynamics.fast.tracer import Scalar, Trace, cos, sin
 
-#: The generated file for the default model, committed beside this module.
-GENERATED_FILE = Path(__file__).with_name("pinned_dynamics.c")
-#: The same dynamics as straight-line Python (:func:`generate_python_source`), committed beside it.
+#: The generated dynamics of the default model (:func:`generate_python_source`), committed beside this module.
 GENERATED_PY_FILE = Path(__file__).with_name("pinned_dynamics.py")
 
 Vec3 = list  # (w, x, z)
@@ -275,7 +271,7 @@ def frame_positions(chain: PlanarChain, q) -> list[Scalar]:
     return out
 
 
-# -- emission: C and Python from one trace -------------------------------------------------------------
+# -- emission: Python from the trace -------------------------------------------------------------
 def _trace(inputs: dict[str, int], body) -> tuple[Trace, list[tuple[str, int, str]]]:
     """Run ``body`` over traced inputs; the trace and its outputs ``(array, index, value text)``."""
     trace = Trace()
@@ -288,15 +284,6 @@ def _trace(inputs: dict[str, int], body) -> tuple[Trace, list[tuple[str, int, st
     return trace, outputs
 
 
-def _function(name: str, signature: str, inputs: dict[str, int], body) -> str:
-    trace, outputs = _trace(inputs, body)
-    lines = [f"static void {name}({signature})", "{"]
-    lines += ["    " + line for line in trace.lines]
-    lines += [f"    {out}[{i}] = {text};" for out, i, text in outputs]
-    lines.append("}")
-    return "\n".join(lines)
-
-
 def _python_function(name: str, arguments: str, doc: str, inputs: dict[str, int], body) -> str:
     trace, outputs = _trace(inputs, body)
     lines = [f"def {name}({arguments}):", f'    """{doc}"""']
@@ -306,37 +293,29 @@ def _python_function(name: str, arguments: str, doc: str, inputs: dict[str, int]
 
 
 def _kernels(chain: PlanarChain):
-    """The generated functions: ``(C name, C signature, Python name, Python doc, inputs, body)``."""
+    """The generated functions: ``(name, doc, inputs, body)``."""
     n = len(chain.bodies)
     zeros = [0.0] * n
     return [
         (
-            "crane_aba",
-            "const double *q, const double *v, const double *tau, double *a, double *f",
             "aba",
             "Accelerations ``a`` (nv) [rad/s²] and the world's force on the root ``f = (f_x, f_z)`` [N].",
             {"q": n, "v": n, "tau": n},
             lambda q, v, tau: dict(zip(("a", "f"), aba(chain, q, v, tau), strict=True)),
         ),
         (
-            "crane_rnea",
-            "const double *q, const double *v, const double *a, double *tau",
             "rnea",
             "Inverse dynamics ``tau = M a + h`` (nv) [N m].",
             {"q": n, "v": n, "a": n},
             lambda q, v, a: {"tau": rnea(chain, q, v, a)},
         ),
         (
-            "crane_gravity",
-            "const double *q, double *g",
             "gravity",
             "Gravity torques ``g`` (nv) [N m].",
             {"q": n},
             lambda q: {"g": rnea(chain, q, zeros, zeros)},
         ),
         (
-            "crane_frames",
-            "const double *q, double *xz",
             "frames",
             "``(x, z)`` [m] of each frame of FRAME_NAMES relative to the root, flattened into ``xz``.",
             {"q": n},
@@ -345,35 +324,10 @@ def _kernels(chain: PlanarChain):
     ]
 
 
-def generate_source(model: pin.Model) -> str:
-    """C source of ``crane_aba``, ``crane_rnea``, ``crane_gravity`` and ``crane_frames`` for ``model``."""
-    return _generate(planar_chain(model))
-
-
 def generate_python_source(model: pin.Model) -> str:
-    """The same dynamics as straight-line Python (``aba``, ``rnea``, ``gravity``, ``frames``): the
-    operations of :func:`generate_source` in the same order, for numba (:mod:`crane_dynamics.fast.jit`)
-    or plain Python."""
+    """The model's dynamics as straight-line Python (``aba``, ``rnea``, ``gravity``, ``frames``), for numba
+    (:mod:`crane_dynamics.fast.jit`) or plain Python."""
     return _generate_python(planar_chain(model))
-
-
-@functools.lru_cache(maxsize=8)
-def _generate(chain: PlanarChain) -> str:
-    n = len(chain.bodies)
-    frame_names = ", ".join(name for name, _, _ in chain.frames)
-    header = [
-        "/* Generated by `python -m crane_dynamics.fast.codegen` from the Pinocchio model of CRANE's pinned",
-        " * chain: do not edit. Planar articulated-body algorithm, RNEA and frame positions with the model's",
-        " * numbers folded in; held to pin.aba / pin.rnea to 1e-12 by tests/test_fast_dynamics.py. */",
-        "#include <math.h>",
-        "",
-        f"#define CRANE_NV {n}",
-        f"#define CRANE_NFRAMES {len(chain.frames)}",
-        f"/* frames, in order: {frame_names} */",
-        "",
-    ]
-    parts = [_function(name, sig, inputs, body) for name, sig, _, _, inputs, body in _kernels(chain)]
-    return "\n".join(header) + "\n\n".join(parts) + "\n"
 
 
 def _tuple_text(names: list[str]) -> str:
@@ -387,12 +341,11 @@ def _generate_python(chain: PlanarChain) -> str:
     arguments = {"aba": "q, v, tau, a, f", "rnea": "q, v, a, tau", "gravity": "q, g", "frames": "q, xz"}
     header = [
         "# Generated by `python -m crane_dynamics.fast.codegen` from the Pinocchio model of CRANE's",
-        "# pinned chain (the trace that also writes pinned_dynamics.c): do not edit.",
+        "# pinned chain: do not edit (tests/test_fast_dynamics.py fails when it is stale).",
         '"""CRANE\'s pinned-chain dynamics as straight-line Python: the planar articulated-body algorithm,',
-        "RNEA, gravity and frame positions with the model's numbers folded in, the operations of the",
-        "generated C in the same order (numba compiles them to the C's results bit for bit). Each function",
-        "writes its outputs into the arrays it is given. Held to pin.aba / pin.rnea to 1e-12 by",
-        "tests/test_fast_dynamics.py.",
+        "RNEA, gravity and frame positions with the model's numbers folded in (numba compiles them for the",
+        "fast backend, plain Python runs them as they are). Each function writes its outputs into the arrays",
+        "it is given. Held to pin.aba / pin.rnea to 1e-12 by tests/test_fast_dynamics.py.",
         '"""',
         "",
         "from math import {imports}",
@@ -406,33 +359,33 @@ def _generate_python(chain: PlanarChain) -> str:
     ]
     parts = "\n\n\n".join(
         _python_function(py_name, arguments[py_name], doc, inputs, body)
-        for _, _, py_name, doc, inputs, body in _kernels(chain)
+        for py_name, doc, inputs, body in _kernels(chain)
     )
     imports = ", ".join(fn for fn in ("cos", "sin", "sqrt") if f"{fn}(" in parts)
     return "\n".join(header).replace("{imports}", imports) + parts + "\n"
 
 
 def frame_names(model: pin.Model) -> list[str]:
-    """Names of the frames ``crane_frames`` writes, in order."""
+    """Names of the frames ``frames`` writes, in order."""
     return [name for name, _, _ in planar_chain(model).frames]
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Write (or with ``--check``, compare) the generated files for the default model: the C
-    (``pinned_dynamics.c``) and the Python (``pinned_dynamics.py``) dynamics."""
+    """Write (or with ``--check``, compare) the generated dynamics of the default model
+    (``pinned_dynamics.py``)."""
     from crane_dynamics.model import default_crane
 
     parser = argparse.ArgumentParser(prog="python -m crane_dynamics.fast.codegen", description=main.__doc__)
     parser.add_argument("--check", action="store_true", help="exit 1 if a committed file is out of date")
     args = parser.parse_args(argv)
     model = default_crane().pinned
-    files = ((GENERATED_FILE, generate_source(model)), (GENERATED_PY_FILE, generate_python_source(model)))
+    files = ((GENERATED_PY_FILE, generate_python_source(model)),)
     if args.check:
         stale = [path for path, source in files if (path.read_text() if path.exists() else "") != source]
         for path in stale:
             print(f"{path} is out of date: run python -m crane_dynamics.fast.codegen")
         if not stale:
-            print(f"{GENERATED_FILE.name} and {GENERATED_PY_FILE.name} are current")
+            print(f"{GENERATED_PY_FILE.name} is current")
         return 1 if stale else 0
     from crane_dynamics.io import atomic_write_bytes
 

@@ -67,10 +67,10 @@ def _numba_version() -> str:
     return numba.__version__
 
 
-def source_key(dynamics_source: str) -> str:
-    """The hash that names the cache folder of these dynamics' compiled kernels."""
-    sources = [_module_source(name) for name in (*KERNEL_MODULES, *OTHER_SOURCES)]
-    return _hash([*sources, dynamics_source])
+def source_key(dynamics_source: str, modules: tuple[str, ...] = KERNEL_MODULES) -> str:
+    """The hash that names the cache folder of the kernel ``modules`` compiled over these dynamics."""
+    sources = [_module_source(name) for name in (*modules, *OTHER_SOURCES)]
+    return _hash([*modules, *sources, dynamics_source])
 
 
 def _hash(sources: list[str]) -> str:
@@ -78,19 +78,29 @@ def _hash(sources: list[str]) -> str:
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20]
 
 
-def kernel_folder(dynamics_source: str) -> Path:
-    """Where the kernels compiled over these dynamics are cached."""
-    return cache_dir() / f"numba_{source_key(dynamics_source)}"
+def kernel_folder(dynamics_source: str, modules: tuple[str, ...] = KERNEL_MODULES) -> Path:
+    """Where the kernel ``modules`` compiled over these dynamics are cached."""
+    return cache_dir() / f"numba_{source_key(dynamics_source, modules)}"
 
 
-def kernels_for(model, compiled: bool = True) -> types.SimpleNamespace:
+def kernels_for(
+    model,
+    compiled: bool = True,
+    modules: tuple[str, ...] = KERNEL_MODULES,
+    warm_up: Callable[[types.SimpleNamespace], None] | None = None,
+) -> types.SimpleNamespace:
     """:func:`kernels` over the generated dynamics of ``model`` (a Pinocchio model of a planar chain)."""
     from crane_dynamics.fast.codegen import generate_python_source
 
-    return kernels(generate_python_source(model), compiled)
+    return kernels(generate_python_source(model), compiled, modules, warm_up)
 
 
-def kernels(dynamics_source: str | None = None, compiled: bool = True) -> types.SimpleNamespace:
+def kernels(
+    dynamics_source: str | None = None,
+    compiled: bool = True,
+    modules: tuple[str, ...] = KERNEL_MODULES,
+    warm_up: Callable[[types.SimpleNamespace], None] | None = None,
+) -> types.SimpleNamespace:
     """The kernel functions over these dynamics (default: the committed ones), by name, with the kernel
     modules' constants (``SCRATCH_ROWS``, ``NFRAMES``, ``FRAME_NAMES``, ...).
 
@@ -99,23 +109,31 @@ def kernels(dynamics_source: str | None = None, compiled: bool = True) -> types.
             (:func:`~crane_dynamics.fast.codegen.generate_python_source`).
         compiled: numba-compiled (default; with ``NUMBA_DISABLE_JIT=1`` numba hands the Python back), or the
             same copies uncompiled.
+        modules: the kernel modules (default: the simulator's, :data:`KERNEL_MODULES`; a layer above passes
+            its own with the simulator's it calls, e.g. the foothold walker's,
+            :func:`crane_rl.walking.kernels.kernels`).
+        warm_up: calls every entry point the caller uses once, with the argument types it passes (default:
+            the simulator's entry points).
 
     Raises:
         FastBackendError: numba is not installed, or a kernel does not compile (its message included).
     """
     if dynamics_source is None:
         dynamics_source = GENERATED_PY_FILE.read_text()
-    key = source_key(dynamics_source)
+    key = source_key(dynamics_source, modules)
     known = _built.get((key, compiled))
     if isinstance(known, FastBackendError):
         raise known
     if known is not None:
         return known
+    folder = cache_dir() / f"numba_{key}"
     try:
-        folder = cache_dir() / f"numba_{key}"
-        modules = [importlib.import_module(name) for name in KERNEL_MODULES]
-        modules.append(_dynamics_module(dynamics_source, folder))
-        namespace = compile_modules(modules, folder, compiled, _call_entry_points)
+        loaded = [importlib.import_module(name) for name in modules]
+        try:
+            loaded.append(_dynamics_module(dynamics_source, folder))
+        except OSError as exc:
+            raise _unusable(folder, exc) from exc
+        namespace = compile_modules(loaded, folder, compiled, warm_up or _call_entry_points)
     except FastBackendError as exc:
         _built[(key, compiled)] = exc
         raise
@@ -191,7 +209,10 @@ def compile_modules(
             f"the fast backend needs numba ({exc}); install it (pip install numba), "
             "or use backend='reference' (crane walk --backend reference)"
         ) from exc
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise _unusable(folder, exc) from exc
     saved = numba_config.CACHE_DIR
     numba_config.CACHE_DIR = str(folder)  # read when each dispatcher's cache is set up, just below
     try:
@@ -224,6 +245,13 @@ def compile_named_modules(module_names: tuple[str, ...], compiled: bool = True) 
         modules = [importlib.import_module(name) for name in module_names]
         known = _named[key] = compile_modules(modules, compiled=compiled)
     return known
+
+
+def _unusable(folder: Path, exc: OSError) -> FastBackendError:
+    return FastBackendError(
+        f"the fast backend's cache folder {folder} is unusable ({exc.strerror or exc}); "
+        "set CRANE_CACHE_DIR to a writable folder"
+    )
 
 
 def _copy(fn: types.FunctionType, scope: dict) -> types.FunctionType:

@@ -2,8 +2,8 @@
 
 :class:`CompiledTimedGait` is what :meth:`TimedGait.compiled <crane_dynamics.gait.TimedGait.compiled>`
 returns for a gait whose joint controller is a PD or HF controller (exactly those classes:
-:func:`~crane_dynamics.fast.kernel.mirrors`); :class:`TimedTicks` runs its quiet control periods in chunks
-(:func:`crane_dynamics.kernels.single_support.timed_ticks`) for a
+:func:`~crane_dynamics.fast.compiled_form.mirrors`); :class:`TimedTicks` runs its quiet control periods in
+chunks (:func:`crane_dynamics.kernels.single_support.timed_ticks`) for a
 :class:`~crane_dynamics.rollout.Rollout`, and :class:`BatchedTicks` steps many walkers side by side. The maths
 is that of the reference classes, the same functions compiled (:mod:`crane_dynamics.kernels`); what is here
 only packs settings into records and syncs the Python objects.
@@ -17,13 +17,14 @@ import numpy as np
 
 from crane_dynamics.coordinates import JOINT_FROM_PINNED_TORQUE, RELABEL_INV, TORQUE_MAP
 from crane_dynamics.fast.build import FastBackendError
-from crane_dynamics.fast.kernel import (
+from crane_dynamics.fast.compiled_form import (
     ANGLE_MARGIN_RAD,
     FORCE_MARGIN_N,
     LENGTH_MARGIN_M,
     SPEED_MARGIN_RADPS,
     TIMED_GAIT_SETTINGS,
     mirrors,
+    no_compiled_form,
 )
 from crane_dynamics.kernels.records import (
     HF_KIND,
@@ -127,6 +128,11 @@ def compile_timed_gait(gait, sim: HybridSimulator) -> CompiledTimedGait | None:
         return None
     ctrl = joint_ctrl_record(gait.joint_controller)
     if ctrl is None:
+        from crane_dynamics.controllers.hf import HFController
+        from crane_dynamics.controllers.pd import PDController
+
+        if not isinstance(gait.joint_controller, PDController | HFController):  # else mirrors said it
+            no_compiled_form(f"the joint controller {type(gait.joint_controller).__qualname__}")
         return None
     return CompiledTimedGait(gait, timed_gait_record(gait, sim), ctrl)
 
@@ -215,20 +221,22 @@ def _terrain_table(sim: HybridSimulator) -> tuple[np.ndarray, np.ndarray]:
     return (np.array(sim.terrain.breaks_m, dtype=float), np.array(sim.terrain.heights_m, dtype=float))
 
 
-class TimedTicks:
-    """Quiet ticks of a compiled timed gait, run in chunks into reusable record buffers (the interface a
-    :class:`~crane_dynamics.rollout.Rollout` drives, as :class:`~crane_dynamics.fast.kernel.CompiledTicks`).
+class ChunkedTicks:
+    """Quiet ticks of a compiled controller, run in chunks into reusable record buffers (the interface a
+    :class:`~crane_dynamics.rollout.Rollout` drives); a subclass's :meth:`run` calls its kernel.
 
     After :meth:`run`, :attr:`stop` is ``STOP_MAX_TICKS`` (the chunk was full), ``STOP_GUARD`` (the next
     period is for the reference code) or ``STOP_TIME`` (the time limit is near).
+
+    Args:
+        sim: the simulator (model, terrain, config).
+        k: the kernel namespace (:func:`crane_dynamics.fast.jit.kernels`) it runs.
+        chunk: ticks per call at most.
     """
 
-    def __init__(self, sim: HybridSimulator, compiled: CompiledTimedGait, chunk: int = 4096):
-        from crane_dynamics.fast.jit import kernels_for
-
+    def __init__(self, sim: HybridSimulator, k, chunk: int = 4096):
         self.sim = sim
-        self.k = kernels_for(sim.crane.pinned)
-        self.compiled = compiled
+        self.k = k
         self.params = sim_record(sim, self.k.FRAME_NAMES)
         self.breaks, self.heights = _terrain_table(sim)
         self.chunk = chunk
@@ -240,8 +248,6 @@ class TimedTicks:
         self.force = np.empty((chunk, 2))
         self.walkers = _Walkers(1)
         self.state = self.walkers.records
-        self._head = (self.params, self.breaks, self.heights, compiled.gait_record, compiled.ctrl_record)
-        self._records = (self.t, self.qp, self.vp, self.tau, self.force)
         self._w = np.zeros((SCRATCH_ROWS, nv))
         self._xz = np.zeros(2 * self.k.NFRAMES)
 
@@ -264,20 +270,15 @@ class TimedTicks:
         return self.stop == STOP_MAX_TICKS
 
     def run(self, state: HybridState, armed: bool, max_ticks: int) -> int:
-        """Commit up to ``max_ticks`` quiet ticks from ``state`` (updated in place); returns how many.
+        """Commit up to ``max_ticks`` quiet ticks from ``state`` (updated in place); returns how many."""
+        raise NotImplementedError
 
-        The records of the committed ticks are ``self.t[:n]`` etc.; :attr:`armed` is the arming flag after
-        them. Nothing in the timed gait changes within a step, so nothing is synced back.
-        """
-        walkers = self.walkers
-        walkers.put(0, state, armed)
-        self.compiled.pack(walkers)
-        n = self.k.timed_ticks(*self._head, walkers.records, min(max_ticks, self.chunk), *self._records)
+    def _commit(self, state: HybridState, n: int) -> None:
+        """``state`` at the end of the ``n`` ticks committed."""
         if n:
             state.qp = self.qp[n - 1].copy()
             state.vp = self.vp[n - 1].copy()
-            state.t_s = float(walkers.f[0, walkers.t_s])
-        return n
+            state.t_s = float(self.walkers.f[0, self.walkers.t_s])
 
     def locate_touchdown(
         self, state: HybridState, tau_p: np.ndarray, ap_start: np.ndarray
@@ -291,6 +292,31 @@ class TimedTicks:
             self.params, self.breaks, self.heights, q0, v0, tau_p, ap_start, fx, fz, q, v, self._w, self._xz
         )
         return float(h), q, v
+
+
+class TimedTicks(ChunkedTicks):
+    """Quiet ticks of a compiled timed gait (:func:`crane_dynamics.kernels.single_support.timed_ticks`)."""
+
+    def __init__(self, sim: HybridSimulator, compiled: CompiledTimedGait, chunk: int = 4096):
+        from crane_dynamics.fast.jit import kernels_for
+
+        super().__init__(sim, kernels_for(sim.crane.pinned), chunk)
+        self.compiled = compiled
+        self._head = (self.params, self.breaks, self.heights, compiled.gait_record, compiled.ctrl_record)
+        self._records = (self.t, self.qp, self.vp, self.tau, self.force)
+
+    def run(self, state: HybridState, armed: bool, max_ticks: int) -> int:
+        """Commit up to ``max_ticks`` quiet ticks from ``state`` (updated in place); returns how many.
+
+        The records of the committed ticks are ``self.t[:n]`` etc.; :attr:`armed` is the arming flag after
+        them. Nothing in the timed gait changes within a step, so nothing is synced back.
+        """
+        walkers = self.walkers
+        walkers.put(0, state, armed)
+        self.compiled.pack(walkers)
+        n = self.k.timed_ticks(*self._head, walkers.records, min(max_ticks, self.chunk), *self._records)
+        self._commit(state, n)
+        return n
 
 
 class BatchedTicks:
@@ -346,6 +372,7 @@ class BatchedTicks:
 
 __all__ = [
     "BatchedTicks",
+    "ChunkedTicks",
     "CompiledTimedGait",
     "TimedTicks",
     "compile_timed_gait",

@@ -1,9 +1,8 @@
-"""A tracer that records scalar arithmetic as straight-line code, written out as C or as Python.
+"""A tracer that records scalar arithmetic as straight-line code, written out as Python.
 
 An algorithm written over plain Python numbers runs unchanged over :class:`Symbol` values: every
 operation whose operands are not both constants appends one operation ``tN = ...`` to the
-:class:`Trace` (:attr:`Trace.lines` writes them as C, ``const double tN = ...;``, and
-:meth:`Trace.python_lines` as Python, ``tN = ...``, the same operations in the same order), and returns
+:class:`Trace` (:meth:`Trace.python_lines` writes them as Python, ``tN = ...``, in order), and returns
 the new temporary. Constants fold (``0 * x = 0``, ``1 * x = x``,
 ``x + 0 = x``), and an operation seen before returns its earlier temporary, so a model's zero offsets
 and repeated products cost nothing in the generated code. Constants are written with ``repr``, which
@@ -27,24 +26,19 @@ class Trace:
         self._seen: dict[tuple, Symbol] = {}
         self._count = 0
 
-    @property
-    def lines(self) -> list[str]:
-        """The operations as C statements."""
-        return [f"const double {name} = {_body(op, texts)};" for name, op, texts in self.ops]
-
     def python_lines(self, live: list[str]) -> list[str]:
         """The operations that the names ``live`` depend on, as Python statements, in their order (``sin`` /
         ``cos`` / ``sqrt`` are :mod:`math`'s, which the generated module imports by those names). The
-        temporaries nothing reads are left out (the C keeps them; its compiler drops them)."""
+        temporaries nothing reads are left out."""
         needed = set(live)
         for name, _, texts in reversed(self.ops):
             if name in needed:
                 needed.update(texts)
         return [f"{name} = {_body(op, texts)}" for name, op, texts in self.ops if name in needed]
 
-    def input(self, c_expression: str) -> Symbol:
+    def input(self, expression: str) -> Symbol:
         """A named input, e.g. ``Symbol('q[0]')``."""
-        return Symbol(self, c_expression)
+        return Symbol(self, expression)
 
     def emit(self, op: str, *args: Scalar) -> Symbol:
         key = (op, *[a.name if isinstance(a, Symbol) else repr(float(a)) for a in args])
@@ -59,7 +53,7 @@ class Trace:
 
 
 def _body(op: str, texts: tuple[str, ...]) -> str:
-    """One operation's right-hand side; the same text is valid C and Python."""
+    """One operation's right-hand side as Python text."""
     if op in ("sin", "cos", "sqrt"):
         return f"{op}({texts[0]})"
     if op == "neg":
@@ -72,7 +66,7 @@ def _const(x: Scalar) -> float | None:
 
 
 class Symbol:
-    """A traced scalar: the name of a C variable or input expression."""
+    """A traced scalar: the name of a temporary or an input expression."""
 
     __slots__ = ("trace", "name")
 

@@ -1,7 +1,7 @@
 """The IK layer's per-tick maths written once for both backends (the restricted style of
 :mod:`crane_dynamics.kernels`): the swing point (:mod:`crane_ik.kernels.swing`), the closed-form
 two-link leg (:mod:`crane_ik.kernels.two_link`) and the swing leg's box-QP IK iteration
-(:mod:`crane_ik.kernels.leg_ik`, the form :mod:`crane_ik.compiled` still runs in C).
+(:mod:`crane_ik.kernels.leg_ik`, which :mod:`crane_ik.compiled` runs compiled).
 
 The Python functions (:func:`crane_ik.swing_trajectory.swing_point`,
 :class:`crane_ik.analytic.TwoLinkLeg`) call these modules' functions as plain Python, so the reference

@@ -1,8 +1,8 @@
 """The swing leg's box-QP IK iteration as a kernel (restricted style: :mod:`crane_dynamics.kernels`): the
 iteration of :func:`crane_ik.solve.solve_ik` with the ``qp-daqp`` method on CRANE's two-joint swing leg
 relative to the hip (Levenberg–Marquardt ratio control, stall and stationarity checks, the ``reached``
-verdict), the 2-variable box QP solved exactly; the form :mod:`crane_ik.compiled` runs in C today
-(``crane_dynamics/fast/foothold.c``'s ``ik_solve``), written in the same operation order.
+verdict), the 2-variable box QP solved exactly: the compiled solve of :mod:`crane_ik.compiled` and of the
+walker's compiled tick (:mod:`crane_rl.walking.kernels.foothold`).
 
 A solve that needs the saddle probe (or meets a non-finite step) returns 1: the Python iteration decides.
 """
@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-#: The settings of one leg's solve (:func:`crane_ik.compiled.leg_ik_params`'s fields).
+#: The settings of one leg's solve (filled by :func:`crane_ik.compiled.leg_ik_record`).
 LEG_IK = np.dtype(
     [
         ("thigh_m", "f8"), ("shank_m", "f8"), ("max_iterations", "i8"), ("damping", "f8"),

@@ -6,8 +6,9 @@ Rows: the PD timed gait on flat ground (``pd-timed``) on the reference and fast 
 the paper's foothold walker with HF and the QP IK (``hf-foothold``, flat ground) on both backends, and
 over the 0.03 m stairs (``hf-stairs-0.03``, 20 steps, the frictional contact model's double-support and
 time-stepper periods included).
-Batch: n compiled PD walkers stepped one control period per call. Times are wall-clock on this machine:
-compare ratios within one run.
+Batch: n compiled PD walkers stepped one control period per call. Every row is timed after a short warm-up
+walk in the same process (compiling or loading the compiled code is not a step's cost). Times are
+wall-clock on this machine: compare ratios within one run.
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ def measure_foothold_walk(backend: str, sim_time_s: float) -> WalkerTiming:
     from crane_dynamics.benchmark import WalkerTiming
     from crane_rl.walking.walks import WalkSpec, simulate_walk
 
+    # A warm-up walk first: compiling or loading the compiled code.
+    simulate_walk(WalkSpec(terrain="flat", controller="hf", steps=2, backend=backend))
     steps = max(1, math.ceil(sim_time_s / 0.5))
     result = simulate_walk(WalkSpec(terrain="flat", controller="hf", steps=steps, backend=backend)).result
     return WalkerTiming("hf-foothold", backend, float(result.t[-1]), result.wall_time_s, len(result.t) - 1)
@@ -57,6 +60,7 @@ def measure_stairs_walk(backend: str, sim_time_s: float) -> WalkerTiming:
     from crane_dynamics.benchmark import WalkerTiming
     from crane_rl.walking.walks import WalkSpec, simulate_walk
 
+    simulate_walk(WalkSpec(terrain="stairs", height_m=0.03, controller="hf", steps=2, backend=backend))
     steps = min(20, max(1, math.ceil(4.0 * sim_time_s)))
     spec = WalkSpec(terrain="stairs", height_m=0.03, controller="hf", steps=steps, backend=backend)
     result = simulate_walk(spec).result

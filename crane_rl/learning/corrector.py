@@ -70,6 +70,43 @@ class Corrector:
         )
 
 
+def pack_networks(networks):
+    """The packed form :func:`crane_rl.learning.kernels.mlp.mlp_raw` evaluates: ``(weights, layout,
+    obs_scale, dq_max)`` of ``networks`` (each a :class:`Corrector` with two outputs, or None for an empty
+    slot), or None when one does not fit (not exactly a ``Corrector``, more inputs, layers or units than
+    the kernel holds, inconsistent shapes)."""
+    from crane_rl.learning.kernels.mlp import MAX_INPUTS, MAX_LAYERS, MAX_WIDTH
+
+    n = max(len(networks), 1)
+    flat: list[np.ndarray] = []
+    offset = 0
+    layout = np.zeros((n, MAX_LAYERS, 4), dtype=np.int64)
+    scale = np.ones((n, MAX_INPUTS))
+    dq_max = np.zeros((n, 2))
+    for i, net in enumerate(networks):
+        if net is None:
+            continue
+        if type(net) is not Corrector or not 1 <= len(net.weights) <= MAX_LAYERS:
+            return None
+        width = net.weights[0][0].shape[-1]
+        if width > MAX_INPUTS:
+            return None
+        for k, (w, b) in enumerate(net.weights):
+            if w.ndim != 2 or w.shape[1] != width or w.shape[0] > MAX_WIDTH or b.shape != (w.shape[0],):
+                return None
+            layout[i, k] = (w.shape[0], w.shape[1], offset, offset + w.size)
+            flat += [w.ravel(), b]
+            offset += w.size + b.size
+            width = w.shape[0]
+        if width != 2:
+            return None
+        n_in = layout[i, 0, 1]
+        scale[i, :n_in] = np.broadcast_to(np.asarray(net.obs_scale, dtype=float), (n_in,))
+        dq_max[i] = np.broadcast_to(np.asarray(net.dq_max, dtype=float), (2,))
+    weights = np.concatenate(flat) if flat else np.zeros(1)
+    return np.ascontiguousarray(weights, dtype=float), layout, scale, dq_max
+
+
 def mlp_weights(state_dict: dict) -> list[tuple[np.ndarray, np.ndarray]]:
     """``(W, b)`` float64 arrays of the ``mlp.<i>`` linear layers of an actor's state dict, in order."""
     names = sorted(

@@ -203,7 +203,7 @@ class ExternalDecisions:
     chosen for it; the call at the decision tick returns that action, once.
 
     The walker's compiled form hands every decision tick of such a policy to Python and runs the held
-    ticks in C.
+    ticks compiled.
     """
 
     def __init__(self) -> None:

@@ -68,8 +68,8 @@ The per-tick maths of steps 2-5's references (the phase, the swing point, the re
 feedforward, the step-down knee, the hip-velocity filter, the post-impact transition) is written once, as
 kernels in :mod:`crane_rl.walking.kernels.reference` (the swing point and the leg's closed form in
 :mod:`crane_ik.kernels`), which :meth:`FootholdGait.reference` runs as plain Python and numba compiles
-(:func:`crane_rl.walking.kernels.kernels`); the simulator's fast backend still runs the foothold walker
-in C (``crane_dynamics/fast/foothold.c``) until the rest of the walker is ported.
+(:func:`crane_rl.walking.kernels.kernels`); the simulator's fast backend runs the whole control period
+compiled from the same kernels (:mod:`crane_rl.walking.kernels.foothold`, :meth:`FootholdGait.compiled`).
 """
 
 from __future__ import annotations
@@ -379,30 +379,33 @@ class FootholdGait:
         hip_w, knee_w = LEG_JOINTS[1 - state.stance]
         self._ik.reset(1 - state.stance, np.array([joints[1 + hip_w], joints[1 + knee_w]]))
 
-    def reference(self, state: HybridState, sim: HybridSimulator) -> tuple[np.ndarray, np.ndarray, float]:
-        """Joint references ``(q_ref, v_ref)`` for q1..q4 [rad, rad/s] and the swing phase s [-]."""
-        cfg = self.config
-        plan = self._plan
-        joints = state.joint_positions()
-        rates = state.joint_velocities()
-        pitch = float(joints[0])
-        (hx, hz), (vx_measured, vz_measured) = sim.hip_xz(state)
-        vx, vz = self._filtered_hip_velocity(float(vx_measured), float(vz_measured), sim)
-        shape = self.swing_shape
-        leg = self._leg
-        w = [{
+    def reference_state(self, sim: HybridSimulator) -> dict[str, float]:
+        """The current step's plan and the reference's settings by name
+        (:data:`crane_rl.walking.kernels.reference.REFERENCE_STATE`), as the reference kernels read them:
+        :meth:`reference` passes this mapping, the compiled walker the same values in a record."""
+        cfg, plan, shape, leg = self.config, self._plan, self.swing_shape, self._leg
+        return {
             "x0": float(plan.start_xz[0]), "z0": float(plan.start_xz[1]),
             "xt": float(plan.target_xz[0]), "zt": float(plan.target_xz[1]), "top": plan.apex_z_m,
             "hip_x0": plan.hip_x0_m, "hip_travel": plan.hip_travel_m,
             "xfrac": shape.xfrac, "apex_phase": shape.apex_phase, "descent": shape.descent_m_per_phase,
-            "smooth": shape.smooth, "cubic": shape.rise == "cubic",
+            "smooth": float(shape.smooth), "cubic": float(shape.rise == "cubic"),
             "lift_phase": cfg.swing.lift_phase, "lift_time": cfg.swing.lift_time_s,
             "reach": cfg.swing.max_reach_fraction * (sim.thigh_length_m + sim.shank_length_m),
             "thigh": leg.thigh_m, "shank": leg.shank_m, "jacobian_damping": cfg.ik.jacobian_damping,
             "lean": self.lean_rad, "knee_rad": cfg.stance.knee_rad, "knee_extra": self._knee_extra,
             "knee_end": cfg.stance.step_down_knee_end_phase,
             "knee_release": cfg.stance.step_down_knee_release,
-        }]  # fmt: skip
+        }  # fmt: skip
+
+    def reference(self, state: HybridState, sim: HybridSimulator) -> tuple[np.ndarray, np.ndarray, float]:
+        """Joint references ``(q_ref, v_ref)`` for q1..q4 [rad, rad/s] and the swing phase s [-]."""
+        joints = state.joint_positions()
+        rates = state.joint_velocities()
+        pitch = float(joints[0])
+        (hx, hz), (vx_measured, vz_measured) = sim.hip_xz(state)
+        vx, vz = self._filtered_hip_velocity(float(vx_measured), float(vz_measured), sim)
+        w = [self.reference_state(sim)]
         # The maths on each side of the IK call: crane_rl.walking.kernels.reference (one source with the
         # compiled form).
         out = [0.0] * 6

@@ -1,129 +1,155 @@
-"""The foothold walker's compiled form for the simulator's fast backend (``crane_dynamics/fast/foothold.c``).
+"""The foothold walker's compiled form for the simulator's fast backend: the kernels of
+:mod:`crane_rl.walking.kernels.foothold` (the same functions the Python walker's maths runs) compiled by
+numba, driven in chunks of quiet control periods.
 
-:class:`CompiledFootholdGait` packs a :class:`~crane_rl.walking.walker.FootholdGait`'s configuration into
-``foothold.c``'s parameters once, its per-step plan and per-tick state (hip-velocity low-pass, post-impact
-offset, the IK's warm start) before each compiled chunk, and writes back what the chunk changed, with the
-walker's log (``q_ref``, phase, joints per control call) and the contact filter's call count. A walker
-has a compiled form when its reference correction is none, HFCDDPG's (four corrector networks) or
-HFCDDPG-CL's residual without a per-tick callback (its policy's MLP in C, or decisions from a TorchRL
-environment: then each decision tick runs in Python; any other callable stays Python), its joint
-controllers are PD or HF, and its IK is ``closed-form`` or ``qp-daqp`` (an exact box QP, which
-``foothold.c`` solves exactly too). Whatever the compiled code cannot decide (an IK saddle probe, a
-contact filter that would change the torque, every guard of the simulator) runs in the walker's Python.
+:class:`CompiledFootholdGait` holds a :class:`~crane_rl.walking.walker.FootholdGait`'s records: its
+settings and reference state, read again before every chunk from the walker itself
+(:meth:`FootholdGait.reference_state <crane_rl.walking.walker.FootholdGait.reference_state>` and
+:func:`foothold_settings`: a setting changed between two chunks is honoured), its per-tick state
+(hip-velocity low-pass, post-impact offset, the IK's warm start, the residual's held decision), and writes
+back what a chunk changed, with the walker's log and the contact filter's call count. A walker has a
+compiled form when it is exactly a ``FootholdGait`` (a subclass runs in Python, whole), its reference
+correction is none, HFCDDPG's (four corrector networks) or HFCDDPG-CL's residual without a per-tick
+callback (its policy's network compiled, or decisions from a TorchRL environment: then each decision tick
+runs in Python), its joint controllers are PD or HF, and its IK is ``closed-form`` or ``qp-daqp``. Whatever
+the kernels cannot decide (an IK saddle probe, a filter command on a row's tolerance, every guard
+of the simulator) runs in the walker's Python.
 """
 
 from __future__ import annotations
 
-import ctypes
-import math
-
 import numpy as np
 
 from crane_dynamics.coordinates import RELABEL_INV
-from crane_dynamics.fast.kernel import (
-    MLP_MAX_INPUTS,
-    MLP_MAX_LAYERS,
-    MLP_MAX_WIDTH,
-    Correction,
-    FootholdParams,
-    FootholdState,
-    Mlp,
-    Residual,
-    joint_ctrl,
-    mirrors,
-    timed_gait_params,
-)
-from crane_ik.compiled import IK_STATUSES, leg_ik_params
+from crane_dynamics.fast.compiled_form import TIMED_GAIT_SETTINGS, mirrors, no_compiled_form
+from crane_dynamics.fast.timed import ChunkedTicks, joint_ctrl_record, timed_gait_record
+from crane_dynamics.kernels.records import HF_KIND, JOINT_CTRL, new_records
+from crane_dynamics.kernels.single_support import STOP_GUARD
+from crane_ik.compiled import IK_STATUSES, leg_ik_record
+from crane_ik.kernels.leg_ik import LEG_IK
+from crane_rl.walking.kernels.foothold import FOOTHOLD_SETTINGS, FOOTHOLD_STATE
+from crane_rl.walking.kernels.reference import REFERENCE_STATE
 
-#: Every walker setting ``foothold.c`` reads from the configuration: ``FootholdParams`` field -> dotted path
-#: in :class:`~crane_rl.walking.walker_config.WalkerConfig` (:func:`compile_foothold_gait` packs from this
-#: table; ``ik_closed_form`` is ``ik.method == "closed-form"``).
-PACKED_SETTINGS: dict[str, str] = {
-    "startup_steps": "start.steps",
-    "xfrac": "swing.xfrac",
-    "apex_phase": "swing.apex_phase",
-    "descent_m_per_phase": "swing.descent_m_per_phase",
-    "smooth_swing": "swing.smooth",
-    "lift_phase": "swing.lift_phase",
-    "lift_time_s": "swing.lift_time_s",
-    "max_reach_fraction": "swing.max_reach_fraction",
-    "jacobian_damping": "ik.jacobian_damping",
-    "stance_knee_rad": "stance.knee_rad",
-    "step_down_knee_end_phase": "stance.step_down_knee_end_phase",
-    "step_down_knee_release": "stance.step_down_knee_release",
-    "transition_time_s": "control.transition_time_s",
-    "feedforward_filter_s": "ik.feedforward_filter_s",
-    "gravity_compensation": "control.gravity_compensation",
-}
-#: The contact filter's settings (``filter_on`` is whether the walker has a filter, ``contact.filter``),
-#: packed from the walker's filter, which is built from these paths.
-PACKED_FILTER_SETTINGS: dict[str, str] = {
-    "filter_min_normal_force_n": "contact.min_normal_force_n",
-    "filter_mu": "contact.friction_mu",
-    "filter_speed_fraction": "contact.speed_fraction",
-}
-#: The gains, packed through the joint controllers built from them (:func:`~crane_dynamics.fast.kernel.
-#: joint_ctrl`: PD's kp, kd; HF's scales and slopes): ``FootholdParams`` field -> the paths.
-PACKED_GAINS: dict[str, tuple[str, ...]] = {
-    "stance_ctrl": ("control.stance_kp", "control.stance_kd", "control.swing_kp", "control.swing_kd"),
-    "startup.ctrl": ("start.kp", "start.kd"),
-}
-#: HFCDDPG-CL's residual: ``Residual`` field -> :class:`~crane_rl.walking.residual.ResidualConfig` field
-#: (its joint limits come from the correction, its network from the policy file).
-PACKED_RESIDUAL_SETTINGS: dict[str, str] = {
-    "decision_period_ticks": "decision_period_ticks",
-    "dq_max": "dq_max_rad",
-    "obs_scale": "obs_scale",
-    "max_phase": "max_phase",
-}
+
+def _words(dtype: np.dtype, values: dict) -> list[float]:
+    """``values`` (by field name) as the float words of one all-float record of ``dtype``."""
+    out: list[float] = []
+    for name in dtype.names:
+        if dtype.fields[name][0].shape:
+            out.extend(np.ravel(values[name]).astype(float).tolist())
+        else:
+            out.append(float(values[name]))
+    return out
+
+
+def foothold_settings(gait, sim, correction: dict) -> dict:
+    """The ``FOOTHOLD_SETTINGS`` the kernels read, from the walker's configuration, filter and
+    ``correction`` (the correction's part, :func:`_correction_settings`)."""
+    cfg = gait.config
+    flt = gait.contact_filter
+    values = {
+        "startup_steps": cfg.start.steps,
+        "transition_time_s": cfg.control.transition_time_s,
+        "feedforward_filter_s": cfg.ik.feedforward_filter_s,
+        "gravity_compensation": cfg.control.gravity_compensation,
+        "ik_closed_form": cfg.ik.method == "closed-form",
+        "filter_on": flt is not None,
+        # From the filter itself (built from contact.*): what the Python filter checks.
+        "filter_min_normal_force_n": flt.config.min_normal_force_n if flt is not None else 0.0,
+        "filter_mu": flt.config.friction_mu if flt is not None else 0.0,
+        "filter_speed_fraction": flt.config.speed_fraction if flt is not None else 0.0,
+        "filter_weighted": flt.config.acceleration_weighted if flt is not None else False,
+    }
+    values.update(correction)
+    return values
 
 
 class CompiledFootholdGait:
-    """``foothold.c``'s view of one :class:`~crane_rl.walking.walker.FootholdGait` (built by its
-    ``compiled``)."""
+    """The kernels' view of one :class:`~crane_rl.walking.walker.FootholdGait` (built by its
+    ``compiled``); :meth:`ticks` runs it in a simulator."""
 
-    kernel = "crane_foothold_ticks"
-    logs = True
-
-    def __init__(self, gait, params: FootholdParams, keep_alive: list | None = None) -> None:
+    def __init__(self, gait, sim, leg_ik: np.ndarray, networks, correction: dict) -> None:
         self.gait = gait
-        self.params = params
-        self.cstate = FootholdState()
-        self._arrays = keep_alive or []  # the corrector weights params.correction points to
+        self.ctrls = new_records(JOINT_CTRL, 3)
+        self._packed_ctrls: list = [None, None, None]
+        self.gait_record = timed_gait_record(gait._startup, sim)
+        self._startup_values: tuple = ()
+        self.ref = new_records(REFERENCE_STATE)
+        self._ref_words = self.ref.view(np.float64)
+        self.settings = new_records(FOOTHOLD_SETTINGS)
+        self._settings_words = self.settings.view(np.float64)
+        self._correction = correction
+        self.fstate = new_records(FOOTHOLD_STATE, 2)
+        self.fwords = self.fstate.view(np.float64).reshape(2, -1)
+        self.leg_ik = leg_ik
+        self.networks = networks
+        self.residual_on = bool(correction["residual_on"])
+        self.correction_on = bool(correction["correction_on"]) or self.residual_on
 
-    def pack(self, state, walker) -> None:
-        gait, w = self.gait, self.cstate
-        walker.swing_thigh_start_rad = gait._startup._swing_thigh_start
-        walker.swing_knee_start_rad = gait._startup._swing_knee_start
-        w.step_index = state.step_index
-        plan = gait._plan
-        if plan is not None:
-            w.start_x, w.start_z = float(plan.start_xz[0]), float(plan.start_xz[1])
-            w.target_x, w.target_z = float(plan.target_xz[0]), float(plan.target_xz[1])
-            w.apex_z, w.hip_x0, w.hip_travel = plan.apex_z_m, plan.hip_x0_m, plan.hip_travel_m
-        w.lean_rad, w.knee_extra = gait.lean_rad, gait._knee_extra
+    def ticks(self, sim, chunk: int = 4096) -> FootholdTicks:
+        """The chunked runner of this walker in ``sim`` (compiles the kernels on first use).
+
+        Raises:
+            FastBackendError: numba is missing or the kernels do not compile.
+        """
+        return FootholdTicks(sim, self, chunk)
+
+    def pack(self, state, sim, walkers) -> bool:
+        """Everything the kernels read, from the walker as it is now; False when a joint controller was
+        replaced by one without a compiled form (the chunk then runs in Python)."""
+        gait = self.gait
+        controllers = (*gait.joint_controllers, gait._startup.joint_controller)
+        for i, controller in enumerate(controllers):
+            # An HF controller's tables are fixed when it is built; PD gains are attributes the Python reads
+            # every tick, so they are read again.
+            if controller is self._packed_ctrls[i] and self.ctrls[i]["kind"] == HF_KIND:
+                continue
+            record = joint_ctrl_record(controller)
+            if record is None:
+                return False
+            self.ctrls[i] = record[0]
+            self._packed_ctrls[i] = controller
+        self._settings_words[:] = _words(FOOTHOLD_SETTINGS, foothold_settings(gait, sim, self._correction))
+        startup = tuple(getattr(gait._startup.config, name) for name in TIMED_GAIT_SETTINGS.values())
+        if startup != self._startup_values:
+            self.gait_record[...] = timed_gait_record(gait._startup, sim)
+            self._startup_values = startup
+        if gait._plan is not None:
+            self._ref_words[:] = _words(REFERENCE_STATE, gait.reference_state(sim))
+        walkers.f[0, walkers.thigh] = gait._startup._swing_thigh_start
+        walkers.f[0, walkers.knee] = gait._startup._swing_knee_start
         lp = gait._hip_velocity_lp
-        w.has_lp = int(lp is not None)
-        if lp is not None:
-            w.lp_x, w.lp_z = lp
         offset = gait._offset
-        w.has_offset = int(offset is not None)
-        if offset is not None:
-            w.delta[:] = offset[0].tolist()
-            w.eps[:] = offset[1].tolist()
         solvers = getattr(gait._ik, "_solvers", None)
-        if solvers is not None:
-            w.ik_q[:] = solvers[1 - state.stance].q_rad.tolist()
-        w.desired_speed_mps = gait.steps[-1].desired_speed_mps if gait.steps else 0.0
-        w.ik_outcomes[:] = [0, 0, 0]
-        if self.params.residual.on:
-            residual = gait.reference_correction
-            w.residual_ticks = residual._ticks
-            w.residual_stance = -1 if residual._stance is None else residual._stance
-            w.raw_increment[:] = np.asarray(residual.raw_increment_rad, dtype=float).tolist()
+        residual = gait.reference_correction if self.residual_on else None
+        self.fwords[0] = _words(
+            FOOTHOLD_STATE,
+            {
+                "step_index": state.step_index,
+                "desired_speed_mps": gait.steps[-1].desired_speed_mps if gait.steps else 0.0,
+                "has_lp": lp is not None,
+                "lp_x": lp[0] if lp is not None else 0.0,
+                "lp_z": lp[1] if lp is not None else 0.0,
+                "has_offset": offset is not None,
+                "delta": offset[0] if offset is not None else np.zeros(4),
+                "eps": offset[1] if offset is not None else np.zeros(4),
+                "ik_q": solvers[1 - state.stance].q_rad if solvers is not None else np.zeros(2),
+                "last_increment": np.zeros(2),
+                "residual_ticks": residual._ticks if residual is not None else 0,
+                "residual_stance": -1 if residual is None or residual._stance is None else residual._stance,
+                "raw_increment": residual.raw_increment_rad if residual is not None else np.zeros(2),
+                "ik_outcomes": np.zeros(3),
+                "filter_active": 0,
+                "filter_infeasible": 0,
+                "handover": 0,
+                "phase": 0.0,
+            },
+        )
+        return True
 
     def unpack(self, ticks, n: int, start) -> None:
-        gait, w = self.gait, self.cstate
+        """The walker's Python state and log after ``n`` committed ticks from ``start``."""
+        gait, f = self.gait, self.fstate[0]
         starts_t = np.concatenate([[start.t_s], ticks.t[: n - 1]])
         starts_qp = np.vstack([start.qp[None, :], ticks.qp[: n - 1]])
         joints = starts_qp @ RELABEL_INV[start.stance].T
@@ -132,184 +158,183 @@ class CompiledFootholdGait:
         gait.log_q.extend(joints[:, 1:])
         gait.log_phase.extend(ticks.phase[:n].tolist())
         gait.log_stance.extend([start.stance] * n)
-        if state_is_foothold(gait, start):
-            gait._hip_velocity_lp = (w.lp_x, w.lp_z) if w.has_lp else None
-            if w.has_offset:
-                gait._offset = (np.array(w.delta[:]), np.array(w.eps[:]))
+        if start.step_index >= gait.config.start.steps:
+            gait._hip_velocity_lp = (float(f["lp_x"]), float(f["lp_z"])) if f["has_lp"] else None
+            if f["has_offset"]:
+                gait._offset = (f["delta"].copy(), f["eps"].copy())
             solvers = getattr(gait._ik, "_solvers", None)
             if solvers is not None:
-                solvers[1 - start.stance].q_rad = np.array(w.ik_q[:])
-                for status, count in zip(IK_STATUSES, w.ik_outcomes, strict=True):
+                solvers[1 - start.stance].q_rad = f["ik_q"].copy()
+                for status, count in zip(IK_STATUSES, f["ik_outcomes"].tolist(), strict=True):
                     if count:
-                        gait._ik.outcomes[status] = gait._ik.outcomes.get(status, 0) + count
-            if self.params.correction.on or self.params.residual.on:
-                gait.reference_correction.last_increment_rad = np.array(w.last_increment[:])
-            if self.params.residual.on:
+                        gait._ik.outcomes[status] = gait._ik.outcomes.get(status, 0) + int(count)
+            if self.correction_on:
+                gait.reference_correction.last_increment_rad = f["last_increment"].copy()
+            if self.residual_on:
                 residual = gait.reference_correction
-                residual._ticks = w.residual_ticks
-                residual._stance = None if w.residual_stance < 0 else w.residual_stance
-                residual.raw_increment_rad = np.array(w.raw_increment[:])
+                residual._ticks = int(f["residual_ticks"])
+                residual._stance = None if f["residual_stance"] < 0 else int(f["residual_stance"])
+                residual.raw_increment_rad = f["raw_increment"].copy()
         if gait.contact_filter is not None:
             gait.contact_filter.calls += n
+            gait.contact_filter.active += int(f["filter_active"])
+            gait.contact_filter.infeasible += int(f["filter_infeasible"])
 
 
-def _setting(config, path: str):
-    """The value at dotted ``path`` in ``config``."""
-    for name in path.split("."):
-        config = getattr(config, name)
-    return config
+class FootholdTicks(ChunkedTicks):
+    """Quiet ticks of a compiled foothold walker (:func:`crane_rl.walking.kernels.foothold.foothold_ticks`),
+    with the walker's log (``q_ref``, phase) per tick."""
 
+    def __init__(self, sim, compiled: CompiledFootholdGait, chunk: int = 4096):
+        from crane_rl.walking.kernels import foothold_kernels
 
-def state_is_foothold(gait, state) -> bool:
-    """Whether ``state`` is in a foothold step (past the timed start-up)."""
-    return state.step_index >= gait.config.start.steps
+        super().__init__(sim, foothold_kernels(sim.crane.pinned), chunk)
+        self.compiled = compiled
+        self.q_ref = np.empty((chunk, 4))
+        self.phase = np.empty(chunk)
+        c = compiled
+        self._head = (self.params, self.breaks, self.heights, c.gait_record, c.ctrls, c.ref, c.settings)
+        self._head += (c.fstate, c.fwords, c.leg_ik, *c.networks)
+        self._records = (self.t, self.qp, self.vp, self.tau, self.force, self.q_ref, self.phase)
+
+    @property
+    def handover(self) -> int:
+        """Why the last declined tick went back to Python (``HANDOVER_*`` of
+        :mod:`crane_rl.walking.kernels.foothold`; 0: it was a guard of the simulator, or none)."""
+        return int(self.compiled.fstate[0]["handover"])
+
+    def run(self, state, armed: bool, max_ticks: int) -> int:
+        """Commit up to ``max_ticks`` quiet ticks from ``state`` (updated in place); returns how many.
+
+        The records of the committed ticks are ``self.t[:n]`` etc.; :attr:`armed` is the arming flag
+        after them; the Python walker is synced with what the compiled one changed.
+        """
+        walkers = self.walkers
+        walkers.put(0, state, armed)
+        if not self.compiled.pack(state, self.sim, walkers):
+            walkers.i[0, walkers.stop] = STOP_GUARD  # the Python walker runs the period
+            return 0
+        start = state.copy()
+        n = self.k.foothold_ticks(*self._head, walkers.records, min(max_ticks, self.chunk), *self._records)
+        self._commit(state, n)
+        if n:
+            self.compiled.unpack(self, n, start)
+        return n
 
 
 def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
     """The compiled form of ``gait`` in ``sim``, or None when it has none (see the module docstring)."""
     from crane_dynamics.controllers.contact_filter import ContactTorqueFilter
+    from crane_dynamics.gait import TimedGait
+    from crane_dynamics.simulator import HybridSimulator
+    from crane_dynamics.terrain import Terrain
     from crane_rl.walking.leg_ik import ClosedFormLegIK, CraneIKLegIK
     from crane_rl.walking.walker import FootholdGait
 
     if not mirrors(gait, FootholdGait):  # a subclass's overrides are Python only: all of it runs there
         return None
+    if not (
+        mirrors(sim, HybridSimulator) and mirrors(sim.terrain, Terrain) and mirrors(gait._startup, TimedGait)
+    ):
+        return None
     cfg = gait.config
     if cfg.ik.method not in ("closed-form", "qp-daqp"):
-        return None
-    correction, keep_alive = _correction(gait.reference_correction)
-    residual = Residual()
-    if correction is None:  # not HFCDDPG's correction: the residual's, or none
-        correction, residual, keep_alive = Correction(), *_residual(gait.reference_correction)
-        if residual is None:
-            return None
-    ctrls = [joint_ctrl(c) for c in gait.joint_controllers]
-    startup = timed_gait_params(gait._startup, sim)
-    if startup is None or any(c is None for c in ctrls):
-        return None
-    p = FootholdParams()
-    p.startup = startup
-    p.stance_ctrl[0], p.stance_ctrl[1] = ctrls
-    for c_name, path in PACKED_SETTINGS.items():
-        value = _setting(cfg, path)
-        kind = dict(FootholdParams._fields_)[c_name]
-        setattr(p, c_name, int(value) if kind is ctypes.c_int else float(value))
-    p.thigh_m, p.shank_m = sim.thigh_length_m, sim.shank_length_m
-    p.ik_closed_form = int(cfg.ik.method == "closed-form")
-    if p.ik_closed_form:
+        return no_compiled_form(
+            f"the walker's ik.method {cfg.ik.method!r} (closed-form and qp-daqp have one)"
+        )
+    controllers = (*gait.joint_controllers, gait._startup.joint_controller)
+    for controller in controllers:
+        if joint_ctrl_record(controller) is None:
+            return _no_joint_ctrl(controller)
+    flt = gait.contact_filter
+    if flt is not None and not mirrors(flt, ContactTorqueFilter):
+        return no_compiled_form(f"the contact filter {type(flt).__qualname__}")
+    leg_ik = new_records(LEG_IK, 2)
+    if cfg.ik.method == "closed-form":
         if gait._ik is not None and not mirrors(gait._ik, ClosedFormLegIK):
-            return None
+            return no_compiled_form(f"the swing-leg IK {type(gait._ik).__qualname__}")
     else:
-        if gait._ik is None or not mirrors(gait._ik, CraneIKLegIK):
-            return None
+        if gait._ik is None:
+            return None  # not reset yet: its IK is built by reset
+        if not mirrors(gait._ik, CraneIKLegIK):
+            return no_compiled_form(f"the swing-leg IK {type(gait._ik).__qualname__}")
         from crane_ik.methods.qp import DaqpBoxQP
         from crane_ik.solve import IKSolver
 
         for leg, solver in enumerate(gait._ik._solvers):
             if not (mirrors(solver, IKSolver) and mirrors(solver.method, DaqpBoxQP)):
-                return None
-            if leg_ik_params(solver, p.ik[leg], sim.thigh_length_m, sim.shank_length_m) is None:
-                return None
-    flt = gait.contact_filter
-    p.filter_on = int(flt is not None)
-    if flt is not None:
-        if not mirrors(flt, ContactTorqueFilter):
-            return None
-        for c_name, path in PACKED_FILTER_SETTINGS.items():  # from the filter itself, built from them
-            setattr(p, c_name, float(getattr(flt.config, path.rsplit(".", 1)[1])))
-    if not all(math.isfinite(x) for x in (p.thigh_m, p.shank_m)):
-        return None
-    p.correction = correction
-    p.residual = residual
-    return CompiledFootholdGait(gait, p, keep_alive)
+                return no_compiled_form(f"the IK solver's method {type(solver.method).__qualname__}")
+            record = leg_ik_record(solver, sim.thigh_length_m, sim.shank_length_m)
+            if record is None:
+                return no_compiled_form("a qp-daqp IK without joint limits or with the paper's full steps")
+            leg_ik[leg] = record[0]
+    packed = _correction_settings(gait.reference_correction)
+    if packed is None:
+        correction = gait.reference_correction
+        what = type(correction).__qualname__
+        if getattr(correction, "on_tick", None) is not None:
+            what += " with a per-tick callback (on_tick)"
+        return no_compiled_form(f"the reference correction {what}")
+    networks, correction = packed
+    return CompiledFootholdGait(gait, sim, leg_ik, networks, correction)
 
 
-def _fill_mlp(mlp: Mlp, net, n_inputs: int, keep: list) -> bool:
-    """``foothold.c``'s view of a numpy :class:`~crane_rl.learning.corrector.Corrector` with ``n_inputs``
-    inputs and
-    two outputs (its arrays appended to ``keep``); False when it does not fit."""
-    from crane_rl.learning.corrector import Corrector
+def _no_joint_ctrl(controller) -> None:
+    """Say why a joint controller has no compiled form (a PD or HF subclass or patched instance has been
+    named by :func:`~crane_dynamics.fast.compiled_form.mirrors` already)."""
+    from crane_dynamics.controllers.hf import HFController
+    from crane_dynamics.controllers.pd import PDController
 
-    if not mirrors(net, Corrector) or len(net.weights) > MLP_MAX_LAYERS or n_inputs > MLP_MAX_INPUTS:
-        return False
-    mlp.n_inputs, mlp.n_layers = n_inputs, len(net.weights)
-    width = n_inputs
-    for k, (weight, bias) in enumerate(net.weights):
-        weight = np.ascontiguousarray(weight, dtype=float)
-        bias = np.ascontiguousarray(bias, dtype=float)
-        if weight.ndim != 2 or weight.shape[1] != width or weight.shape[0] > MLP_MAX_WIDTH:
-            return False
-        width = weight.shape[0]
-        mlp.rows[k], mlp.cols[k] = weight.shape
-        mlp.weight[k] = weight.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        mlp.bias[k] = bias.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
-        keep += [weight, bias]
-    scale = np.broadcast_to(np.asarray(net.obs_scale, dtype=float), (n_inputs,))
-    mlp.obs_scale[:n_inputs] = scale.tolist()
-    mlp.dq_max[:] = np.asarray(net.dq_max, dtype=float).tolist()
-    return width == 2
+    if not isinstance(controller, PDController | HFController):
+        no_compiled_form(f"the joint controller {type(controller).__qualname__}")
 
 
-def _residual(reference_correction) -> tuple[Residual | None, list]:
-    """``foothold.c``'s form of HFCDDPG-CL's residual (its policy's MLP, or decisions from outside:
-    :class:`~crane_rl.walking.residual.ExternalDecisions`); None for anything else, or a residual with a
-    per-tick callback (``on_tick``, Python)."""
-    from crane_rl.walking.residual import ExternalDecisions, ResidualCorrection, ResidualPolicy
+def _correction_settings(reference_correction):
+    """``(packed networks, the correction's FOOTHOLD_SETTINGS)`` of the walker's reference correction:
+    none, HFCDDPG's (four numpy correctors) or HFCDDPG-CL's residual (its policy's network, or decisions
+    from outside: :class:`~crane_rl.walking.residual.ExternalDecisions`); None for anything else, or a
+    residual with a per-tick callback (``on_tick``, Python)."""
+    from crane_rl.learning.corrector import pack_networks
 
-    keep: list = []
-    r = Residual()
+    values = {
+        "correction_on": False, "residual_on": False, "residual_external": False,
+        "residual_period_ticks": 1, "residual_max_phase": 0.0, "residual_dq_max": np.zeros(2),
+        "residual_obs_scale": np.ones(7), "lower_rad": np.zeros(4), "upper_rad": np.zeros(4),
+    }  # fmt: skip
+    nets: list = [None] * 5
     correction = reference_correction
-    if not mirrors(correction, ResidualCorrection) or correction.on_tick is not None:
-        return None, keep
-    cfg = correction.config
-    if len(cfg.obs_scale) != 7:
-        return None, keep
-    if mirrors(correction.policy, ExternalDecisions):
-        r.external = 1  # each decision tick runs in Python (the env's action), the held ones here
-    elif not mirrors(correction.policy, ResidualPolicy):
-        return None, keep
-    elif not _fill_mlp(r.net, correction.policy._mlp, 7, keep):
-        return None, keep
-    r.on = 1
-    r.lower_rad[:] = correction.lower_rad.tolist()
-    r.upper_rad[:] = correction.upper_rad.tolist()
-    for c_name, setting in PACKED_RESIDUAL_SETTINGS.items():
-        value = getattr(cfg, setting)
-        if isinstance(value, tuple):
-            getattr(r, c_name)[:] = np.asarray(value, dtype=float).tolist()
+    if correction is not None:  # the imports below load torch
+        from crane_rl.walking.hfcddpg import QuadrantCorrector, SwingLegCorrection
+        from crane_rl.walking.residual import ExternalDecisions, ResidualCorrection, ResidualPolicy
+
+        if mirrors(correction, SwingLegCorrection):
+            if not mirrors(correction.corrector, QuadrantCorrector):
+                return None
+            nets[:4] = [correction.corrector.correctors[state] for state in (1, 2, 3, 4)]
+            values["correction_on"] = True
+        elif mirrors(correction, ResidualCorrection) and correction.on_tick is None:
+            cfg = correction.config
+            if len(cfg.obs_scale) != 7:
+                return None
+            if mirrors(correction.policy, ExternalDecisions):
+                values["residual_external"] = True  # each decision tick runs in Python (the env's action)
+            elif mirrors(correction.policy, ResidualPolicy):
+                nets[4] = correction.policy._mlp
+            else:
+                return None
+            values["residual_on"] = True
+            values["residual_period_ticks"] = cfg.decision_period_ticks
+            values["residual_max_phase"] = cfg.max_phase
+            values["residual_dq_max"] = np.asarray(cfg.dq_max_rad, dtype=float)
+            values["residual_obs_scale"] = np.asarray(cfg.obs_scale, dtype=float)
         else:
-            setattr(r, c_name, value)
-    return r, keep
+            return None
+        values["lower_rad"] = np.asarray(correction.lower_rad, dtype=float)
+        values["upper_rad"] = np.asarray(correction.upper_rad, dtype=float)
+    networks = pack_networks(nets)
+    if networks is None:
+        return None
+    return networks, values
 
 
-def _correction(reference_correction) -> tuple[Correction | None, list]:
-    """``foothold.c``'s form of HFCDDPG's correction (off for None); None when it has none (a residual,
-    any other callable, a corrector that is not four numpy
-    :class:`~crane_rl.learning.corrector.Corrector` s)."""
-    c, keep = Correction(), []
-    if reference_correction is None:  # before the imports: they load torch
-        c.on = 0
-        return c, keep
-    from crane_rl.walking.hfcddpg import QuadrantCorrector, SwingLegCorrection
-
-    if not mirrors(reference_correction, SwingLegCorrection):
-        return None, keep
-    quadrant = reference_correction.corrector
-    if not mirrors(quadrant, QuadrantCorrector):
-        return None, keep
-    c.on = 1
-    c.lower_rad[:] = reference_correction.lower_rad.tolist()
-    c.upper_rad[:] = reference_correction.upper_rad.tolist()
-    for state in (1, 2, 3, 4):
-        if not _fill_mlp(c.net[state - 1], quadrant.correctors[state], 2, keep):
-            return None, keep
-    return c, keep
-
-
-__all__ = [
-    "PACKED_FILTER_SETTINGS",
-    "PACKED_GAINS",
-    "PACKED_RESIDUAL_SETTINGS",
-    "PACKED_SETTINGS",
-    "CompiledFootholdGait",
-    "compile_foothold_gait",
-]
+__all__ = ["CompiledFootholdGait", "FootholdTicks", "compile_foothold_gait", "foothold_settings"]

@@ -22,13 +22,14 @@ import numpy as np
 from crane_ik.kernels.swing import swing_point_kernel
 from crane_ik.kernels.two_link import two_link_jacobian
 
-#: The walker's reference state: the swing plan (``SwingPlan``), its shape (``SwingShape``), the settings
-#: the reference reads and the step's lean and step-down knee.
+#: The walker's reference state: the swing plan (``SwingPlan``), its shape (``SwingShape``; the switches
+#: ``smooth`` and ``cubic`` are 1.0 or 0.0), the settings the reference reads and the step's lean and
+#: step-down knee. Every field is an 8-byte float, so a record is written as one float array.
 REFERENCE_STATE = np.dtype(
     [
         ("x0", "f8"), ("z0", "f8"), ("xt", "f8"), ("zt", "f8"), ("top", "f8"),
         ("hip_x0", "f8"), ("hip_travel", "f8"),
-        ("xfrac", "f8"), ("apex_phase", "f8"), ("descent", "f8"), ("smooth", "i8"), ("cubic", "i8"),
+        ("xfrac", "f8"), ("apex_phase", "f8"), ("descent", "f8"), ("smooth", "f8"), ("cubic", "f8"),
         ("lift_phase", "f8"), ("lift_time", "f8"), ("reach", "f8"),
         ("thigh", "f8"), ("shank", "f8"), ("jacobian_damping", "f8"),
         ("lean", "f8"), ("knee_rad", "f8"), ("knee_extra", "f8"), ("knee_end", "f8"), ("knee_release", "f8"),
