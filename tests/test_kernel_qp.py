@@ -49,7 +49,7 @@ def test_dense_qp_is_daqps_answer_or_proves_infeasibility(k, weighted):
     for _ in range(400 if k.__dict__.get("compiled", True) else 150):
         h, g, rows, lo, hi = _problem(rng, weighted)
         c = np.vstack([np.eye(4), rows])
-        status = k.dense_qp(h, g, c, lo, hi, 4, len(lo), x, hinv, work, active)
+        status = k.dense_qp(h, g, c, lo, hi, len(lo), x, hinv, work, active)
         ref, _, flag, _ = daqp.solve(h, g, np.ascontiguousarray(rows), hi, lo, np.zeros(len(lo), np.int32))
         if flag > 0:
             assert status >= 0, status
@@ -68,7 +68,7 @@ def test_an_unconstrained_minimum_inside_the_rows_is_returned_at_once(k):
     x = np.zeros(4)
     h, tau_c = np.eye(4), np.array([0.5, -0.2, 0.1, 0.0])
     c, lo, hi = np.eye(4), -np.ones(4), np.ones(4)
-    assert k.dense_qp(h, -tau_c, c, lo, hi, 4, 4, x, hinv, work, active) == 0
+    assert k.dense_qp(h, -tau_c, c, lo, hi, 4, x, hinv, work, active) == 0
     assert np.array_equal(x, tau_c)
 
 
@@ -76,4 +76,4 @@ def test_a_hessian_that_is_not_positive_definite_is_refused(k):
     hinv, work, active = _scratch(k)
     x = np.zeros(4)
     h = np.diag([1.0, 1.0, -1.0, 1.0])
-    assert k.dense_qp(h, np.zeros(4), np.eye(4), -np.ones(4), np.ones(4), 4, 4, x, hinv, work, active) == -2
+    assert k.dense_qp(h, np.zeros(4), np.eye(4), -np.ones(4), np.ones(4), 4, x, hinv, work, active) == -2

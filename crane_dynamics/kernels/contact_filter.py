@@ -12,6 +12,8 @@ take the same branch.
 
 from __future__ import annotations
 
+import numpy as np
+
 from crane_dynamics.fast.pinned_dynamics import aba
 from crane_dynamics.kernels.qp import dense_qp
 
@@ -51,10 +53,43 @@ def contact_filter_torque(p, min_normal_force_n, mu, speed_fraction, weighted, s
     tau_p = fw[2]
     a = fw[3]
     f = fw[36]
+    torque_map = p["torque_map"][stance]
+    relabel = p["relabel_inv"][stance]
+    dt = p["control_dt_s"]
+    speed_limits = p["speed_limit_radps"]
+    # The command as it is, from one ABA at it: every row holds (the Python filter's tolerances: 1e-9 on
+    # the force rows, 1e-12 on the speed rows), or some row clearly does not.
+    for i in range(nv):
+        s = 0.0
+        for j in range(4):
+            s += torque_map[i][j] * tau_c[j]
+        tau_p[i] = s
+    aba(qp, vp, tau_p, a, f)
+    margin = FILTER_MARGIN
+    holds = True
+    for r in range(7):
+        if r == 0:
+            slack = f[1] - min_normal_force_n + 1e-9
+        elif r == 1:
+            slack = mu * f[1] - f[0] + 1e-9
+        elif r == 2:
+            slack = mu * f[1] + f[0] + 1e-9
+        else:
+            row = relabel[r - 2]
+            v_end = 0.0
+            for i in range(nv):
+                v_end += row[i] * (vp[i] + dt * a[i])
+            slack = speed_fraction * speed_limits[r - 3] + 1e-12 - abs(v_end)
+        if abs(slack) <= margin:
+            return -1
+        if slack < 0.0:
+            holds = False
+    if holds:
+        return 0
+    # The affine model of the force and the accelerations in the torque, for the QP.
     for i in range(nv):
         tau_p[i] = 0.0
     aba(qp, vp, tau_p, ap0, f0)
-    torque_map = p["torque_map"][stance]
     bx = fw[8]
     bz = fw[9]
     for j in range(4):
@@ -67,7 +102,6 @@ def contact_filter_torque(p, min_normal_force_n, mu, speed_fraction, weighted, s
         bx[j] = f[0] - f0[0]
         bz[j] = f[1] - f0[1]
     # Joint rows q1..q4 of the relabelling: accelerations, their per-torque rates, joint speeds.
-    relabel = p["relabel_inv"][stance]
     acc0 = fw[14]
     rate = fw[15]
     for r in range(4):
@@ -86,8 +120,6 @@ def contact_filter_torque(p, min_normal_force_n, mu, speed_fraction, weighted, s
             for i in range(nv):
                 s += row[i] * per[i]
             accb[j] = s
-    dt = p["control_dt_s"]
-    speed_limits = p["speed_limit_radps"]
     # The rows: the torque box (0-3), the normal force (4), friction (5, 6), the joint speeds (7-10).
     c = fw[16:27]
     lo = fw[27]
@@ -114,26 +146,10 @@ def contact_filter_torque(p, min_normal_force_n, mu, speed_fraction, weighted, s
             c[7 + r, j] = dt * fw[10 + r][j]
         lo[7 + r] = -v_max - rate[r] - dt * acc0[r]
         hi[7 + r] = v_max - rate[r] - dt * acc0[r]
-    # The command as it is: every row holds (the Python filter's tolerances), or some row clearly does not.
-    margin = FILTER_MARGIN
-    holds = True
-    for r in range(4, 11):
-        tol = 1e-9 if r < 7 else 1e-12
-        s = 0.0
-        for j in range(4):
-            s += c[r, j] * tau_c[j]
-        low = lo[r] - tol
-        high = hi[r] + tol
-        if abs(s - low) <= margin or abs(s - high) <= margin:
-            return -1
-        if s < low or s > high:
-            holds = False
-    if holds:
-        return 0
     # The QP, with the rows relaxed in the Python filter's order: speed, then friction.
     h = fw[29:33]
     g = fw[33]
-    x = fw[34]
+    x = fw[34, :4]
     for i in range(4):
         for k in range(4):
             if weighted:
@@ -152,7 +168,7 @@ def contact_filter_torque(p, min_normal_force_n, mu, speed_fraction, weighted, s
     rlo = fw[55]
     rhi = fw[56]
     for attempt in range(3):
-        m = 0
+        m = np.int64(0)  # not the literal 0: numba would compile dense_qp once more for it
         for r in range(11):
             if (r == 5 or r == 6) and attempt == 2:
                 continue
@@ -163,7 +179,7 @@ def contact_filter_torque(p, min_normal_force_n, mu, speed_fraction, weighted, s
             rlo[m] = lo[r]
             rhi[m] = hi[r]
             m += 1
-        if dense_qp(h, g, rows, rlo, rhi, 4, m, x, fw[37:43], fw[57:77], fi) >= 0:
+        if dense_qp(h, g, rows, rlo, rhi, m, x, fw[37:43], fw[57:77], fi) >= 0:
             out = 0
             if attempt > 0:
                 out = out | FILTER_INFEASIBLE

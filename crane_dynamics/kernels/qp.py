@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 #: Variables and two-sided rows the kernel holds at most.
 QP_MAX_N = 6
 QP_MAX_M = 16
@@ -71,16 +73,19 @@ def _bound(lo, hi, k, m):
     return lo[k] if k < m else -hi[k - m]
 
 
-def dense_qp(h, g, c, lo, hi, n, m, x, hinv, work, active):
-    """Solve the QP (module docstring) into ``x`` (n); returns the iterations (≥ 0), or -1 when the rows
-    are infeasible, -2 when ``h`` is not positive definite, -3 when the iterations run out.
+def dense_qp(h, g, c, lo, hi, m, x, hinv, work, active):
+    """Solve the QP (module docstring) into ``x`` (its length is the number of variables n); returns the
+    iterations (≥ 0), or -1 when the rows are infeasible, -2 when ``h`` is not positive definite, -3 when
+    the iterations run out.
 
     Args:
-        h: (≥n, ≥n) Hessian; g: (n) linear term; c: (≥m, ≥n) rows; lo, hi: (m) their sides.
+        h: (≥n, ≥n) Hessian; g: (≥n) linear term; c: (≥m, ≥n) rows; lo, hi: (≥m) their sides.
         hinv: (QP_MAX_N, QP_MAX_N) scratch (the inverse Hessian).
         work: (WORK_ROWS, QP_MAX_N + QP_MAX_M) scratch.
         active: (QP_MAX_N + 1) ints of scratch (the active one-sided constraints).
     """
+    # Sizes from the arrays, not arguments: a constant argument would compile a specialisation of its own.
+    n = len(x)
     mat = work[8 : 8 + QP_MAX_N]  # the small systems, overwritten by their factors
     nmat = work[8 + QP_MAX_N :]  # the active normals, one per row
     col = work[1]
@@ -105,7 +110,7 @@ def dense_qp(h, g, c, lo, hi, n, m, x, hinv, work, active):
         for k in range(n):
             s -= hinv[i, k] * g[k]
         x[i] = s
-    q = 0
+    q = np.int64(0)  # not the literal 0: numba would compile the callees once more for it
     iterations = 0
     for _outer in range(4 * (m + n) + 8):
         # The most violated one-sided constraint.

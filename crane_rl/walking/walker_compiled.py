@@ -27,6 +27,7 @@ from crane_dynamics.kernels.records import HF_KIND, JOINT_CTRL, new_records
 from crane_dynamics.kernels.single_support import STOP_GUARD
 from crane_ik.compiled import IK_STATUSES, leg_ik_record
 from crane_ik.kernels.leg_ik import LEG_IK
+from crane_rl.walking.kernels.corrections import RESIDUAL_NET
 from crane_rl.walking.kernels.foothold import FOOTHOLD_SETTINGS, FOOTHOLD_STATE
 from crane_rl.walking.kernels.reference import REFERENCE_STATE
 
@@ -301,7 +302,7 @@ def _correction_settings(reference_correction):
         "residual_period_ticks": 1, "residual_max_phase": 0.0, "residual_dq_max": np.zeros(2),
         "residual_obs_scale": np.ones(7), "lower_rad": np.zeros(4), "upper_rad": np.zeros(4),
     }  # fmt: skip
-    nets: list = [None] * 5
+    nets: list = [None] * (RESIDUAL_NET + 1)
     correction = reference_correction
     if correction is not None:  # the imports below load torch
         from crane_rl.walking.hfcddpg import QuadrantCorrector, SwingLegCorrection
@@ -319,7 +320,7 @@ def _correction_settings(reference_correction):
             if mirrors(correction.policy, ExternalDecisions):
                 values["residual_external"] = True  # each decision tick runs in Python (the env's action)
             elif mirrors(correction.policy, ResidualPolicy):
-                nets[4] = correction.policy._mlp
+                nets[RESIDUAL_NET] = correction.policy._mlp
             else:
                 return None
             values["residual_on"] = True

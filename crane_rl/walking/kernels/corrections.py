@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from crane_rl.learning.kernels.mlp import mlp_raw
 
-#: The residual policy's network in the packed set (after the four quadrant correctors).
+#: The residual policy's network in the packed set: the last, after the four quadrant correctors.
 RESIDUAL_NET = 4
 
 

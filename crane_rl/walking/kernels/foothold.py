@@ -50,7 +50,6 @@ from crane_ik.kernels.leg_ik import leg_ik_solve
 from crane_ik.kernels.two_link import two_link_inverse
 from crane_rl.learning.kernels.mlp import MAX_WIDTH, mlp_raw
 from crane_rl.walking.kernels.corrections import (
-    RESIDUAL_NET,
     constrain_increment,
     correct_swing_leg,
     residual_decision_due,
@@ -306,8 +305,10 @@ def residual_swing_leg(
         obs[4] = phase / scale[4]
         obs[5] = (hip_vx - f["desired_speed_mps"]) / scale[5]
         obs[6] = (joints[0] - r[0]["lean"]) / scale[6]
+        # The network's index from the layout, not the constant: one compiled mlp_raw for both callers.
+        net = len(layout) - 1
         mlp_raw(
-            weights, layout, obs_scale, dq_max, RESIDUAL_NET, obs, raw, scratch[4 : 4 + MAX_WIDTH],
+            weights, layout, obs_scale, dq_max, net, obs, raw, scratch[4 : 4 + MAX_WIDTH],
             scratch[4 + MAX_WIDTH : 4 + 2 * MAX_WIDTH],
         )  # fmt: skip
     f["residual_ticks"] += 1.0
