@@ -203,14 +203,18 @@ class Rollout:
             if (
                 self._compiled is not None
                 and self._support is Support.SINGLE
-                and not (first and stop_before is not None)
+                # At the pause the compiled code goes on only if it can take the decision there itself.
+                and (not first or stop_before is None or self._compiled.resumes_at_pause())
             ):
+                t_start = self.state.t_s
                 self._compiled_periods(limit)
+                if self.state.t_s > t_start:
+                    first = False
                 if not self.state.t_s < limit - TIME_EPS_S:
                     break
                 if self._compiled.chunk_was_full:
                     continue  # the next period is quiet as far as anyone knows
-                if stop_before is not None and stop_before(self.state):
+                if stop_before is not None and not first and stop_before(self.state):
                     break
             first = False
             self._period()

@@ -86,10 +86,10 @@ class SimConfig:
             the quiet periods of a controller that has a compiled form (``controller.compiled(sim)``: the
             timed gait, the foothold walker with PD / HF, HFCDDPG and HFCDDPG-CL) compiled (numba-compiled
             copies of the kernels their Python runs) on dynamics generated from the same Pinocchio model
-            (:mod:`crane_dynamics.fast`), and hands
-            every period where a guard could fire (touchdown, force, speed, fall, time limit, an IK probe,
-            an active contact filter) to the Python loop, which decides (the same results to 1e-9). A
-            controller without a compiled form runs the Python loop on either backend.
+            (:mod:`crane_dynamics.fast`), and hands every period where a guard could fire (touchdown,
+            force, speed, fall, time limit, an IK probe, a contact-filter command on a row's tolerance) to
+            the Python loop, which decides (the same results to 1e-9). A controller without a compiled
+            form runs the Python loop on either backend.
     """
 
     control_dt_s: float = 1e-3

@@ -338,7 +338,7 @@ def test_every_off_default_setting_reaches_the_compiled_walker(
     gait = runs[1].controller
     compiled = gait.compiled(sim)
     assert compiled is not None and compiled.gait_record[0]["step_time_s"] == 0.36
-    settings = foothold_settings(gait, sim, compiled._correction)
+    settings = foothold_settings(gait, sim, compiled._correction, compiled.ik_closed_form)
     assert settings["startup_steps"] == 3 and settings["transition_time_s"] == 0.1
     assert settings["filter_min_normal_force_n"] == 6.5 and settings["filter_mu"] == 0.66
     assert settings["gravity_compensation"] == switches
@@ -454,7 +454,7 @@ def test_every_residual_setting_reaches_the_compiled_walker():
     sim = HybridSimulator(crane, runs[1].terrain, SimConfig())
     compiled = runs[1].controller.compiled(sim)
     assert compiled is not None and compiled.residual_on
-    settings = foothold_settings(runs[1].controller, sim, compiled._correction)
+    settings = foothold_settings(runs[1].controller, sim, compiled._correction, compiled.ik_closed_form)
     assert settings["residual_on"] and not settings["residual_external"]
     for field, setting in RESIDUAL_SETTINGS.items():
         np.testing.assert_array_equal(np.ravel(settings[field]), RESIDUAL_OFF_DEFAULT[setting], err_msg=field)
@@ -511,14 +511,13 @@ def test_hfcddpg_correction_matches_python(walked):
     quadrant, limits binding): compiled equal to uncompiled bit for bit, and to the numpy to 1e-12."""
     from crane_rl.learning.kernels.mlp import MAX_WIDTH
     from crane_rl.walking.hfcddpg import SwingLegCorrection, load_quadrant_corrector
-    from crane_rl.walking.walker_compiled import _correction_settings
+    from crane_rl.walking.walker_compiled import _correction_networks, _correction_values
 
     run, k, py = walked[0], walked[3], walked[4]
     params = run.result.crane.params
     python = SwingLegCorrection(load_quadrant_corrector(), params.lower_limits_rad, params.upper_limits_rad)
-    packed = _correction_settings(python)
-    assert packed is not None
-    networks, values = packed
+    values, networks = _correction_values(python), _correction_networks(python)
+    assert values is not None and networks is not None
     assert values["correction_on"] and not values["residual_on"]
     lower, upper = values["lower_rad"], values["upper_rad"]
     rng = np.random.default_rng(4)

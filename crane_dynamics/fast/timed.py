@@ -273,6 +273,11 @@ class ChunkedTicks:
         """Commit up to ``max_ticks`` quiet ticks from ``state`` (updated in place); returns how many."""
         raise NotImplementedError
 
+    def resumes_at_pause(self) -> bool:
+        """Whether a chunk can start at a state the rollout paused at (a learner's decision point) and
+        make progress there; False: the rollout runs that period in Python."""
+        return False
+
     def _commit(self, state: HybridState, n: int) -> None:
         """``state`` at the end of the ``n`` ticks committed."""
         if n:

@@ -19,6 +19,9 @@ from crane_dynamics.kernels.qp import dense_qp
 
 #: A command this close [N, rad/s per period] to a row's tolerance goes to the Python filter.
 FILTER_MARGIN = 1e-7
+#: DAQP's primal tolerance (its default, which the Python filter uses): DAQP takes a row broken by less as
+#: holding, so a command breaking a row by up to this much goes to the Python filter too.
+DAQP_PRIMAL_TOL = 1e-6
 #: Rows of the filter's float scratch (each :data:`FILTER_COLS` long), and its int scratch.
 FILTER_ROWS = 80
 FILTER_COLS = 22
@@ -80,7 +83,7 @@ def contact_filter_torque(p, min_normal_force_n, mu, speed_fraction, weighted, s
             for i in range(nv):
                 v_end += row[i] * (vp[i] + dt * a[i])
             slack = speed_fraction * speed_limits[r - 3] + 1e-12 - abs(v_end)
-        if abs(slack) <= margin:
+        if -DAQP_PRIMAL_TOL - margin <= slack <= margin:
             return -1
         if slack < 0.0:
             holds = False
@@ -179,7 +182,10 @@ def contact_filter_torque(p, min_normal_force_n, mu, speed_fraction, weighted, s
             rlo[m] = lo[r]
             rhi[m] = hi[r]
             m += 1
-        if dense_qp(h, g, rows, rlo, rhi, m, x, fw[37:43], fw[57:77], fi) >= 0:
+        status = dense_qp(h, g, rows, rlo, rhi, m, x, fw[37:43], fw[57:77], fi)
+        if status < -1:
+            return -1  # not a proof of infeasibility but a numerical failure: the Python filter decides
+        if status >= 0:
             out = 0
             if attempt > 0:
                 out = out | FILTER_INFEASIBLE

@@ -1,7 +1,8 @@
 """The numpy structured records the compiled kernels read (settings) and write (per-walker state).
 
-One record of each dtype is packed once per rollout by the thin Python layer
-(:mod:`crane_dynamics.fast.timed`); the kernels read its fields by name. The compiled entry points take
+The thin Python layer (:mod:`crane_dynamics.fast.timed`) packs them from the Python objects (the timed
+gait's again before every compiled chunk, so a setting changed between two chunks is honoured); the kernels
+read their fields by name. The compiled entry points take
 each record in a one-element array (numba types an array argument in well under a microsecond, a record
 scalar in about five). The layouts are aligned as C structures would be (``align=True``), so a record is
 typed the same in every process.

@@ -138,6 +138,10 @@ class _Walk:
         if rollout.done:
             return  # the observation stays the last decision's: a finite stand-in, never bootstrapped
         state = rollout.state
+        compiled = self.correction.compiled_observation  # the compiled walker computed it at this tick
+        if compiled is not None and compiled[0] == (state.t_s, state.step_index, state.stance):
+            self.observation = compiled[1]
+            return
         q_ref, context = self.gait.tick_reference(state, self.walk.sim)
         joints = state.joint_positions()[1:]
         self.observation = self.correction.observation(q_ref, joints, state.stance, context)

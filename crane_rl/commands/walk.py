@@ -120,8 +120,8 @@ def add_parser(subparsers) -> None:
         "--backend",
         choices=list(BACKENDS),
         default="fast",
-        help="fast: the quiet control periods compiled (numba for the timed gait, C for the foothold "
-        "walker; the same results to 1e-9); reference: every period in Python (default fast)",
+        help="fast: the quiet control periods compiled by numba from the same Python (the same results "
+        "to 1e-9); reference: every period in Python (default fast)",
     )
     parser.add_argument(
         "--preset",

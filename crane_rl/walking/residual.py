@@ -163,6 +163,9 @@ class ResidualCorrection:
         self._stance: int | None = None
         self.raw_increment_rad = np.zeros(2)
         self.last_increment_rad = np.zeros(2)
+        #: ``((t_s, step_index, stance), observation)`` of the decision tick the compiled walker stopped at
+        #: (it computes the observation there), or None.
+        self.compiled_observation: tuple | None = None
 
     def decision_due(self, stance: int) -> bool:
         """Whether the next foothold tick with ``stance`` starts a new decision: every
@@ -214,7 +217,9 @@ class ExternalDecisions:
         self.observation, self.action = observation, np.asarray(action, dtype=float)
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
-        if self.action is None or not np.array_equal(observation, self.observation):
+        # The compiled walker computes the observation it hands out; the Python tick may compute it again,
+        # equal to rounding.
+        if self.action is None or not np.allclose(observation, self.observation, rtol=0.0, atol=1e-9):
             raise RuntimeError("the residual was asked for a decision whose observation was not handed out")
         action, self.action = self.action, None
         return action

@@ -28,7 +28,7 @@ from crane_dynamics.kernels.single_support import STOP_GUARD
 from crane_ik.compiled import IK_STATUSES, leg_ik_record
 from crane_ik.kernels.leg_ik import LEG_IK
 from crane_rl.walking.kernels.corrections import RESIDUAL_NET
-from crane_rl.walking.kernels.foothold import FOOTHOLD_SETTINGS, FOOTHOLD_STATE
+from crane_rl.walking.kernels.foothold import FOOTHOLD_SETTINGS, FOOTHOLD_STATE, HANDOVER_DECISION
 from crane_rl.walking.kernels.reference import REFERENCE_STATE
 
 
@@ -43,9 +43,11 @@ def _words(dtype: np.dtype, values: dict) -> list[float]:
     return out
 
 
-def foothold_settings(gait, sim, correction: dict) -> dict:
+def foothold_settings(gait, sim, correction: dict, ik_closed_form: bool) -> dict:
     """The ``FOOTHOLD_SETTINGS`` the kernels read, from the walker's configuration, filter and
-    ``correction`` (the correction's part, :func:`_correction_settings`)."""
+    ``correction`` (the correction's part, :func:`_correction_values`); ``ik_closed_form``: which IK the
+    walker built at its reset (the Python walker keeps it for the rollout, whatever ``ik.method`` says
+    later)."""
     cfg = gait.config
     flt = gait.contact_filter
     values = {
@@ -53,7 +55,7 @@ def foothold_settings(gait, sim, correction: dict) -> dict:
         "transition_time_s": cfg.control.transition_time_s,
         "feedforward_filter_s": cfg.ik.feedforward_filter_s,
         "gravity_compensation": cfg.control.gravity_compensation,
-        "ik_closed_form": cfg.ik.method == "closed-form",
+        "ik_closed_form": ik_closed_form,
         "filter_on": flt is not None,
         # From the filter itself (built from contact.*): what the Python filter checks.
         "filter_min_normal_force_n": flt.config.min_normal_force_n if flt is not None else 0.0,
@@ -69,8 +71,9 @@ class CompiledFootholdGait:
     """The kernels' view of one :class:`~crane_rl.walking.walker.FootholdGait` (built by its
     ``compiled``); :meth:`ticks` runs it in a simulator."""
 
-    def __init__(self, gait, sim, leg_ik: np.ndarray, networks, correction: dict) -> None:
+    def __init__(self, gait, sim, leg_ik: np.ndarray, ik_closed_form: bool) -> None:
         self.gait = gait
+        self.ik_closed_form = ik_closed_form
         self.ctrls = new_records(JOINT_CTRL, 3)
         self._packed_ctrls: list = [None, None, None]
         self.gait_record = timed_gait_record(gait._startup, sim)
@@ -79,13 +82,35 @@ class CompiledFootholdGait:
         self._ref_words = self.ref.view(np.float64)
         self.settings = new_records(FOOTHOLD_SETTINGS)
         self._settings_words = self.settings.view(np.float64)
-        self._correction = correction
         self.fstate = new_records(FOOTHOLD_STATE, 2)
         self.fwords = self.fstate.view(np.float64).reshape(2, -1)
         self.leg_ik = leg_ik
-        self.networks = networks
-        self.residual_on = bool(correction["residual_on"])
-        self.correction_on = bool(correction["correction_on"]) or self.residual_on
+        self.networks: tuple = ()
+        self._networks_of: tuple = ()  # the objects whose networks these are
+        self._correction: dict = {}
+        self.residual_on = self.external = self.correction_on = False
+        self.pack_correction()
+
+    def pack_correction(self) -> bool:
+        """The reference correction's settings, read again (its networks packed again only when the
+        correction or its networks were replaced); False when it has no compiled form."""
+        correction = self.gait.reference_correction
+        values = _correction_values(correction)
+        if values is None:
+            return False
+        owners = (correction, getattr(correction, "corrector", None), getattr(correction, "policy", None))
+        known = self._networks_of
+        if len(known) != len(owners) or any(a is not b for a, b in zip(owners, known, strict=True)):
+            networks = _correction_networks(correction)
+            if networks is None:
+                return False
+            self.networks, self._networks_of = networks, owners
+        self._correction = values
+        self.residual_on = bool(values["residual_on"])
+        #: The residual's decisions come from outside (a TorchRL environment's actions).
+        self.external = self.residual_on and bool(values["residual_external"])
+        self.correction_on = bool(values["correction_on"]) or self.residual_on
+        return True
 
     def ticks(self, sim, chunk: int = 4096) -> FootholdTicks:
         """The chunked runner of this walker in ``sim`` (compiles the kernels on first use).
@@ -110,7 +135,10 @@ class CompiledFootholdGait:
                 return False
             self.ctrls[i] = record[0]
             self._packed_ctrls[i] = controller
-        self._settings_words[:] = _words(FOOTHOLD_SETTINGS, foothold_settings(gait, sim, self._correction))
+        if not self.pack_correction():
+            return False
+        settings = foothold_settings(gait, sim, self._correction, self.ik_closed_form)
+        self._settings_words[:] = _words(FOOTHOLD_SETTINGS, settings)
         startup = tuple(getattr(gait._startup.config, name) for name in TIMED_GAIT_SETTINGS.values())
         if startup != self._startup_values:
             self.gait_record[...] = timed_gait_record(gait._startup, sim)
@@ -123,6 +151,7 @@ class CompiledFootholdGait:
         offset = gait._offset
         solvers = getattr(gait._ik, "_solvers", None)
         residual = gait.reference_correction if self.residual_on else None
+        action = residual.policy.action if self.external else None
         self.fwords[0] = _words(
             FOOTHOLD_STATE,
             {
@@ -142,7 +171,10 @@ class CompiledFootholdGait:
                 "ik_outcomes": np.zeros(3),
                 "filter_active": 0,
                 "filter_infeasible": 0,
+                "action_ready": action is not None,
+                "action": action if action is not None else np.zeros(2),
                 "handover": 0,
+                "observation": np.zeros(7),
                 "phase": 0.0,
             },
         )
@@ -195,8 +227,14 @@ class FootholdTicks(ChunkedTicks):
         self.phase = np.empty(chunk)
         c = compiled
         self._head = (self.params, self.breaks, self.heights, c.gait_record, c.ctrls, c.ref, c.settings)
-        self._head += (c.fstate, c.fwords, c.leg_ik, *c.networks)
+        self._head += (c.fstate, c.fwords, c.leg_ik)
         self._records = (self.t, self.qp, self.vp, self.tau, self.force, self.q_ref, self.phase)
+
+    def resumes_at_pause(self) -> bool:
+        """Whether the next chunk can start at a decision tick the rollout paused at: the residual's
+        decision has been handed in (the kernels take it there)."""
+        c = self.compiled
+        return c.external and c.gait.reference_correction.policy.action is not None
 
     @property
     def handover(self) -> int:
@@ -216,11 +254,28 @@ class FootholdTicks(ChunkedTicks):
             walkers.i[0, walkers.stop] = STOP_GUARD  # the Python walker runs the period
             return 0
         start = state.copy()
-        n = self.k.foothold_ticks(*self._head, walkers.records, min(max_ticks, self.chunk), *self._records)
+        n = self.k.foothold_ticks(
+            *self._head, *self.compiled.networks, walkers.records, min(max_ticks, self.chunk), *self._records
+        )
         self._commit(state, n)
         if n:
             self.compiled.unpack(self, n, start)
+        if self.compiled.external:
+            self._sync_decision(state)
         return n
+
+    def _sync_decision(self, state) -> None:
+        """The residual's decision from outside: an action the kernels took is used up (as
+        :class:`~crane_rl.walking.residual.ExternalDecisions` gives it once), and the observation of a
+        decision tick the chunk stopped at is what the environment is handed."""
+        f = self.compiled.fstate[0]
+        correction = self.compiled.gait.reference_correction
+        if f["action_ready"] == 0.0:
+            correction.policy.action = None
+        correction.compiled_observation = None
+        if self.stop == STOP_GUARD and int(f["handover"]) == HANDOVER_DECISION:
+            key = (state.t_s, state.step_index, state.stance)
+            correction.compiled_observation = (key, f["observation"].copy())
 
 
 def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
@@ -269,15 +324,19 @@ def compile_foothold_gait(gait, sim) -> CompiledFootholdGait | None:
             if record is None:
                 return no_compiled_form("a qp-daqp IK without joint limits or with the paper's full steps")
             leg_ik[leg] = record[0]
-    packed = _correction_settings(gait.reference_correction)
-    if packed is None:
+    if _correction_values(gait.reference_correction) is None:
         correction = gait.reference_correction
         what = type(correction).__qualname__
+        policy = getattr(correction, "policy", None)
+        if policy is not None:
+            what += f" with the policy {type(policy).__qualname__}"
         if getattr(correction, "on_tick", None) is not None:
             what += " with a per-tick callback (on_tick)"
         return no_compiled_form(f"the reference correction {what}")
-    networks, correction = packed
-    return CompiledFootholdGait(gait, sim, leg_ik, networks, correction)
+    compiled = CompiledFootholdGait(gait, sim, leg_ik, ik_closed_form=cfg.ik.method == "closed-form")
+    if not compiled.networks:
+        return no_compiled_form("the reference correction's networks (their shapes)")
+    return compiled
 
 
 def _no_joint_ctrl(controller) -> None:
@@ -290,52 +349,60 @@ def _no_joint_ctrl(controller) -> None:
         no_compiled_form(f"the joint controller {type(controller).__qualname__}")
 
 
-def _correction_settings(reference_correction):
-    """``(packed networks, the correction's FOOTHOLD_SETTINGS)`` of the walker's reference correction:
-    none, HFCDDPG's (four numpy correctors) or HFCDDPG-CL's residual (its policy's network, or decisions
-    from outside: :class:`~crane_rl.walking.residual.ExternalDecisions`); None for anything else, or a
-    residual with a per-tick callback (``on_tick``, Python)."""
-    from crane_rl.learning.corrector import pack_networks
-
+def _correction_values(correction) -> dict | None:
+    """The ``FOOTHOLD_SETTINGS`` of the walker's reference correction: none, HFCDDPG's (four numpy
+    correctors) or HFCDDPG-CL's residual (its policy's network, or decisions from outside:
+    :class:`~crane_rl.walking.residual.ExternalDecisions`); None for anything else, or a residual with a
+    per-tick callback (``on_tick``, Python)."""
     values = {
         "correction_on": False, "residual_on": False, "residual_external": False,
         "residual_period_ticks": 1, "residual_max_phase": 0.0, "residual_dq_max": np.zeros(2),
         "residual_obs_scale": np.ones(7), "lower_rad": np.zeros(4), "upper_rad": np.zeros(4),
     }  # fmt: skip
-    nets: list = [None] * (RESIDUAL_NET + 1)
-    correction = reference_correction
-    if correction is not None:  # the imports below load torch
-        from crane_rl.walking.hfcddpg import QuadrantCorrector, SwingLegCorrection
-        from crane_rl.walking.residual import ExternalDecisions, ResidualCorrection, ResidualPolicy
+    if correction is None:  # before the imports: they load torch
+        return values
+    from crane_rl.walking.hfcddpg import QuadrantCorrector, SwingLegCorrection
+    from crane_rl.walking.residual import ExternalDecisions, ResidualCorrection, ResidualPolicy
 
-        if mirrors(correction, SwingLegCorrection):
-            if not mirrors(correction.corrector, QuadrantCorrector):
-                return None
-            nets[:4] = [correction.corrector.correctors[state] for state in (1, 2, 3, 4)]
-            values["correction_on"] = True
-        elif mirrors(correction, ResidualCorrection) and correction.on_tick is None:
-            cfg = correction.config
-            if len(cfg.obs_scale) != 7:
-                return None
-            if mirrors(correction.policy, ExternalDecisions):
-                values["residual_external"] = True  # each decision tick runs in Python (the env's action)
-            elif mirrors(correction.policy, ResidualPolicy):
-                nets[RESIDUAL_NET] = correction.policy._mlp
-            else:
-                return None
-            values["residual_on"] = True
-            values["residual_period_ticks"] = cfg.decision_period_ticks
-            values["residual_max_phase"] = cfg.max_phase
-            values["residual_dq_max"] = np.asarray(cfg.dq_max_rad, dtype=float)
-            values["residual_obs_scale"] = np.asarray(cfg.obs_scale, dtype=float)
-        else:
+    if mirrors(correction, SwingLegCorrection):
+        if not mirrors(correction.corrector, QuadrantCorrector):
             return None
-        values["lower_rad"] = np.asarray(correction.lower_rad, dtype=float)
-        values["upper_rad"] = np.asarray(correction.upper_rad, dtype=float)
-    networks = pack_networks(nets)
-    if networks is None:
+        values["correction_on"] = True
+    elif mirrors(correction, ResidualCorrection) and correction.on_tick is None:
+        cfg = correction.config
+        if len(cfg.obs_scale) != 7:
+            return None
+        if mirrors(correction.policy, ExternalDecisions):
+            values["residual_external"] = True  # each decision from outside (the env's action)
+        elif not mirrors(correction.policy, ResidualPolicy):
+            return None
+        values["residual_on"] = True
+        values["residual_period_ticks"] = cfg.decision_period_ticks
+        values["residual_max_phase"] = cfg.max_phase
+        values["residual_dq_max"] = np.asarray(cfg.dq_max_rad, dtype=float)
+        values["residual_obs_scale"] = np.asarray(cfg.obs_scale, dtype=float)
+    else:
         return None
-    return networks, values
+    values["lower_rad"] = np.asarray(correction.lower_rad, dtype=float)
+    values["upper_rad"] = np.asarray(correction.upper_rad, dtype=float)
+    return values
+
+
+def _correction_networks(correction) -> tuple | None:
+    """The packed networks (:func:`crane_rl.learning.corrector.pack_networks`) of a correction that has a
+    compiled form (:func:`_correction_values`): the four quadrant correctors, or the residual policy's
+    network last; None when they do not fit the kernel."""
+    from crane_rl.learning.corrector import pack_networks
+
+    nets: list = [None] * (RESIDUAL_NET + 1)
+    if correction is not None:
+        corrector = getattr(correction, "corrector", None)
+        if corrector is not None:
+            nets[:4] = [corrector.correctors[state] for state in (1, 2, 3, 4)]
+        mlp = getattr(getattr(correction, "policy", None), "_mlp", None)
+        if mlp is not None:
+            nets[RESIDUAL_NET] = mlp
+    return pack_networks(nets)
 
 
 __all__ = ["CompiledFootholdGait", "FootholdTicks", "compile_foothold_gait", "foothold_settings"]

@@ -10,7 +10,7 @@ correctors of training states 1-4; network 4: the residual policy).
 
 from __future__ import annotations
 
-from crane_rl.learning.kernels.mlp import mlp_raw
+from crane_rl.learning.kernels.mlp import MAX_WIDTH, mlp_raw
 
 #: The residual policy's network in the packed set: the last, after the four quadrant correctors.
 RESIDUAL_NET = 4
@@ -18,7 +18,10 @@ RESIDUAL_NET = 4
 
 def constrain_increment(state, raw, dq, low, high):
     """:func:`crane_rl.learning.constraint_layer.constrain_increment_np` for one joint: ``raw`` clipped to
-    ``±dq``, then ``state + increment`` to ``[low, high]``; the increment [rad]."""
+    ``±dq``, then ``state + increment`` to ``[low, high]``; the increment [rad] (NaN stays NaN, as in
+    numpy)."""
+    if raw != raw:
+        return raw
     limited = raw if raw > -dq else -dq
     limited = dq if dq < limited else limited
     x = state + limited
@@ -46,14 +49,17 @@ def correct_swing_leg(
         weights, layout, obs_scale, dq_max: the packed networks.
         lower, upper: joint limits q1..q4 [rad].
         joints: ``(pitch, q1..q4)`` [rad].
-        scratch: ``2 + 2 MAX_WIDTH`` floats.
+        scratch: ``4 + 2 MAX_WIDTH`` floats.
     """
     d = scratch[0:2]
     raw = scratch[2:4]
     for k in range(2):
         d[k] = joints[1 + hip_w + k] - q_ref[hip_w + k]
     net = quadrant_state(d[0], d[1]) - 1
-    mlp_raw(weights, layout, obs_scale, dq_max, net, d, raw, scratch[4:516], scratch[516:1028])
+    mlp_raw(
+        weights, layout, obs_scale, dq_max, net, d, raw, scratch[4 : 4 + MAX_WIDTH],
+        scratch[4 + MAX_WIDTH : 4 + 2 * MAX_WIDTH],
+    )  # fmt: skip
     for j in range(4):
         command[j] = q_ref[j]
     for k in range(2):

@@ -78,8 +78,10 @@ FOOTHOLD_SETTINGS = np.dtype(
 
 #: What the period changes: the step, the hip-velocity low-pass, the post-impact offset (δ, ε), the IK's
 #: warm start, the corrections' increments and the residual's held decision, the IK outcome counts
-#: (converged, max-iterations, reached), the contact filter's counts (torques changed, rows relaxed), why
-#: the last declined tick went back, the logged phase.
+#: (converged, max-iterations, reached), the contact filter's counts (torques changed, rows relaxed), the
+#: residual's decision handed in from outside (1.0 when ready, and its raw increment [rad]), why the last
+#: declined tick went back (with the residual's scaled observation when it went back for a decision), the
+#: logged phase.
 FOOTHOLD_STATE = np.dtype(
     [
         ("step_index", "f8"), ("desired_speed_mps", "f8"),
@@ -88,7 +90,8 @@ FOOTHOLD_STATE = np.dtype(
         ("ik_q", "f8", (2,)), ("last_increment", "f8", (2,)),
         ("residual_ticks", "f8"), ("residual_stance", "f8"), ("raw_increment", "f8", (2,)),
         ("ik_outcomes", "f8", (3,)), ("filter_active", "f8"), ("filter_infeasible", "f8"),
-        ("handover", "f8"), ("phase", "f8"),
+        ("action_ready", "f8"), ("action", "f8", (2,)),
+        ("handover", "f8"), ("observation", "f8", (7,)), ("phase", "f8"),
     ]
 )  # fmt: skip
 
@@ -108,8 +111,10 @@ ROW_GRAVITY = 13
 #: outcome (5) and scratch (12), the low-pass (2 + 2), the Jacobian (4), the residual's observation (7).
 SWING, TARGET, LEG_Q, OUTCOME, IK_SCRATCH, LOW_PASS, JACOBIAN, OBSERVATION = 0, 6, 8, 10, 16, 28, 32, 36
 WORK = 44
-#: The word of ``FOOTHOLD_STATE.handover`` (the reason a declined tick went back is kept).
+#: The words of ``FOOTHOLD_STATE.handover`` and ``.observation``, kept from a declined tick: why it went
+#: back, and the observation a decision from outside is asked for.
 HANDOVER_WORD = FOOTHOLD_STATE.fields["handover"][1] // 8
+OBSERVATION_WORDS = 7
 
 
 def foothold_torque(
@@ -139,15 +144,19 @@ def foothold_torque(
             return 1
         f["phase"] = math.nan
     else:
-        if c["residual_on"] != 0.0 and c["residual_external"] != 0.0:
-            if residual_decision_due(
-                c["residual_period_ticks"], f["residual_ticks"], f["residual_stance"], stance
-            ):
-                f["handover"] = HANDOVER_DECISION
-                return 1
         if foothold_reference(p, r, c, f, leg_ik, st, qp, vp, vec, work) != 0:
             f["handover"] = HANDOVER_IK
             return 1
+        if c["residual_on"] != 0.0 and c["residual_external"] != 0.0 and f["action_ready"] == 0.0:
+            if residual_decision_due(
+                c["residual_period_ticks"], f["residual_ticks"], f["residual_stance"], stance
+            ):
+                # The decision comes from outside: the tick goes back with the observation it asks for.
+                hip_vx = hip_velocity_x(r[0]["shank"], r[0]["thigh"], qp, vp)
+                obs = f["observation"]
+                residual_observation(r, c, f, stance, vec[0], vec[1], vec[2], vec[3], hip_vx, obs)
+                f["handover"] = HANDOVER_DECISION
+                return 1
         joints = vec[0]
         rates = vec[1]
         q_ref = vec[2]
@@ -296,21 +305,18 @@ def residual_swing_leg(
     if residual_decision_due(c["residual_period_ticks"], f["residual_ticks"], f["residual_stance"], stance):
         f["residual_ticks"] = 0.0
         f["residual_stance"] = stance
-        phase = min(max(f["phase"], 0.0), c["residual_max_phase"])
-        scale = c["residual_obs_scale"]
-        obs[0] = d0 / scale[0]
-        obs[1] = d1 / scale[1]
-        obs[2] = (rates[1 + hip_w] - v_ref[hip_w]) / scale[2]
-        obs[3] = (rates[2 + hip_w] - v_ref[hip_w + 1]) / scale[3]
-        obs[4] = phase / scale[4]
-        obs[5] = (hip_vx - f["desired_speed_mps"]) / scale[5]
-        obs[6] = (joints[0] - r[0]["lean"]) / scale[6]
-        # The network's index from the layout, not the constant: one compiled mlp_raw for both callers.
-        net = len(layout) - 1
-        mlp_raw(
-            weights, layout, obs_scale, dq_max, net, obs, raw, scratch[4 : 4 + MAX_WIDTH],
-            scratch[4 + MAX_WIDTH : 4 + 2 * MAX_WIDTH],
-        )  # fmt: skip
+        if c["residual_external"] != 0.0:  # the action handed in for this decision, used once
+            raw[0] = f["action"][0]
+            raw[1] = f["action"][1]
+            f["action_ready"] = 0.0
+        else:
+            residual_observation(r, c, f, stance, joints, rates, q_ref, v_ref, hip_vx, obs)
+            # The network's index from the layout, not the constant: one compiled mlp_raw for both callers.
+            net = len(layout) - 1
+            mlp_raw(
+                weights, layout, obs_scale, dq_max, net, obs, raw, scratch[4 : 4 + MAX_WIDTH],
+                scratch[4 + MAX_WIDTH : 4 + 2 * MAX_WIDTH],
+            )  # fmt: skip
     f["residual_ticks"] += 1.0
     for j in range(4):
         command[j] = q_ref[j]
@@ -323,6 +329,22 @@ def residual_swing_leg(
         high = c["upper_rad"][hip_w + k] - ref + d
         inc[k] = constrain_increment(d, raw[k], dq[k], low, high)
         command[hip_w + k] = ref + inc[k]
+    return 0
+
+
+def residual_observation(r, c, f, stance, joints, rates, q_ref, v_ref, hip_vx, obs):
+    """The residual policy's scaled observation (:func:`crane_rl.walking.residual.residual_observation`
+    divided by ``obs_scale``) into ``obs`` (7); returns 0."""
+    hip_w = 2 - 2 * stance
+    phase = min(max(f["phase"], 0.0), c["residual_max_phase"])
+    scale = c["residual_obs_scale"]
+    obs[0] = (joints[1 + hip_w] - q_ref[hip_w]) / scale[0]
+    obs[1] = (joints[2 + hip_w] - q_ref[hip_w + 1]) / scale[1]
+    obs[2] = (rates[1 + hip_w] - v_ref[hip_w]) / scale[2]
+    obs[3] = (rates[2 + hip_w] - v_ref[hip_w + 1]) / scale[3]
+    obs[4] = phase / scale[4]
+    obs[5] = (hip_vx - f["desired_speed_mps"]) / scale[5]
+    obs[6] = (joints[0] - r[0]["lean"]) / scale[6]
     return 0
 
 
@@ -372,7 +394,8 @@ def foothold_ticks(
             p, g, ctrls, ref, c, f, leg_ik, weights, layout, obs_scale, dq_max, st, qp, vp, vec, work,
             scratch, fw, fi,
         ) != 0:  # fmt: skip
-            fwords[0, HANDOVER_WORD] = fwords[1, HANDOVER_WORD]  # the reason it went back stays
+            for i in range(HANDOVER_WORD, HANDOVER_WORD + 1 + OBSERVATION_WORDS):
+                fwords[0, i] = fwords[1, i]  # why it went back, and the observation a decision asks for
             st["stop"] = STOP_GUARD
             break
         tau = vec[4]
