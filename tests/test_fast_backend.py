@@ -209,6 +209,9 @@ def test_sim_bench_json_has_the_rows(tmp_path):
         assert row["us_per_step"] > 0 and row["realtime_factor"] > 0, row
     assert [b["n"] for b in data["batch"]] == [1, 8, 64, 256]
     assert all(b["us_per_walker_step"] > 0 and b["walker_steps"] > 0 for b in data["batch"])
+    env = {(e["backend"], e["n"]) for e in data["env"]}
+    assert env == {("fast", 1), ("fast", 8), ("fast", 64), ("reference", 8)}
+    assert all(e["env"] == "residual" and e["us_per_walker_decision"] > 0 for e in data["env"])
 
 
 def test_crane_walk_gives_the_same_metrics_on_both_backends(tmp_path):

@@ -408,6 +408,40 @@ def test_a_setting_changed_between_two_advance_calls_is_honoured(path, value):
     assert np.max(np.abs(unchanged.qp[:n] - fast.qp[:n])) > 1e-3  # the change moved the walk
 
 
+def _with_hfcddpg(gait) -> None:
+    """HFCDDPG's corrector put on the walker (its reference correction replaced)."""
+    from crane_rl.walking.hfcddpg import SwingLegCorrection, load_quadrant_corrector
+
+    params = walked_crane().params
+    gait.reference_correction = SwingLegCorrection(
+        load_quadrant_corrector(), params.lower_limits_rad, params.upper_limits_rad
+    )
+
+
+def _ik_method_changed(gait) -> None:
+    """``ik.method`` replaced in the config: both walkers keep the IK they built at reset."""
+    gait.config = dataclasses.replace(
+        gait.config, ik=dataclasses.replace(gait.config.ik, method="closed-form")
+    )
+
+
+@pytest.mark.parametrize("change", [_with_hfcddpg, _ik_method_changed], ids=["correction", "ik-method"])
+def test_a_walker_part_replaced_between_two_advance_calls_runs_the_same_on_both_backends(change):
+    """The reference correction replaced halfway through a rollout runs from the next chunk on (it was
+    packed once and ignored); an ``ik.method`` changed in the config keeps the IK the walker built at its
+    reset on both backends (the compiled walker switched solver, onto an IK record never filled)."""
+    crane = walked_crane()
+    fast, gait, sim, rollout = _foothold_rollout(crane, "fast", 2.0, change)
+    assert rollout._compiled is not None  # the rollout ran compiled
+    ref, _, _, _ = _foothold_rollout(crane, "reference", 2.0, change)
+    assert (fast.termination, fast.steps, len(fast.t)) == (ref.termination, ref.steps, len(ref.t))
+    np.testing.assert_allclose(fast.qp, ref.qp, rtol=0, atol=1e-9)
+    if change is _with_hfcddpg:
+        unchanged, _, _, _ = _foothold_rollout(crane, "fast", 2.0, None)
+        n = min(len(unchanged.t), len(fast.t))
+        assert np.max(np.abs(unchanged.qp[:n] - fast.qp[:n])) > 1e-4  # the corrector acted
+
+
 #: HFCDDPG-CL's residual settings off their defaults, each its own value.
 RESIDUAL_OFF_DEFAULT = {
     "decision_period_ticks": 7,

@@ -6,9 +6,11 @@ Rows: the PD timed gait on flat ground (``pd-timed``) on the reference and fast 
 the paper's foothold walker with HF and the QP IK (``hf-foothold``, flat ground) on both backends, and
 over the 0.03 m stairs (``hf-stairs-0.03``, 20 steps, the frictional contact model's double-support and
 time-stepper periods included).
-Batch: n compiled PD walkers stepped one control period per call. Every row is timed after a short warm-up
-walk in the same process (compiling or loading the compiled code is not a step's cost). Times are
-wall-clock on this machine: compare ratios within one run.
+Batch: n compiled PD walkers stepped one control period per call. Residual env: HFCDDPG-CL's TorchRL
+environment (``crane train-residual``'s), per walker-decision, for n walkers on the fast backend and 8 on
+the reference backend. Every row is timed after a short warm-up walk in the same process (compiling or
+loading the compiled code is not a step's cost); the fast walker rows are the median of three walks.
+Times are wall-clock on this machine: compare ratios within one run.
 """
 
 from __future__ import annotations
@@ -49,8 +51,18 @@ def measure_foothold_walk(backend: str, sim_time_s: float) -> WalkerTiming:
     # A warm-up walk first: compiling or loading the compiled code.
     simulate_walk(WalkSpec(terrain="flat", controller="hf", steps=2, backend=backend))
     steps = max(1, math.ceil(sim_time_s / 0.5))
-    result = simulate_walk(WalkSpec(terrain="flat", controller="hf", steps=steps, backend=backend)).result
+    spec = WalkSpec(terrain="flat", controller="hf", steps=steps, backend=backend)
+    result = _median_walk(spec, 3 if backend == "fast" else 1)
     return WalkerTiming("hf-foothold", backend, float(result.t[-1]), result.wall_time_s, len(result.t) - 1)
+
+
+def _median_walk(spec, repeats: int):
+    """The walk of ``spec`` whose rollout took the median wall time of ``repeats`` runs (a fast walk takes
+    tens of milliseconds: one run is at the mercy of the machine's other work)."""
+    from crane_rl.walking.walks import simulate_walk
+
+    results = sorted((simulate_walk(spec).result for _ in range(repeats)), key=lambda r: r.wall_time_s)
+    return results[len(results) // 2]
 
 
 def measure_stairs_walk(backend: str, sim_time_s: float) -> WalkerTiming:
@@ -63,8 +75,49 @@ def measure_stairs_walk(backend: str, sim_time_s: float) -> WalkerTiming:
     simulate_walk(WalkSpec(terrain="stairs", height_m=0.03, controller="hf", steps=2, backend=backend))
     steps = min(20, max(1, math.ceil(4.0 * sim_time_s)))
     spec = WalkSpec(terrain="stairs", height_m=0.03, controller="hf", steps=steps, backend=backend)
-    result = simulate_walk(spec).result
+    result = _median_walk(spec, 3 if backend == "fast" else 1)
     return WalkerTiming("hf-stairs-0.03", backend, float(result.t[-1]), result.wall_time_s, len(result.t) - 1)
+
+
+#: Walkers per residual-environment row: the fast backend's, and the reference backend's one.
+ENV_SIZES = (1, 8, 64)
+ENV_REFERENCE_SIZE = 8
+
+
+def measure_residual_env(backend: str, n: int, sim_time_s: float) -> dict:
+    """HFCDDPG-CL's closed-loop TorchRL environment (``crane train-residual``'s) with ``n`` walkers on
+    ``backend``: wall-clock per walker-decision [us] over seeded random actions, after a few warm-up
+    decisions (the first walks' construction and compile or cache load excluded); walks that end are reset
+    inside the timing, as in training."""
+    import time
+
+    import numpy as np
+    import torch
+
+    from crane_rl.closed_loop.residual_env import ResidualWalkEnv, default_config
+
+    env = ResidualWalkEnv(default_config(backend=backend), num_walkers=n, seed=0)
+    td = env.reset()
+    rng = np.random.default_rng(0)
+    dq = env.dq_max.numpy()
+
+    def step(td):
+        td["action"] = torch.as_tensor(rng.uniform(-dq, dq, (n, 2)), dtype=torch.float32)
+        return env.step_and_maybe_reset(td)[1]
+
+    for _ in range(3):
+        td = step(td)
+    decisions = max(4, math.ceil(8 * sim_time_s * (64 / n) ** 0.5))
+    start = time.perf_counter()
+    for _ in range(decisions):
+        td = step(td)
+    wall = time.perf_counter() - start
+    return {
+        "env": "residual",
+        "backend": backend,
+        "n": n,
+        "us_per_walker_decision": wall / (decisions * n) * 1e6,
+    }
 
 
 def run(args: argparse.Namespace) -> int:
@@ -86,7 +139,12 @@ def run(args: argparse.Namespace) -> int:
     rows += [measure_stairs_walk(backend, args.sim_time) for backend in ("reference", "fast")]
     batch = [measure_batch(n) for n in BATCH_SIZES]
     split = [measure_closed_loop(args.sim_time, integ) for integ in ("rk4", "semi-implicit-euler")]
+    env = [measure_residual_env("fast", n, args.sim_time) for n in ENV_SIZES]
+    env.append(measure_residual_env("reference", ENV_REFERENCE_SIZE, args.sim_time))
     print(format_rows(rows, batch))
+    print(f"\n{'residual env':<14}{'backend':<11}{'us/walker-decision':>20}")
+    for e in env:
+        print(f"{'n=' + str(e['n']):<14}{e['backend']:<11}{e['us_per_walker_decision']:>20.0f}")
     ref, fast = rows[0], rows[1]
     hf_ref, hf_fast = rows[-4], rows[-3]
     stairs_ref, stairs_fast = rows[-2], rows[-1]
@@ -102,7 +160,13 @@ def run(args: argparse.Namespace) -> int:
         end="",
     )
     gain = batch[0]["us_per_walker_step"] / batch[2]["us_per_walker_step"]
-    print(f"; batch n=64 {gain:.1f}x cheaper per walker-step than n=1")
+    print(f"; batch n=64 {gain:.1f}x cheaper per walker-step than n=1", end="")
+    env_fast = {e["n"]: e["us_per_walker_decision"] for e in env if e["backend"] == "fast"}
+    env_ref = env[-1]["us_per_walker_decision"]
+    print(
+        f"; residual env: fast n=64 {env_ref / env_fast[64]:.1f}x the reference env at "
+        f"n={ENV_REFERENCE_SIZE}, {env_fast[1] / env_fast[64]:.1f}x cheaper per walker-decision than n=1"
+    )
     if mujoco_row is None:
         print("(no MuJoCo row: pip install mujoco, or the bench extra)")
     print("\nreference loop, per control period:")
@@ -113,6 +177,7 @@ def run(args: argparse.Namespace) -> int:
             {
                 "rows": [r.as_dict() for r in rows],
                 "batch": batch,
+                "env": env,
                 "reference_split": [r.as_dict() for r in split],
             },
         )

@@ -32,15 +32,34 @@ from crane_rl.walking.kernels.foothold import FOOTHOLD_SETTINGS, FOOTHOLD_STATE,
 from crane_rl.walking.kernels.reference import REFERENCE_STATE
 
 
-def _words(dtype: np.dtype, values: dict) -> list[float]:
-    """``values`` (by field name) as the float words of one all-float record of ``dtype``."""
-    out: list[float] = []
-    for name in dtype.names:
-        if dtype.fields[name][0].shape:
-            out.extend(np.ravel(values[name]).astype(float).tolist())
-        else:
-            out.append(float(values[name]))
-    return out
+class _Words:
+    """Writes field values into the float words of one all-float record of a dtype (in place: a scalar
+    field is one word, an array field a slice)."""
+
+    def __init__(self, dtype: np.dtype) -> None:
+        self.scalars: list[tuple[str, int]] = []
+        self.arrays: list[tuple[str, slice]] = []
+        for name in dtype.names:
+            sub, offset = dtype.fields[name][:2]
+            if sub.base != np.float64:
+                raise TypeError(f"{name} is {sub.base}, not an 8-byte float")
+            start = offset // 8
+            if sub.shape:
+                self.arrays.append((name, slice(start, start + int(np.prod(sub.shape)))))
+            else:
+                self.scalars.append((name, start))
+
+    def write(self, out: np.ndarray, values: dict) -> None:
+        """``values`` (every field, by name) into ``out`` (the record's float words)."""
+        for name, i in self.scalars:
+            out[i] = values[name]
+        for name, where in self.arrays:
+            out[where] = np.ravel(values[name])
+
+
+_SETTINGS_WORDS = _Words(FOOTHOLD_SETTINGS)
+_REFERENCE_WORDS = _Words(REFERENCE_STATE)
+_STATE_WORDS = _Words(FOOTHOLD_STATE)
 
 
 def foothold_settings(gait, sim, correction: dict, ik_closed_form: bool) -> dict:
@@ -86,30 +105,37 @@ class CompiledFootholdGait:
         self.fwords = self.fstate.view(np.float64).reshape(2, -1)
         self.leg_ik = leg_ik
         self.networks: tuple = ()
-        self._networks_of: tuple = ()  # the objects whose networks these are
+        self._owners: tuple = ()  # the correction and its parts the settings were read from
         self._correction: dict = {}
         self.residual_on = self.external = self.correction_on = False
         self.pack_correction()
 
     def pack_correction(self) -> bool:
-        """The reference correction's settings, read again (its networks packed again only when the
-        correction or its networks were replaced); False when it has no compiled form."""
+        """The reference correction's settings, read again (the class checks only when a part was
+        replaced), and its networks packed again (the Python reads their weights every tick); False when it
+        has no compiled form."""
         correction = self.gait.reference_correction
-        values = _correction_values(correction)
-        if values is None:
-            return False
         owners = (correction, getattr(correction, "corrector", None), getattr(correction, "policy", None))
-        known = self._networks_of
-        if len(known) != len(owners) or any(a is not b for a, b in zip(owners, known, strict=True)):
+        owners += (getattr(correction, "config", None), getattr(correction, "on_tick", None))
+        known = self._owners
+        same = len(known) == len(owners) and all(a is b for a, b in zip(owners, known, strict=True))
+        if not same:
+            values = _correction_values(correction)
+            if values is None:
+                return False
+            self._correction, self._owners = values, owners
+            self.residual_on = bool(values["residual_on"])
+            #: The residual's decisions come from outside (a TorchRL environment's actions).
+            self.external = self.residual_on and bool(values["residual_external"])
+            self.correction_on = bool(values["correction_on"]) or self.residual_on
+        elif correction is not None:
+            self._correction["lower_rad"] = np.asarray(correction.lower_rad, dtype=float)
+            self._correction["upper_rad"] = np.asarray(correction.upper_rad, dtype=float)
+        if not same or (self.correction_on and not self.external):
             networks = _correction_networks(correction)
             if networks is None:
                 return False
-            self.networks, self._networks_of = networks, owners
-        self._correction = values
-        self.residual_on = bool(values["residual_on"])
-        #: The residual's decisions come from outside (a TorchRL environment's actions).
-        self.external = self.residual_on and bool(values["residual_external"])
-        self.correction_on = bool(values["correction_on"]) or self.residual_on
+            self.networks = networks
         return True
 
     def ticks(self, sim, chunk: int = 4096) -> FootholdTicks:
@@ -138,13 +164,13 @@ class CompiledFootholdGait:
         if not self.pack_correction():
             return False
         settings = foothold_settings(gait, sim, self._correction, self.ik_closed_form)
-        self._settings_words[:] = _words(FOOTHOLD_SETTINGS, settings)
+        _SETTINGS_WORDS.write(self._settings_words, settings)
         startup = tuple(getattr(gait._startup.config, name) for name in TIMED_GAIT_SETTINGS.values())
         if startup != self._startup_values:
             self.gait_record[...] = timed_gait_record(gait._startup, sim)
             self._startup_values = startup
         if gait._plan is not None:
-            self._ref_words[:] = _words(REFERENCE_STATE, gait.reference_state(sim))
+            _REFERENCE_WORDS.write(self._ref_words, gait.reference_state(sim))
         walkers.f[0, walkers.thigh] = gait._startup._swing_thigh_start
         walkers.f[0, walkers.knee] = gait._startup._swing_knee_start
         lp = gait._hip_velocity_lp
@@ -152,8 +178,8 @@ class CompiledFootholdGait:
         solvers = getattr(gait._ik, "_solvers", None)
         residual = gait.reference_correction if self.residual_on else None
         action = residual.policy.action if self.external else None
-        self.fwords[0] = _words(
-            FOOTHOLD_STATE,
+        _STATE_WORDS.write(
+            self.fwords[0],
             {
                 "step_index": state.step_index,
                 "desired_speed_mps": gait.steps[-1].desired_speed_mps if gait.steps else 0.0,
