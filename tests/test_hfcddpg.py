@@ -269,17 +269,25 @@ def test_swing_leg_deviations_take_the_swing_leg_and_skip_the_start_up() -> None
 def test_shipped_correctors_were_trained_on_the_measured_deviation_range(
     quadrant_corrector: QuadrantCorrector,
 ) -> None:
-    """Their |e_max| is the largest HF swing-leg deviation of the default walker's walks, as measured by
-    ``python -m crane_rl.walking.hfcddpg`` (0.045, 0.123 rad); checked here on the cell that sets both,
-    stairs 0.03 m."""
+    """Their |e_max| (0.045, 0.123 rad) is the largest HF swing-leg deviation of the walks they were
+    trained for — the walker of that time (0.7 m/s), on the cell that sets both, stairs 0.03 m, under the
+    paper's pinned contact model; the default walker (0.6 m/s) deviates less there, inside the range they
+    were trained on. (Correctors retrained at its own deviations walked fewer of the tables' cells: the
+    shipped ones were kept.)"""
     from crane_rl.walking.walks import simulate_walk
 
     trained = {tuple(c.metadata["env_config"]["e_max_rad"]) for c in quadrant_corrector.correctors.values()}
     assert len(trained) == 1
     (e_max,) = trained
-    # Measured under the paper's pinned contact model, the walks they were trained for.
-    run = simulate_walk(
-        WalkSpec(terrain="stairs", height_m=0.03, steps=20, controller="hf", contact_model="pinned")
-    )
-    measured = np.abs(swing_leg_deviations(run.controller.reference_log())).max(axis=0)
-    np.testing.assert_allclose(e_max, measured, atol=5e-4)  # the 3-decimal figures they were trained on
+    from crane_rl.walking.walker_config import default_walker_config
+
+    def measured(speed_mps: float) -> np.ndarray:
+        walker = default_walker_config({"control.controller": "hf", "speed.desired_mps": speed_mps})
+        spec = WalkSpec(
+            terrain="stairs", height_m=0.03, steps=20, controller="hf", contact_model="pinned", walker=walker
+        )
+        return np.abs(swing_leg_deviations(simulate_walk(spec).controller.reference_log())).max(axis=0)
+
+    np.testing.assert_allclose(e_max, measured(0.7), atol=5e-4)  # the 3-decimal figures they were trained on
+    assert default_walker_config().speed.desired_mps == 0.6
+    assert np.all(measured(0.6) <= np.asarray(e_max)), measured(0.6)

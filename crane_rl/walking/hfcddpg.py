@@ -14,10 +14,10 @@ states) offline, then combines them with the HF controller. Here:
 
 The default correctors ship with the package (``crane_rl/data/corrector_state{1..4}.pt``, CDDPG, 5000 env
 steps, seed 0, |e_max| = (0.045, 0.123) rad measured as the largest swing-leg deviations of HF walking on
-stairs 0.03 m, stones 0.2/0.4 m and flat ground with the default walker: ``python -m
-crane_rl.walking.hfcddpg``
-prints them); ``crane walk --controller hfcddpg --policy PATH`` takes a ``policy.pt`` (used for every
-quadrant) or a folder holding ``state1..4/policy.pt`` instead.
+stairs 0.03 m, stones 0.2/0.4 m and flat ground with the walker of that time: 0.7 m/s, the pinned stance
+foot; ``python -m crane_rl.walking.hfcddpg`` prints today's walker's, which the tests hold inside that
+range under the pinned model); ``crane walk --controller hfcddpg --policy PATH`` takes a ``policy.pt``
+(used for every quadrant) or a folder holding ``state1..4/policy.pt`` instead.
 """
 
 from __future__ import annotations

@@ -93,15 +93,18 @@ class SpeedConfig:
     Attributes:
         desired_mps: desired walking speed v [m/s], the same for every step length (the step time is
             then ``ℓ / v``; the paper's foothold ``p_d = T_s v / 2`` ahead of the hip at mid-step).
-            0.7 m/s is what this walker reaches with moderate leans for 0.2–0.4 m steps; slower walking
-            with point feet stalls and falls backwards. None: a constant step time instead,
+            0.6 m/s: chosen on random-stone layouts 7–26 (HF walked 11 of 20 at 0.7, 19 at 0.6, 15 with
+            0.7 and a foot-placement gain instead) and checked on layouts it was not chosen on (27–46: HF
+            13 → 20 of 20; in MuJoCo 7 → 16 of 20) and on the tables' cells (HF 55 → 56 of 56, HFCDDPG
+            47 → 55); 0.55 and 0.65 walk 19 and 18 of the 20 unseen layouts. Much slower walking with
+            point feet stalls and falls backwards. None: a constant step time instead,
             ``v = ℓ / step_time_s``.
         step_time_s: step time T [s] used when ``desired_mps`` is None.
         min_mps: lower clip of ``ℓ / step_time_s`` [m/s].
         max_mps: upper clip of ``ℓ / step_time_s`` [m/s].
     """
 
-    desired_mps: float | None = 0.7
+    desired_mps: float | None = 0.6
     step_time_s: float = 0.45
     min_mps: float = 0.4
     max_mps: float = 1.0
