@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from crane_dynamics.fast.pinned_dynamics import aba
+from crane_dynamics.kernels.control import clip_torques
 from crane_dynamics.kernels.qp import dense_qp
 
 #: A command this close [N, rad/s per period] to a row's tolerance goes to the Python filter.
@@ -47,9 +48,8 @@ def contact_filter_torque(p, min_normal_force_n, mu, speed_fraction, weighted, s
     nv = len(qp)
     limits = p["torque_limit_nm"]
     tau_c = fw[35]
+    clip_torques(tau, limits)
     for j in range(4):
-        lim = limits[j]
-        tau[j] = -lim if tau[j] < -lim else (lim if tau[j] > lim else tau[j])
         tau_c[j] = tau[j]
     ap0 = fw[0]
     f0 = fw[1]

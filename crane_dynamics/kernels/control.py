@@ -25,6 +25,7 @@ INLINE = (
     "add_gravity_compensation",
     "hip_velocity_x",
     "clip",
+    "clip_torques",
     "pd_torque",
     "hf_torque",
     "joint_torque",
@@ -68,6 +69,13 @@ def clip(t, limit):
     if t < -limit:
         return -limit
     return t
+
+
+def clip_torques(tau, limits):
+    """Each joint torque (4) clipped to ``[-limit, limit]``, in place."""
+    for j in range(4):
+        lim = limits[j]
+        tau[j] = -lim if tau[j] < -lim else (lim if tau[j] > lim else tau[j])
 
 
 def pd_torque(kp, kd, limit_nm, q, v, q_ref, v_ref, tau):

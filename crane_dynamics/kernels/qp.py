@@ -154,14 +154,7 @@ def dense_qp(h, g, c, lo, hi, m, x, hinv, work, active):
                     for i in range(n):
                         s += nmat[j, i] * t_vec[i]
                     rhs[j] = s
-                    for l in range(q):
-                        s = 0.0
-                        for i in range(n):
-                            hn = 0.0
-                            for k in range(n):
-                                hn += hinv[i, k] * nmat[l, k]
-                            s += nmat[j, i] * hn
-                        mat[j, l] = s
+                _active_gram(hinv, nmat, q, n, mat)
                 if spd_solve(mat, rhs, q, r) != 0:
                     return -2
                 for i in range(n):
@@ -234,14 +227,7 @@ def _polish(h, hinv, g, c, lo, hi, n, m, x, active, q, nmat, mat, rhs, col, lam)
         for i in range(n):
             s += nmat[j, i] * col[i]
         rhs[j] = s
-        for l in range(q):
-            s = 0.0
-            for i in range(n):
-                hn = 0.0
-                for k in range(n):
-                    hn += hinv[i, k] * nmat[l, k]
-                s += nmat[j, i] * hn
-            mat[j, l] = s
+    _active_gram(hinv, nmat, q, n, mat)
     if spd_solve(mat, rhs, q, lam) != 0:
         return 1
     for i in range(n):
@@ -255,6 +241,19 @@ def _polish(h, hinv, g, c, lo, hi, n, m, x, active, q, nmat, mat, rhs, col, lam)
             s += hinv[i, k] * col[k]
         x[i] = s
     return 0
+
+
+def _active_gram(hinv, nmat, q, n, mat):
+    """``mat = Nᵀ H⁻¹ N`` of the ``q`` active normals (rows of ``nmat``)."""
+    for j in range(q):
+        for l in range(q):
+            s = 0.0
+            for i in range(n):
+                hn = 0.0
+                for k in range(n):
+                    hn += hinv[i, k] * nmat[l, k]
+                s += nmat[j, i] * hn
+            mat[j, l] = s
 
 
 def _drop(active, nmat, u, q, j, n):

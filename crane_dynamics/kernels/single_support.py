@@ -26,6 +26,7 @@ import numpy as np
 from crane_dynamics.fast.pinned_dynamics import NFRAMES, aba, frames, gravity
 from crane_dynamics.kernels.control import (
     add_gravity_compensation,
+    clip_torques,
     hip_velocity_x,
     joint_torque,
     matvec,
@@ -225,10 +226,7 @@ def quiet_period(p, breaks, heights, st, qp, vp, tau, vec, xz, forces, w):
     v = vec[8]
     f_start = forces[0]
     if p["enforce_torque_limits"]:
-        limits = p["torque_limit_nm"]
-        for j in range(4):
-            lim = limits[j]
-            tau[j] = -lim if tau[j] < -lim else (lim if tau[j] > lim else tau[j])
+        clip_torques(tau, p["torque_limit_nm"])
     matvec(p["torque_map"][stance], tau, tau_p)
     aba(qp, vp, tau_p, a_start, f_start)
     if force_near_violation(p, f_start):
@@ -302,6 +300,30 @@ def timed_torque(p, g, ctrl, st, qp, vp, vec):
     return status
 
 
+def commit_period(st, qp, vp, vec, tau, forces, dt, armed, k, rec_t, rec_qp, rec_vp, rec_tau, rec_force):
+    """Commit a quiet period (:func:`quiet_period`'s end state ``vec[7]``, ``vec[8]``, start force
+    ``forces[0]``, arming flag ``armed``) as tick ``k``: the walker record, the loop's ``qp``, ``vp`` and
+    the records."""
+    q = vec[7]
+    v = vec[8]
+    walker_qp = st["qp"]
+    walker_vp = st["vp"]
+    for i in range(len(qp)):
+        qp[i] = q[i]
+        vp[i] = v[i]
+        walker_qp[i] = q[i]
+        walker_vp[i] = v[i]
+        rec_qp[k, i] = q[i]
+        rec_vp[k, i] = v[i]
+    for j in range(4):
+        rec_tau[k, j] = tau[j]
+    rec_force[k, 0] = forces[0, 0]
+    rec_force[k, 1] = forces[0, 1]
+    st["t_s"] = st["t_s"] + dt
+    st["armed"] = armed
+    rec_t[k] = st["t_s"]
+
+
 def timed_ticks(
     params, breaks, heights, gait, ctrl, walker, max_ticks, rec_t, rec_qp, rec_vp, rec_tau, rec_force
 ):
@@ -357,25 +379,7 @@ def timed_run(p, breaks, heights, g, ctrl, st, max_ticks, rec_t, rec_qp, rec_vp,
         if armed < 0:
             st["stop"] = STOP_GUARD
             break
-        # Commit.
-        q = vec[7]
-        v = vec[8]
-        walker_qp = st["qp"]
-        walker_vp = st["vp"]
-        for i in range(n):
-            qp[i] = q[i]
-            vp[i] = v[i]
-            walker_qp[i] = q[i]
-            walker_vp[i] = v[i]
-            rec_qp[k, i] = q[i]
-            rec_vp[k, i] = v[i]
-        for j in range(4):
-            rec_tau[k, j] = tau[j]
-        rec_force[k, 0] = forces[0, 0]
-        rec_force[k, 1] = forces[0, 1]
-        st["t_s"] = st["t_s"] + dt
-        st["armed"] = armed
-        rec_t[k] = st["t_s"]
+        commit_period(st, qp, vp, vec, tau, forces, dt, armed, k, rec_t, rec_qp, rec_vp, rec_tau, rec_force)
         k += 1
     return k
 

@@ -43,6 +43,7 @@ from crane_dynamics.kernels.single_support import (
     STOP_GUARD,
     STOP_MAX_TICKS,
     STOP_TIME,
+    commit_period,
     quiet_period,
     timed_torque,
 )
@@ -407,26 +408,8 @@ def foothold_ticks(
         if armed < 0:
             st["stop"] = STOP_GUARD
             break
-        # Commit.
         for i in range(words):
             fwords[0, i] = fwords[1, i]
-        q = vec[7]
-        v = vec[8]
-        walker_qp = st["qp"]
-        walker_vp = st["vp"]
-        for i in range(n):
-            qp[i] = q[i]
-            vp[i] = v[i]
-            walker_qp[i] = q[i]
-            walker_vp[i] = v[i]
-            rec_qp[k, i] = q[i]
-            rec_vp[k, i] = v[i]
-        for j in range(4):
-            rec_tau[k, j] = tau[j]
-        rec_force[k, 0] = forces[0, 0]
-        rec_force[k, 1] = forces[0, 1]
-        st["t_s"] = st["t_s"] + dt
-        st["armed"] = armed
-        rec_t[k] = st["t_s"]
+        commit_period(st, qp, vp, vec, tau, forces, dt, armed, k, rec_t, rec_qp, rec_vp, rec_tau, rec_force)
         k += 1
     return k
