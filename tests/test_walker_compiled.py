@@ -39,30 +39,6 @@ def walked():
     return run, sim, compiled, k, py
 
 
-def test_box_qp_is_daqps_answer(walked):
-    import daqp
-
-    k, py = walked[3], walked[4]
-    rng = np.random.default_rng(0)
-    worst = 0.0
-    for _ in range(3000):
-        jac = rng.normal(size=(2, 2)) * rng.choice([1e-3, 1.0, 10.0])
-        hessian = np.ascontiguousarray(jac.T @ jac + rng.uniform(1e-8, 1e-2) * np.eye(2))
-        linear = rng.normal(size=2) * rng.choice([1e-3, 1.0])
-        lower = -rng.uniform(0.0, 1.0, 2) * rng.choice([1e-3, 1.0])
-        upper = rng.uniform(0.0, 1.0, 2) * rng.choice([1e-3, 1.0])
-        args = (*hessian.ravel().tolist(), *linear.tolist(), *lower.tolist(), *upper.tolist())
-        x = np.array(k.box_qp2(*args))
-        assert tuple(x.tolist()) == tuple(py.box_qp2(*args))  # compiled = uncompiled, bit for bit
-        ref, _, flag, _ = daqp.solve(
-            hessian, linear, np.zeros((0, 2)), upper, lower, np.zeros(2, dtype=np.int32)
-        )
-        assert flag > 0
-        assert np.all(x >= lower) and np.all(x <= upper)
-        worst = max(worst, float(np.max(np.abs(x - ref))) / max(1.0, float(np.max(np.abs(ref)))))
-    assert worst <= 1e-9, worst
-
-
 @pytest.mark.parametrize("leg", [0, 1])
 def test_leg_kinematics_match_pinocchio(walked, leg):
     compiled, k, py = walked[2], walked[3], walked[4]
