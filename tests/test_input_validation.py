@@ -51,6 +51,7 @@ BAD_CLI = [
     (["walk-table", "--controllers", "pd,lqr"], "--controllers"),
     (["walk-table", "--seeds", "-1"], "--seeds"),
     (["walk-table", "--steps", "0"], "--steps"),
+    (["walk-table", "--init-noise", "0.5"], "--init-noise"),
     (["train-grid", "--seeds", "0"], "--seeds"),
     (["train-grid", "--workers", "99"], "--workers"),
     (["walk", "--set", "stance_kpp=3"], "--set stance_kpp"),

@@ -64,3 +64,40 @@ def test_the_walk_table_cell_says_why_without_breaking_its_row() -> None:
     cell = _walked(m)
     assert cell.startswith("yes (the stance foot would slip") and cell.endswith("(slip))")
     assert "|" not in cell.replace("\\|", "")  # every pipe escaped: the markdown row keeps its columns
+
+
+def test_the_walk_tables_start_noise_reaches_every_run(monkeypatch, capsys) -> None:
+    """``crane walk-table --init-noise`` perturbs every run's start (seeded by its seed), one process."""
+    from crane_rl.cli import main
+    from crane_rl.experiments import walk_table
+    from crane_rl.walking import walks
+
+    specs = []
+
+    def record(spec, *args, **kwargs):
+        specs.append(spec)
+        return walks.simulate_walk(walks.WalkSpec(terrain="flat", steps=1, backend=spec.backend))
+
+    class InProcess:  # the pool's map, in this process, so the spy sees every run
+        def __init__(self, *args, **kwargs):
+            pass
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc):
+            return False
+
+        def map(self, fn, items):
+            return map(fn, items)
+
+    monkeypatch.setattr(walk_table, "simulate_walk", record)
+    monkeypatch.setattr(walk_table, "ProcessPoolExecutor", InProcess)
+    assert (
+        main(["walk-table", "--controllers", "hf", "--seeds", "3,4", "--steps", "1", "--init-noise", "0.02"])
+        == 0
+    )
+    assert len(specs) == len(walk_table.TERRAIN_LIST) + 1  # every cell once, the random stones twice
+    assert {s.init_noise_rad for s in specs} == {0.02}
+    assert sorted(s.seed for s in specs if s.terrain == "random-stones") == [3, 4]
+    assert capsys.readouterr().out.count("| hf |") == len(specs)

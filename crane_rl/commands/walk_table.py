@@ -15,7 +15,7 @@ import argparse
 # Only light modules at the top: `crane --help` builds this parser without numpy, Pinocchio or torch.
 from crane_dynamics.choices import CONTACT_MODELS, PHYSICS_CHECKS
 from crane_rl.cli import RawDescriptionHelpFormatter, UsageError, help_text
-from crane_rl.commands.arguments import MAX_SEED, add_set_option, int_in, walk_overrides
+from crane_rl.commands.arguments import MAX_SEED, add_set_option, float_in, int_in, walk_overrides
 from crane_rl.walking.choices import CONTROLLERS, ENGINES, WALK_LIMITS, WALKER_PRESET_NAMES
 
 #: ``--engine`` choices: either engine, or both side by side.
@@ -43,6 +43,14 @@ def add_parser(subparsers) -> None:
     )
     parser.add_argument(
         "--seeds", default="0", help="comma-separated seeds of the random-stones layouts, >= 0 (default 0)"
+    )
+    lo_noise, hi_noise = WALK_LIMITS["init_noise_rad"]
+    parser.add_argument(
+        "--init-noise",
+        type=float_in(lo_noise, hi_noise),
+        default=0.0,
+        help="std of each run's seeded perturbation of the start pose (torso lean, stance knee) [rad], in "
+        f"[{lo_noise:g}, {hi_noise:g}] (default 0)",
     )
     parser.add_argument("--jobs", type=int_in(1, 64), default=2, help="worker processes, 1..64 (default 2)")
     parser.add_argument(
@@ -120,4 +128,5 @@ def run(args: argparse.Namespace) -> int:
         contact_model=args.contact_model,
         engine=args.engine,
         mujoco=mujoco,
+        init_noise_rad=args.init_noise,
     )

@@ -73,12 +73,13 @@ def _walked(m: dict) -> str:
 
 def _row(args: tuple) -> str:
     (name, height, length), controller, seed, steps, preset, checks, walker, sim, contact_model = args[:9]
-    engine, mujoco = args[9:] if len(args) > 9 else ("crane", {})
+    engine, mujoco, init_noise_rad = args[9:] if len(args) > 9 else ("crane", {}, 0.0)
     spec = WalkSpec(
         terrain=name,
         steps=steps,
         controller=controller,
         seed=seed,
+        init_noise_rad=init_noise_rad,
         height_m=height,
         step_length_m=length,
         preset=preset,
@@ -137,11 +138,13 @@ def print_table(
     contact_model: str = "frictional",
     engine: str = "crane",
     mujoco: dict | None = None,
+    init_noise_rad: float = 0.0,
 ) -> int:
     """Print the walk table (markdown) to stdout, one row per run as it finishes in order; ``walker``
     replaces the preset's configuration and ``sim`` sets simulator fields (``crane walk-table --set``);
     ``engine`` is ``"crane"``, ``"mujoco"`` or ``"both"`` (module docstring), ``mujoco`` the MuJoCo
-    engine's settings (``WalkSpec.mujoco``)."""
+    engine's settings (``WalkSpec.mujoco``), ``init_noise_rad`` each run's seeded start perturbation
+    (``WalkSpec.init_noise_rad``)."""
     runs = []
     for terrain in TERRAIN_LIST:
         for controller in controllers:
@@ -159,6 +162,7 @@ def print_table(
                         contact_model,
                         engine,
                         mujoco or {},
+                        init_noise_rad,
                     )
                 )
     header = HEADER + (BOTH_HEADER if engine == "both" else [])
