@@ -67,7 +67,8 @@ def test_the_walk_table_cell_says_why_without_breaking_its_row() -> None:
 
 
 def test_the_walk_tables_start_noise_reaches_every_run(monkeypatch, capsys) -> None:
-    """``crane walk-table --init-noise`` perturbs every run's start (seeded by its seed), one process."""
+    """``crane walk-table --init-noise`` perturbs every run's start, seeded by its seed, and then runs
+    every cell once per seed; without it the fixed cells run once (seed 0) and only the layouts vary."""
     from crane_rl.cli import main
     from crane_rl.experiments import walk_table
     from crane_rl.walking import walks
@@ -93,11 +94,15 @@ def test_the_walk_tables_start_noise_reaches_every_run(monkeypatch, capsys) -> N
 
     monkeypatch.setattr(walk_table, "simulate_walk", record)
     monkeypatch.setattr(walk_table, "ProcessPoolExecutor", InProcess)
-    assert (
-        main(["walk-table", "--controllers", "hf", "--seeds", "3,4", "--steps", "1", "--init-noise", "0.02"])
-        == 0
-    )
-    assert len(specs) == len(walk_table.TERRAIN_LIST) + 1  # every cell once, the random stones twice
+    base = ["walk-table", "--controllers", "hf", "--seeds", "3,4", "--steps", "1"]
+    assert main([*base, "--init-noise", "0.02"]) == 0
+    n_cells = len(walk_table.TERRAIN_LIST)
+    assert len(specs) == 2 * n_cells  # every cell once per seed
     assert {s.init_noise_rad for s in specs} == {0.02}
-    assert sorted(s.seed for s in specs if s.terrain == "random-stones") == [3, 4]
+    assert sorted(s.seed for s in specs if s.terrain == "stairs") == [3, 3, 3, 4, 4, 4]
     assert capsys.readouterr().out.count("| hf |") == len(specs)
+    specs.clear()
+    assert main(base) == 0
+    assert len(specs) == n_cells + 1  # the fixed cells once, the random stones per seed
+    assert {s.init_noise_rad for s in specs} == {0.0}
+    assert sorted(s.seed for s in specs if s.terrain == "random-stones") == [3, 4]

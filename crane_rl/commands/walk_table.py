@@ -42,7 +42,10 @@ def add_parser(subparsers) -> None:
         help=f"comma-separated, from {', '.join(CONTROLLERS)} (default pd,hf)",
     )
     parser.add_argument(
-        "--seeds", default="0", help="comma-separated seeds of the random-stones layouts, >= 0 (default 0)"
+        "--seeds",
+        default="0",
+        help="comma-separated seeds of the random-stones layouts (and, with --init-noise, of every cell's "
+        "start perturbation), >= 0 (default 0)",
     )
     lo_noise, hi_noise = WALK_LIMITS["init_noise_rad"]
     parser.add_argument(
@@ -50,7 +53,7 @@ def add_parser(subparsers) -> None:
         type=float_in(lo_noise, hi_noise),
         default=0.0,
         help="std of each run's seeded perturbation of the start pose (torso lean, stance knee) [rad], in "
-        f"[{lo_noise:g}, {hi_noise:g}] (default 0)",
+        f"[{lo_noise:g}, {hi_noise:g}]; above 0 every cell runs once per --seeds (default 0)",
     )
     parser.add_argument("--jobs", type=int_in(1, 64), default=2, help="worker processes, 1..64 (default 2)")
     parser.add_argument(

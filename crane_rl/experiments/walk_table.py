@@ -92,7 +92,7 @@ def _row(args: tuple) -> str:
     )
     m = simulate_walk(spec).metrics
     label = name + (f" {height} m" if height else "") + (f" {length} m" if length else "")
-    label += f" (seed {seed})" if name == "random-stones" else ""
+    label += f" (seed {seed})" if name == "random-stones" or init_noise_rad > 0 else ""
     fell = _walked(m)
     cells = [
         label,
@@ -148,7 +148,8 @@ def print_table(
     runs = []
     for terrain in TERRAIN_LIST:
         for controller in controllers:
-            for seed in seeds if terrain[0] == "random-stones" else [0]:
+            # A seed draws a random-stones layout; with a start perturbation it seeds every cell's too.
+            for seed in seeds if terrain[0] == "random-stones" or init_noise_rad > 0 else [0]:
                 runs.append(
                     (
                         terrain,
