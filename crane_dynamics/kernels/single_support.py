@@ -208,9 +208,11 @@ def fall_near(p, breaks, heights, qp, foot_x, foot_z, xz):
     return False
 
 
-def quiet_period(p, breaks, heights, st, qp, vp, tau, vec, xz, forces, w):
+def quiet_period(p, breaks, heights, st, qp, vp, tau, vec, xz, forces, w, start_known):
     """One control period of joint torque ``tau`` (4, clipped here to the limits) from the state ``qp``,
-    ``vp`` (the rest of it in ``st``), if nothing can happen in it.
+    ``vp`` (the rest of it in ``st``), if nothing can happen in it. ``start_known``: the caller has put
+    the pinned torque, the accelerations and the ground force at the start in ``vec[5]``, ``vec[6]``,
+    ``forces[0]`` (the contact filter computed them for this very torque), else they are computed here.
 
     Returns the arming flag after the period (0 / 1; the state at its end in ``vec[7]`` / ``vec[8]``, the
     start force in ``forces[0]``), or -1 when a guard is near and the period is the reference code's
@@ -227,8 +229,9 @@ def quiet_period(p, breaks, heights, st, qp, vp, tau, vec, xz, forces, w):
     f_start = forces[0]
     if p["enforce_torque_limits"]:
         clip_torques(tau, p["torque_limit_nm"])
-    matvec(p["torque_map"][stance], tau, tau_p)
-    aba(qp, vp, tau_p, a_start, f_start)
+    if not start_known:
+        matvec(p["torque_map"][stance], tau, tau_p)
+        aba(qp, vp, tau_p, a_start, f_start)
     if force_near_violation(p, f_start):
         return -1
     for i in range(n):
@@ -375,7 +378,7 @@ def timed_run(p, breaks, heights, g, ctrl, st, max_ticks, rec_t, rec_qp, rec_vp,
             st["stop"] = STOP_GUARD
             break
         tau = vec[4]
-        armed = quiet_period(p, breaks, heights, st, qp, vp, tau, vec, xz, forces, w)
+        armed = quiet_period(p, breaks, heights, st, qp, vp, tau, vec, xz, forces, w, False)
         if armed < 0:
             st["stop"] = STOP_GUARD
             break

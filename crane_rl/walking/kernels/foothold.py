@@ -103,6 +103,13 @@ HANDOVER_FILTER = 2
 HANDOVER_DECISION = 3
 HANDOVER_CONTROLLER = 4
 
+#: What :func:`foothold_torque` returns: the torque is in ``vec[4]``; the tick is the Python walker's; the
+#: torque is in ``vec[4]`` and the period's start (pinned torque, accelerations, ground force) in ``vec[5]``,
+#: ``vec[6]``, ``forces[0]`` already (the contact filter computed them).
+TORQUE_READY = 0
+HANDOVER = 1
+START_KNOWN = 2
+
 #: Rows of the period's vectors (nv floats each): joints, rates, q_ref, v_ref, tau (the rows
 #: ``timed_torque`` and ``quiet_period`` use, up to 11), then the command and gravity.
 VEC_ROWS = 14
@@ -119,11 +126,13 @@ OBSERVATION_WORDS = 7
 
 
 def foothold_torque(
-    p, g, ctrls, r, c, f, leg_ik, weights, layout, obs_scale, dq_max, st, qp, vp, vec, work, scratch, fw, fi
-):
+    p, g, ctrls, r, c, f, leg_ik, weights, layout, obs_scale, dq_max, st, qp, vp, vec, work, scratch, fw, fi,
+    forces,
+):  # fmt: skip
     """The walker's joint torque (``vec[4]``) and its logged reference (``vec[2]``) and phase
-    (``f["phase"]``) at the state ``qp``, ``vp`` (the rest of it in ``st``); 0, or 1 when the tick is the
-    Python walker's (``f["handover"]`` says why).
+    (``f["phase"]``) at the state ``qp``, ``vp`` (the rest of it in ``st``): :data:`TORQUE_READY`,
+    :data:`START_KNOWN` (the period's start dynamics written too) or :data:`HANDOVER` (the tick is the
+    Python walker's; ``f["handover"]`` says why).
 
     Args:
         p, g: the ``SIM_PARAMS`` and start-up ``TIMED_GAIT`` records.
@@ -192,11 +201,18 @@ def foothold_torque(
         )  # fmt: skip
         if filtered < 0:
             f["handover"] = HANDOVER_FILTER
-            return 1
+            return HANDOVER
         if filtered & FILTER_ACTIVE:
             f["filter_active"] += 1.0
         if filtered & FILTER_INFEASIBLE:
             f["filter_infeasible"] += 1.0
+        if filtered == 0:  # the command as it was: the filter's one ABA at it is the period's start
+            for i in range(len(qp)):
+                vec[5][i] = fw[2][i]
+                vec[6][i] = fw[3][i]
+            forces[0, 0] = fw[36][0]
+            forces[0, 1] = fw[36][1]
+            return START_KNOWN
     return 0
 
 
@@ -391,10 +407,11 @@ def foothold_ticks(
             break
         for i in range(words):
             fwords[1, i] = fwords[0, i]
-        if foothold_torque(
+        status = foothold_torque(
             p, g, ctrls, ref, c, f, leg_ik, weights, layout, obs_scale, dq_max, st, qp, vp, vec, work,
-            scratch, fw, fi,
-        ) != 0:  # fmt: skip
+            scratch, fw, fi, forces,
+        )  # fmt: skip
+        if status == HANDOVER:
             for i in range(HANDOVER_WORD, HANDOVER_WORD + 1 + OBSERVATION_WORDS):
                 fwords[0, i] = fwords[1, i]  # why it went back, and the observation a decision asks for
             st["stop"] = STOP_GUARD
@@ -404,7 +421,7 @@ def foothold_ticks(
         for j in range(4):
             rec_qref[k, j] = q_ref[j]
         rec_phase[k] = f["phase"]
-        armed = quiet_period(p, breaks, heights, st, qp, vp, tau, vec, xz, forces, w)
+        armed = quiet_period(p, breaks, heights, st, qp, vp, tau, vec, xz, forces, w, status == START_KNOWN)
         if armed < 0:
             st["stop"] = STOP_GUARD
             break
